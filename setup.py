@@ -1,0 +1,76 @@
+"""ament_python package `skid_monitor`; the Python dependencies are declared here once."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "skid_monitor"
+
+# What the core and the offline tools need (on a ROS machine these come from rosdep, see package.xml).
+REQUIRES = [
+    "numpy>=1.24",
+    "scipy>=1.10",
+    "filterpy>=1.4.5",
+    "PyYAML>=6.0",
+    "python-can>=4.3",
+    "cantools>=39",
+    "opendbc>=0.2",
+    "rosbags>=0.10",
+    "matplotlib>=3.7",
+    "tqdm>=4.60",
+]
+
+EXTRAS = {
+    # ROS 2 Kilted from PyPI wheels, for machines without a sourced ROS distro.
+    "ros": [
+        "ros-rclpy[fastrtps]",
+        "ros-std-msgs",
+        "ros-sensor-msgs",
+        "ros-diagnostic-msgs",
+        "ros-geometry-msgs",
+        "ros-rosgraph-msgs",
+        "ros-ament-index-python",
+    ],
+    # Truth simulator for `skid-monitor scenarios` and the tests.
+    "sim": ["commonroad-vehicle-models>=3.0"],
+    # Optional CAN log format (.mf4).
+    "mf4": ["asammdf>=7"],
+    "test": [
+        "pytest>=7",
+        "hypothesis>=6",
+        "ruff>=0.4",
+        "psutil>=5",
+        "colcon-core",
+        "colcon-ros",
+        "colcon-python-setup-py",
+        "asammdf>=7",
+        "commonroad-vehicle-models>=3.0",
+    ],
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "bench"]),
+    package_data={PACKAGE: ["data/*", "config/*.yaml", "can/profiles/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    python_requires=">=3.10",
+    install_requires=REQUIRES,
+    extras_require=EXTRAS,
+    zip_safe=True,
+    maintainer="skid_monitor developers",
+    maintainer_email="skid-monitor@example.com",
+    description="Onboard skid monitor for rear-drive vehicles (Klets eq. 23) as a ROS 2 package",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "skid-monitor = skid_monitor.cli:main",
+            "node = skid_monitor.node:main",
+        ],
+    },
+)

@@ -1,0 +1,241 @@
+"""Every parameter of the monitor: name, default, unit, range and description, in one table.
+
+The node declares each of them with a ``ParameterDescriptor`` built from this table; the offline
+commands load the same ROS 2 parameter file (``--params``) and validate it with the same code, so a
+value the node refuses is refused offline too, with the same reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ParameterError, UserError
+
+NODE_NAME = "skid_monitor"
+
+Value = bool | int | float | str | list
+
+
+@dataclass(frozen=True, slots=True)
+class ParamSpec:
+    """One parameter: its type is the type of ``default``."""
+
+    name: str
+    default: Value
+    description: str
+    unit: str = ""
+    lo: float | None = None  # inclusive lower bound (numbers)
+    hi: float | None = None  # inclusive upper bound (numbers)
+    lo_open: bool = False  # True: the lower bound itself is refused (value must be > lo)
+    choices: tuple[str, ...] = ()
+    read_only: bool = False  # only settable at start-up
+
+    @property
+    def kind(self) -> type:
+        return type(self.default)
+
+    def check(self, value: Any) -> Value:
+        """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        kind = self.kind
+        if kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"{self.name}: expected a number, got {value!r}")
+            value = float(value)
+            if math.isnan(value):
+                raise ParameterError(f"{self.name}: must be a number, got nan")
+        elif kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParameterError(f"{self.name}: expected an integer, got {value!r}")
+        elif kind is bool:
+            if not isinstance(value, bool):
+                raise ParameterError(f"{self.name}: expected true or false, got {value!r}")
+            return value
+        elif kind is str:
+            if not isinstance(value, str):
+                raise ParameterError(f"{self.name}: expected a string, got {value!r}")
+            if self.choices and value not in self.choices:
+                raise ParameterError(f"{self.name}: must be one of {', '.join(self.choices)}, got {value!r}")
+            return value
+        if self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)):
+            op = ">" if self.lo_open else "≥"
+            raise ParameterError(f"{self.name}: must be {op} {self.lo:g} {self.unit}".rstrip() + f", got {value:g}")
+        if self.hi is not None and value > self.hi:
+            raise ParameterError(f"{self.name}: must be ≤ {self.hi:g} {self.unit}".rstrip() + f", got {value:g}")
+        return value
+
+
+def _p(name: str, default: Value, description: str, unit: str = "", **kw: Any) -> ParamSpec:
+    return ParamSpec(name, default, description, unit, **kw)
+
+
+INF = math.inf
+
+PARAMS: tuple[ParamSpec, ...] = (
+    # Vehicle (defaults: the paper's vehicle, MODEL.md)
+    _p("vehicle.mass", 1500.0, "vehicle mass m_a", "kg", lo=0.0, lo_open=True, hi=1e5),
+    _p("vehicle.a", 1.2, "front axle to centre of mass, horizontal", "m", lo=0.0, lo_open=True, hi=20.0),
+    _p("vehicle.wheelbase", 2.5, "wheelbase L", "m", lo=0.0, lo_open=True, hi=20.0),
+    _p("vehicle.cg_height", 0.5, "centre-of-mass height h", "m", lo=0.0, hi=10.0),
+    _p("vehicle.wheel_radius", 0.29, "dynamic rolling radius r_d", "m", lo=0.0, lo_open=True, hi=3.0),
+    _p("vehicle.yaw_radius_of_gyration", 1.3, "yaw radius of gyration i_z = sqrt(I_zc/m_a)", "m",
+       lo=0.0, lo_open=True, hi=20.0),
+    _p("vehicle.track_width", 1.5, "track width (wheel-speed yaw correction)", "m", lo=0.0, lo_open=True, hi=5.0),
+    _p("vehicle.kF", 0.58, "aerodynamic drag factor k·F", "N·s²/m²", lo=0.0, hi=100.0),
+    _p("vehicle.c_y", 0.0, "lateral aerodynamic coefficient c_Y (side wind)", "", lo=-10.0, hi=10.0),
+    _p("vehicle.frontal_area", 2.2, "projected area F for the lateral air force", "m²", lo=0.0, hi=100.0),
+    _p("air_density", 1.22, "air density ρ", "kg/m³", lo=0.0, hi=10.0),
+    _p("gravity", 9.81, "gravitational acceleration g", "m/s²", lo=0.0, lo_open=True, hi=30.0),
+    _p("drive", "rear", "driven axle; eq. (23) assumes rear drive", choices=("rear", "front", "all")),
+    # Road and model
+    _p("phi", 0.8, "grip coefficient φ of the road (road_friction topic overrides it while fresh)",
+       lo=0.0, lo_open=True, hi=2.0),
+    _p("model.equations", "corrected", "eq. (4)/(23) as corrected in MODEL.md, or as printed",
+       choices=("corrected", "printed")),
+    _p("model.v_lo", 0.1, "lower end of the V_Xstab search", "m/s", lo=0.0, lo_open=True, hi=100.0),
+    _p("model.v_hi", 100.0, "upper end of the V_Xstab search", "m/s", lo=0.0, lo_open=True, hi=1000.0),
+    _p("model.omega_min", 0.02, "below this |yaw rate| the car is not rotating: no risk", "rad/s", lo=0.0, hi=10.0),
+    _p("model.v_min", 1.0, "below this speed the car is not moving: no risk", "m/s", lo=0.0, hi=100.0),
+    # Monitor
+    _p("rate_hz", 100.0, "monitor cycle rate", "Hz", lo=1.0, hi=1000.0),
+    _p("input_timeout", 0.25, "an input silent for longer is STALE and the flag is forced false", "s",
+       lo=0.0, lo_open=True, hi=60.0),
+    _p("friction_timeout", 1.0, "road_friction older than this falls back to the parameter phi", "s",
+       lo=0.0, lo_open=True, hi=3600.0),
+    _p("monitor.hysteresis", 0.5, "flag falls only when V < V_Xstab - hysteresis", "m/s", lo=0.0, hi=50.0),
+    _p("monitor.gate", "rear_sliding", "when the paper's flag may be raised: always (none) or only while "
+       "the rear axle slides", choices=("none", "rear_sliding")),
+    _p("monitor.gate_slip_angle", 0.035, "rear slip angle above which the rear axle counts as sliding",
+       "rad", lo=0.0, hi=1.0),
+    _p("monitor.gate_slip_ratio", 0.1, "drive slip above which the rear axle counts as sliding", "",
+       lo=0.0, hi=1.0),
+    _p("monitor.min_on_time", 0.0, "the flag stays up at least this long once raised", "s", lo=0.0, hi=10.0),
+    # Inputs
+    _p("steering_ratio", 1.0, "steering-wheel to road-wheel ratio (1: the input is the road-wheel angle)",
+       lo=0.0, lo_open=True, hi=50.0),
+    _p("joints.fl", "wheel_fl", "JointState name of the front-left wheel"),
+    _p("joints.fr", "wheel_fr", "JointState name of the front-right wheel"),
+    _p("joints.rl", "wheel_rl", "JointState name of the rear-left wheel"),
+    _p("joints.rr", "wheel_rr", "JointState name of the rear-right wheel"),
+    _p("imu.use_acceleration", True, "use Imu.linear_acceleration (a_x, a_y) in the estimator"),
+    _p("qos.inputs", "sensor_data", "QoS of the input topics", choices=("sensor_data", "reliable"),
+       read_only=True),
+    # Estimator (Kalman filter) noise settings
+    _p("estimator.wheel_speed_noise", 0.05, "wheel angular speed noise (1σ)", "rad/s", lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.yaw_rate_noise", 0.005, "gyro yaw rate noise (1σ)", "rad/s", lo=0.0, lo_open=True, hi=10.0),
+    _p("estimator.steering_noise", 0.002, "road-wheel steering angle noise (1σ)", "rad", lo=0.0, lo_open=True, hi=1.0),
+    _p("estimator.accel_noise", 0.3, "accelerometer noise (1σ)", "m/s²", lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.process_accel", 3.0, "process noise: unmodelled longitudinal/lateral acceleration (1σ)",
+       "m/s²", lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.process_yaw_accel", 2.0, "process noise: unmodelled yaw acceleration (1σ)", "rad/s²",
+       lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.innovation_gate", 5.0, "innovations beyond this many σ are rejected", "σ", lo=1.0, hi=100.0),
+    _p("estimator.max_sample_age", 0.1, "samples older than the filter time by more than this are rejected",
+       "s", lo=0.0, hi=10.0),
+    # CAN (instead of the input topics, when can.interface is set)
+    _p("can.interface", "", "python-can interface (socketcan, virtual, pcan, ...); empty: use the topics",
+       read_only=True),
+    _p("can.channel", "", "python-can channel (can0, vcan0, ...)", read_only=True),
+    _p("can.bitrate", 500000, "CAN bitrate (where the interface sets it)", "bit/s", lo=10000, hi=8000000,
+       read_only=True),
+    _p("can.profile", "", "shipped signal map and its opendbc DBC (bmw_e9x, toyota)", read_only=True),
+    _p("can.dbc", "", "DBC file (with can.signals, instead of can.profile)", read_only=True),
+    _p("can.signals", "", "YAML signal map (with can.dbc)", read_only=True),
+)
+
+SPECS: dict[str, ParamSpec] = {p.name: p for p in PARAMS}
+
+
+def defaults() -> dict[str, Value]:
+    """All parameters at their default values."""
+    return {p.name: p.default for p in PARAMS}
+
+
+def check_consistency(values: Mapping[str, Value]) -> None:
+    """Checks that involve several parameters; raise ParameterError with the reason."""
+    a, wheelbase = values["vehicle.a"], values["vehicle.wheelbase"]
+    if a >= wheelbase:
+        raise ParameterError(f"vehicle.a must be < vehicle.wheelbase ({wheelbase:g} m), got {a:g} m")
+    if values["model.v_lo"] >= values["model.v_hi"]:
+        raise ParameterError("model.v_lo must be < model.v_hi")
+
+
+def validate(overrides: Mapping[str, Any], base: Mapping[str, Value] | None = None) -> dict[str, Value]:
+    """Return ``base`` (default: the defaults) updated with ``overrides``, every value checked.
+
+    Unknown names raise ParameterError (a typo must not silently keep a default).
+    """
+    values = dict(defaults() if base is None else base)
+    for name, value in overrides.items():
+        spec = SPECS.get(name)
+        if spec is None:
+            raise ParameterError(f"unknown parameter {name!r}")
+        values[name] = spec.check(value)
+    check_consistency(values)
+    return values
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def parse_params_yaml(text: str, source: str = "parameter file", node_name: str = NODE_NAME) -> dict[str, Any]:
+    """Parameters for ``node_name`` from a ROS 2 parameter file (``node:`` or ``/**:`` → ``ros__parameters``).
+
+    Nested keys become dotted names. Entries for other nodes are ignored. Values are not checked here.
+    """
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise UserError(f"{source}: not valid YAML{where}") from None
+    if doc is None:
+        return {}
+    if not isinstance(doc, Mapping):
+        raise UserError(f"{source}: expected a mapping of node names to ros__parameters")
+    found: dict[str, Any] = {}
+    matched = False
+    for key, body in doc.items():
+        key_s = str(key)
+        if key_s not in ("/**", node_name, f"/{node_name}") and not key_s.endswith(f"/{node_name}"):
+            continue
+        if not isinstance(body, Mapping) or "ros__parameters" not in body:
+            raise UserError(f"{source}: entry {key_s!r} has no ros__parameters")
+        params = body["ros__parameters"] or {}
+        if not isinstance(params, Mapping):
+            raise UserError(f"{source}: ros__parameters of {key_s!r} must be a mapping")
+        found.update(_flatten(params))
+        matched = True
+    if not matched:
+        raise UserError(f"{source}: no entry for node {node_name!r} or '/**'")
+    return found
+
+
+def load_params_file(path: str | Path, base: Mapping[str, Value] | None = None) -> dict[str, Value]:
+    """Read and validate a ROS 2 parameter file; every problem is one UserError line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError(f"parameter file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read parameter file {path}: {exc}") from None
+    overrides = parse_params_yaml(text, source=str(path))
+    overrides.pop("use_sim_time", None)  # a ROS parameter, not ours
+    try:
+        return validate(overrides, base)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
