@@ -1,5 +1,6 @@
 """ament_python package `skid_monitor`; the Python dependencies are declared here once."""
 
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -48,6 +49,14 @@ EXTRAS = {
     ],
 }
 
+# `ros2 run skid_monitor node` needs an executable named `node` in lib/skid_monitor (colcon's
+# `setup.py install|develop`, redirected by setup.cfg). A pip install would put it into the venv's
+# bin/ and shadow Node.js, so pip gets `skid-monitor-node` only.
+COLCON_LAYOUT = any(cmd in ("install", "develop") for cmd in sys.argv[1:])
+SCRIPTS = ["skid-monitor = skid_monitor.cli:main", "skid-monitor-node = skid_monitor.node:main"]
+if COLCON_LAYOUT:
+    SCRIPTS.append("node = skid_monitor.node:main")
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -67,10 +76,5 @@ setup(
     description="Onboard skid monitor for rear-drive vehicles (Klets eq. 23) as a ROS 2 package",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [
-            "skid-monitor = skid_monitor.cli:main",
-            "node = skid_monitor.node:main",
-        ],
-    },
+    entry_points={"console_scripts": SCRIPTS},
 )
