@@ -1,45 +1,408 @@
 """The monitor pipeline: samples in, one CycleResult per cycle out (contract: docs/ARCHITECTURE.md).
 
-STUB — being implemented (issue 3). The public API below is fixed; adapters may rely on it.
+Per cycle ``t``: the buffered samples with stamp ≤ t go through the estimator in time order
+(``skid_monitor.estimator``); the state at the newest consumed sample gives V = v_x, ω_z = r,
+S_x = 1 − V / V_circ (V_circ = r_d · mean rear wheel speed, eq. 3), δ1 = −s·atan((v_y + a·r)/v_x)
+and the rear axle's angle δ2 = −s·atan((v_y − b·r)/v_x) (s = sign ω_z, +1 at 0). The model gives
+ε_z (eq. 23, always when evaluable) and V_Xstab; ``raw_risk = V > V_Xstab``.
+
+Gate (``monitor.gate``): eq. (23) assumes the rear axle slides at the friction limit (eq. 21). With
+``rear_sliding`` the raw risk only counts while the rear axle does slide, i.e. while
+``|δ2| > monitor.gate_slip_angle`` or ``S_x > monitor.gate_slip_ratio``; with ``none`` the paper's
+flag is published as is. Hysteresis: once up, the flag stays up while the gate holds at half its
+thresholds and ``V ≥ V_Xstab − monitor.hysteresis``, and for at least ``monitor.min_on_time``.
+The flag is forced false while a required input is stale, the state is invalid, the car is not
+moving (V < model.v_min) or not rotating (|ω_z| < model.omega_min).
+
+Statuses (one per cycle, the first that applies wins): no_data, invalid (ERROR), stale (STALE),
+filter_reset (WARN, for ``RESET_HOLD`` s after a reset), outside_model (WARN, drive ≠ rear),
+singular (WARN, D ≤ 0), not_moving, not_rotating, wheel_spin (S_x clamped below 1), braking
+(S_x < −BRAKE_DEADBAND; any S_x < 0 is clamped to 0), ok. Required inputs: wheel_speeds,
+yaw_rate, steering_angle; acceleration only once it has been received (and
+``imu.use_acceleration``).
+
+Counts per channel: received, used, rejected_<reason> (nonfinite, too_old, outlier), buffered —
+every pushed sample is in exactly one of used / rejected_* / buffered.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Iterator, Mapping
 
-from .params import Value
-from .result import CycleResult
-from .samples import Sample
+from .estimator import ACCEPTED, REJECT_NONFINITE, Estimator, EstimatorConfig
+from .params import Value, validate
+from .result import CycleResult, Level, Status
+from .samples import (
+    CHANNEL_NAMES,
+    Acceleration,
+    Channel,
+    RoadFriction,
+    Sample,
+    Steering,
+    VehicleSpeed,
+    WheelSpeeds,
+    YawRate,
+)
+
+RESET_HOLD = 0.5  # s, the filter_reset status is shown this long after a reset
+SPIN_CLAMP = 0.99  # S_x is clamped to this for eq. (23)
+RATE_TAU = 0.05  # s, low-pass time constant of the rear slip-angle rate (gate lead term)
+BRAKE_DEADBAND = 0.01  # S_x below −this is reported as braking (always clamped to 0 for eq. 23)
+REQUIRED = (Channel.WHEELS, Channel.YAW_RATE, Channel.STEERING)
+_isfinite = math.isfinite
+_NAN = math.nan
 
 
 class Monitor:
     """Estimator → ε_z, V_Xstab → gated flag with hysteresis → status, for one vehicle."""
 
     def __init__(self, params: Mapping[str, Value] | None = None) -> None:
-        raise NotImplementedError
+        self._buf: list[Sample] = []
+        self._counts: dict[Channel, dict[str, int]] = {}
+        self._params: dict[str, Value] = {}
+        self.est: Estimator | None = None
+        self.set_params(params or {})
+        self._clear_state()
+        self._reset_counts()
 
-    def push(self, sample: Sample) -> None:
-        """Buffer one sample; it is used by the first cycle whose time is ≥ its stamp."""
-        raise NotImplementedError
-
-    def cycle(self, t: float) -> CycleResult:
-        """Consume buffered samples with stamp ≤ t in time order and evaluate at t."""
-        raise NotImplementedError
-
+    # ---------------------------------------------------------------- parameters
     def set_params(self, params: Mapping[str, Value]) -> None:
-        """Apply validated parameters mid-drive (the node's ros2 param set)."""
-        raise NotImplementedError
+        """Apply validated parameters mid-drive (the node's ros2 param set).
+
+        The filter keeps its state (the vehicle and noise settings only change how it moves on);
+        a change of the drive layout restarts it, since the wheels it trusts change.
+        """
+        from .model.stability import StabilitySolver
+        from .model.vehicle import VehicleParams
+
+        p = validate(params, self._params or None)
+        old_drive = self._params.get("drive")
+        self._params = p
+        self.vehicle = VehicleParams.from_params(p)
+        cfg = EstimatorConfig.from_params(p)
+        if self.est is None:
+            self.est = Estimator(cfg)
+        else:
+            self.est.set_config(cfg)
+            if old_drive != p["drive"]:
+                self.est.reset()
+        self.est.use_acc = bool(p["imu.use_acceleration"])
+        self.est.acc_timeout = float(p["input_timeout"])
+        self._phi = float(p["phi"])
+        self._ratio = float(p["steering_ratio"])
+        self._timeout = float(p["input_timeout"])
+        self._f_timeout = float(p["friction_timeout"])
+        self._equations = str(p["model.equations"])
+        self._v_lo, self._v_hi = float(p["model.v_lo"]), float(p["model.v_hi"])
+        self._v_min, self._w_min = float(p["model.v_min"]), float(p["model.omega_min"])
+        self._hyst = float(p["monitor.hysteresis"])
+        self._gate = str(p["monitor.gate"])
+        self._gate_angle = float(p["monitor.gate_slip_angle"])
+        self._gate_ratio = float(p["monitor.gate_slip_ratio"])
+        self._gate_peak = float(p["monitor.gate_peak_share"])
+        self._lead = float(p["monitor.gate_lead_time"])
+        self._min_on = float(p["monitor.min_on_time"])
+        self._drive = str(p["drive"])
+        self._rd = float(p["vehicle.wheel_radius"])
+        self._a = float(p["vehicle.a"])
+        self._b = float(p["vehicle.wheelbase"]) - self._a
+        self._jump = float(p["estimator.time_jump_back"])
+        self.solver = StabilitySolver(self.vehicle, self._equations, self._v_lo, self._v_hi)
+
+    @property
+    def params(self) -> dict[str, Value]:
+        """The parameters in use (validated, complete)."""
+        return dict(self._params)
+
+    # ---------------------------------------------------------------- state
+    def _clear_state(self) -> None:
+        self._last: dict[Channel, float] = {}  # last accepted stamp per channel
+        self._w_rear = _NAN  # mean rear wheel angular speed, rad/s
+        self._friction = _NAN
+        self._t_friction = -math.inf
+        self._flag = False
+        self._t_on = -math.inf
+        self._a2 = 0.0  # |rear slip angle| at _t_a2, rad
+        self._t_a2: float | None = None
+        self._a2_rate = 0.0  # its low-passed rate, rad/s
+        self._t_cycle: float | None = None
+        self._t_reset = -math.inf
+        self._any = False
+
+    def _reset_counts(self) -> None:
+        self._counts = {ch: {"received": 0, "used": 0} for ch in Channel}
 
     def reset(self) -> None:
         """Forget the filter state and buffered samples (time jumped back, bag loop)."""
-        raise NotImplementedError
+        for s in self._buf:
+            self._count(s.channel, "rejected_reset")
+        self._buf.clear()
+        self.est.reset()
+        self._clear_state()
 
     def counts(self) -> dict[str, dict[str, int]]:
-        """Per channel name: {'received': n, 'used': n, 'rejected_<reason>': n, ...}."""
-        raise NotImplementedError
+        """Per channel name: {'received': n, 'used': n, 'rejected_<reason>': n, 'buffered': n}."""
+        out = {CHANNEL_NAMES[ch]: dict(c, buffered=0) for ch, c in self._counts.items()}
+        for s in self._buf:
+            out[CHANNEL_NAMES[s.channel]]["buffered"] += 1
+        return out
+
+    def _count(self, ch: Channel, key: str) -> None:
+        c = self._counts[ch]
+        c[key] = c.get(key, 0) + 1
+
+    # ---------------------------------------------------------------- input
+    def push(self, sample: Sample) -> None:
+        """Buffer one sample; it is used by the first cycle whose time is ≥ its stamp."""
+        self._counts[sample.channel]["received"] += 1
+        if not _isfinite(sample.t):
+            self._count(sample.channel, "rejected_nonfinite")
+            return
+        self._buf.append(sample)
+
+    def _apply(self, s: Sample) -> str:
+        """Run one sample through the estimator; '' if used, else the rejection reason."""
+        est = self.est
+        t = s.t
+        if isinstance(s, WheelSpeeds):
+            fl, fr, rl, rr = s.fl, s.fr, s.rl, s.rr
+            if not (_isfinite(fl) or _isfinite(fr) or _isfinite(rl) or _isfinite(rr)):
+                return REJECT_NONFINITE
+            why = est.wheels(t, fl, fr, rl, rr)
+            if not why and (_isfinite(rl) or _isfinite(rr)):
+                if _isfinite(rl) and _isfinite(rr):
+                    self._w_rear = 0.5 * (rl + rr)
+                else:
+                    self._w_rear = rl if _isfinite(rl) else rr
+            return why
+        if isinstance(s, YawRate):
+            return est.yaw_rate(t, s.r) if _isfinite(s.r) else REJECT_NONFINITE
+        if isinstance(s, Steering):
+            return est.steering(t, s.angle / self._ratio) if _isfinite(s.angle) else REJECT_NONFINITE
+        if isinstance(s, Acceleration):
+            if not (_isfinite(s.ax) or _isfinite(s.ay)):
+                return REJECT_NONFINITE
+            return est.acceleration(t, s.ax, s.ay)
+        if isinstance(s, RoadFriction):
+            if not (_isfinite(s.phi) and s.phi > 0.0):
+                return REJECT_NONFINITE
+            if t >= self._t_friction:
+                self._friction, self._t_friction = s.phi, t
+            return ACCEPTED
+        if isinstance(s, VehicleSpeed):
+            return est.vehicle_speed(t, s.v) if _isfinite(s.v) else REJECT_NONFINITE
+        return "unknown"
+
+    # ---------------------------------------------------------------- cycle
+    def cycle(self, t: float) -> CycleResult:
+        """Consume buffered samples with stamp ≤ t in time order and evaluate at t."""
+        est = self.est
+        if self._t_cycle is not None and t < self._t_cycle - self._jump:
+            est._diverged(None)  # time jumped back (bag loop): start again, keep the counts
+            self._last.clear()
+            self._w_rear = _NAN
+            self._flag = False
+        self._t_cycle = t
+        buf = self._buf
+        if buf:
+            if buf[-1].t <= t and all(buf[i].t <= buf[i + 1].t for i in range(len(buf) - 1)):
+                due, self._buf = buf, []
+            else:
+                due = sorted((s for s in buf if s.t <= t), key=_stamp)
+                self._buf = [s for s in buf if s.t > t]
+            last = self._last
+            for s in due:
+                why = self._apply(s)
+                ch = s.channel
+                if why:
+                    self._count(ch, "rejected_" + why)
+                else:
+                    self._counts[ch]["used"] += 1
+                    self._any = True
+                    if s.t > last.get(ch, -math.inf):
+                        last[ch] = s.t
+                if est.reset_pending:
+                    est.reset_pending = False
+                    self._t_reset = s.t
+        if est.reset_pending:
+            est.reset_pending = False
+            self._t_reset = t
+        return self._evaluate(t)
+
+    def _phi_now(self, t: float) -> float:
+        if t - self._t_friction <= self._f_timeout:
+            return self._friction
+        return self._phi
+
+    def _stale(self, t: float) -> tuple[str, ...]:
+        last = self._last
+        timeout = self._timeout
+        names = []
+        for ch in REQUIRED:
+            if t - last.get(ch, -math.inf) > timeout:
+                names.append(CHANNEL_NAMES[ch])
+        if self.est.use_acc and Channel.ACCEL in last and t - last[Channel.ACCEL] > timeout:
+            names.append(CHANNEL_NAMES[Channel.ACCEL])
+        return tuple(names)
+
+    def _evaluate(self, t: float) -> CycleResult:
+        est = self.est
+        phi = self._phi_now(t)
+        est.phi = phi
+        stale = self._stale(t)
+        if not self._any:
+            return _invalid(t, phi, Status.NO_DATA, Level.STALE, "no input received yet", stale)
+        if not est.initialised:
+            return _invalid(t, phi, Status.STALE, Level.STALE,
+                            "waiting for wheel speeds: " + ", ".join(stale), stale)
+        vx, vy, r = est.v_x, est.v_y, est.r
+        a, b = self._a, self._b
+        w_rear = self._w_rear
+        v_circ = self._rd * w_rear
+        s_x = 1.0 - vx / v_circ if _isfinite(v_circ) and v_circ > 0.1 else 0.0
+        est.s_x = s_x
+        s = 1.0 if r >= 0.0 else -1.0
+        if not (_isfinite(vx) and _isfinite(vy) and _isfinite(r)) or vx <= 0.0:
+            if not (_isfinite(vx) and _isfinite(vy) and _isfinite(r)):
+                est._diverged(est.t)
+                self._t_reset = t
+            if _isfinite(vx) and vx <= 0.0:
+                return self._result_standstill(t, vx, r, phi, stale)
+            return _invalid(t, phi, Status.INVALID, Level.ERROR, "estimator state not finite", stale)
+        beta = math.atan2(vy, vx)
+        delta1 = -s * math.atan((vy + a * r) / vx)
+        delta2 = -s * math.atan((vy - b * r) / vx)
+        # clamp S_x for eq. (23)
+        mode = ""
+        s_eval = s_x
+        if s_x < 0.0:
+            s_eval = 0.0
+            if s_x < -BRAKE_DEADBAND:
+                mode = Status.BRAKING
+        elif s_x > SPIN_CLAMP:
+            s_eval, mode = SPIN_CLAMP, Status.WHEEL_SPIN
+        ev = self.solver.evaluate(vx, r, phi, s_eval, delta1)
+        eps = ev.epsilon_z
+        singular = bool(ev.singular)
+        moving = vx >= self._v_min
+        rotating = abs(r) >= self._w_min
+        vxs = _NAN
+        raw = False
+        if moving and rotating:
+            vxs = self.solver.v_xstab(r, phi, s_eval, delta1)
+            raw = vx > vxs
+        # gate and hysteresis
+        g_angle = self._gate_angle
+        if self._gate_peak > 0.0:
+            g_angle = max(g_angle, self._gate_peak * est.peak_slip_angle())
+        a2 = abs(delta2)
+        if self._lead > 0.0:  # where the rear slip angle will be in `lead` s (filtered rate)
+            if self._t_a2 is not None and t > self._t_a2:
+                dt = t - self._t_a2
+                k = dt / (dt + RATE_TAU)
+                self._a2_rate += k * ((a2 - self._a2) / dt - self._a2_rate)
+            self._a2, self._t_a2 = a2, t
+            a2 = a2 + self._lead * max(self._a2_rate, 0.0)
+        sliding = a2 > g_angle or s_x > self._gate_ratio
+        sliding_loose = abs(delta2) > 0.5 * g_angle or s_x > 0.5 * self._gate_ratio
+        ungated = self._gate == "none"
+        blocked = bool(stale) or not (moving and rotating)
+        flag = self._flag
+        if blocked:
+            flag = False
+        elif flag:
+            hold = t - self._t_on < self._min_on
+            keep = vx >= vxs - self._hyst and (ungated or sliding_loose)
+            flag = hold or keep
+        else:
+            flag = raw and (ungated or sliding)
+            if flag:
+                self._t_on = t
+        self._flag = flag
+        # status
+        if stale:
+            status, level, msg = Status.STALE, Level.STALE, "stale input: " + ", ".join(stale)
+        elif t - self._t_reset <= RESET_HOLD:
+            status, level, msg = Status.FILTER_RESET, Level.WARN, "estimator was reset (diverged or time jump)"
+        elif self._drive != "rear":
+            status, level = Status.OUTSIDE_MODEL, Level.WARN
+            msg = f"drive = {self._drive}: eq. (23) assumes rear-wheel drive"
+        elif singular:
+            status, level, msg = Status.SINGULAR, Level.WARN, "model singular: D <= 0"
+        elif not moving:
+            status, level, msg = Status.NOT_MOVING, Level.OK, f"V = {vx:.2f} m/s below v_min"
+        elif not rotating:
+            status, level, msg = Status.NOT_ROTATING, Level.OK, f"|ω_z| = {abs(r):.3f} rad/s below omega_min"
+        elif mode == Status.WHEEL_SPIN:
+            status, level, msg = mode, Level.OK, f"S_x = {s_x:.2f} clamped to {SPIN_CLAMP:g}"
+        elif mode == Status.BRAKING:
+            status, level, msg = mode, Level.OK, f"braking (S_x = {s_x:.3f}) clamped to 0"
+        else:
+            status, level, msg = Status.OK, Level.OK, ""
+        vstd = est.std(0)
+        return CycleResult(
+            t=t, v_x=vx, omega_z=r, slip_ratio=s_x, front_slip_angle=delta1, rear_slip_angle=delta2,
+            sideslip_angle=beta, phi=phi, epsilon_z=eps, v_xstab=vxs, raw_risk=raw, skid_risk=flag,
+            status=status, level=level, message=msg, stale=stale, valid=True,
+            v_x_std=vstd,
+            slip_ratio_std=vstd / v_circ if _isfinite(v_circ) and v_circ > 0.1 else _NAN,
+            front_slip_angle_std=est.angle_std(a), sideslip_angle_std=est.angle_std(0.0),
+            extras={"v_y": vy, "gyro_bias": est.gyro_bias, "steering": est.delta,
+                    "gate_sliding": float(sliding), "v_circ": v_circ if _isfinite(v_circ) else _NAN},
+        )
+
+    def _result_standstill(self, t, vx, r, phi, stale) -> CycleResult:
+        status, level, msg = ((Status.STALE, Level.STALE, "stale input: " + ", ".join(stale)) if stale
+                              else (Status.NOT_MOVING, Level.OK, f"V = {vx:.2f} m/s below v_min"))
+        self._flag = False
+        return CycleResult(t=t, v_x=vx, omega_z=r, slip_ratio=0.0, front_slip_angle=0.0,
+                           rear_slip_angle=0.0, sideslip_angle=0.0, phi=phi, epsilon_z=_NAN,
+                           v_xstab=_NAN, raw_risk=False, skid_risk=False, status=status, level=level,
+                           message=msg, stale=stale)
+
+
+def _stamp(s: Sample) -> tuple[float, int]:
+    return (s.t, int(s.channel))
+
+
+def _invalid(t: float, phi: float, status: str, level: Level, msg: str, stale: tuple[str, ...]) -> CycleResult:
+    return CycleResult(t=t, v_x=_NAN, omega_z=_NAN, slip_ratio=_NAN, front_slip_angle=_NAN,
+                       rear_slip_angle=_NAN, sideslip_angle=_NAN, phi=phi, epsilon_z=_NAN, v_xstab=_NAN,
+                       raw_risk=False, skid_risk=False, status=status, level=level, message=msg,
+                       stale=stale, valid=False)
 
 
 def run_offline(samples: Iterable[Sample], params: Mapping[str, Value] | None = None,
                 monitor: Monitor | None = None) -> Iterator[CycleResult]:
-    """Run time-ordered samples through a Monitor, one cycle per tick of the grid k / rate_hz."""
-    raise NotImplementedError
+    """Run time-ordered samples through a Monitor, one cycle per tick of the grid k / rate_hz.
+
+    The first tick is the first grid point ≥ the first sample's stamp; ticks go on until the
+    last sample has been consumed. ``params`` applies to a new Monitor, or (if given) is set on
+    ``monitor`` first. Samples whose stamps go backwards by more than ``estimator.time_jump_back``
+    (a looped bag) keep the grid going from the new time.
+    """
+    if monitor is None:
+        monitor = Monitor(params)
+    elif params:
+        monitor.set_params(params)
+    rate = float(monitor.params["rate_hz"])
+    jump = float(monitor.params["estimator.time_jump_back"])
+    k: int | None = None
+    for s in samples:
+        st = s.t
+        if not _isfinite(st):
+            monitor.push(s)
+            continue
+        if k is None or st < k / rate - jump:
+            if k is not None:
+                yield monitor.cycle(k / rate)  # flush what is due before the jump
+            k = math.ceil(st * rate - 1e-9)
+        while k / rate < st:
+            yield monitor.cycle(k / rate)
+            k += 1
+        monitor.push(s)
+    if k is not None:
+        while monitor._buf:
+            yield monitor.cycle(k / rate)
+            k += 1

@@ -1,0 +1,307 @@
+"""Read a bag's input topics as monitor samples (rosbag2 sqlite3/mcap and ROS 1, via rosbags).
+
+The conversions are those of the node (``skid_monitor.ros_io``). A sample's time is the message's
+header stamp, or the bag's record time when the stamp is zero or the message has no header: the
+node uses the receive time there, and a bag's record time is the recorder's receive time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .. import ros_io
+from ..errors import UserError
+from ..params import Value
+from ..samples import Sample
+
+REQUIRED_INPUTS: tuple[str, ...] = ("wheel_speeds", "imu", "steering_angle")
+"""Inputs without which the monitor cannot judge (road_friction is optional)."""
+
+Converter = Callable[[Any, float], "Sample | list[Sample] | str"]
+
+
+def normalize_topic(name: str) -> str:
+    """'/a/b' for 'a/b', '/a/b/' or '/a/b'."""
+    return "/" + name.strip().strip("/")
+
+
+def parse_topic_args(pairs: Sequence[str] | None, map_file: str | None) -> dict[str, str]:
+    """Input name → bag topic from ``--topic-map MAP.yaml`` and ``--topic NAME=/bag/topic`` (wins)."""
+    out: dict[str, str] = {}
+    if map_file:
+        try:
+            doc = yaml.safe_load(Path(map_file).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise UserError(f"topic map not found: {map_file}") from None
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            raise UserError(f"cannot read topic map {map_file}: {str(exc).splitlines()[0]}") from None
+        if isinstance(doc, Mapping) and isinstance(doc.get("topics"), Mapping):
+            doc = doc["topics"]
+        if not isinstance(doc, Mapping) or not all(isinstance(v, str) for v in doc.values()):
+            raise UserError(f"topic map {map_file}: expected a mapping 'input_name: /bag/topic'")
+        out.update({str(k).strip("/"): v for k, v in doc.items()})
+    for pair in pairs or ():
+        name, sep, topic = pair.partition("=")
+        if not sep or not name.strip() or not topic.strip():
+            raise UserError(f"--topic {pair!r}: expected NAME=/bag/topic, e.g. wheel_speeds=/car/wheel_speeds")
+        out[name.strip().strip("/")] = topic
+    unknown = sorted(set(out) - set(ros_io.INPUT_TOPICS))
+    if unknown:
+        raise UserError(f"unknown input name(s) in topic mapping: {', '.join(unknown)} "
+                        f"(inputs: {', '.join(ros_io.INPUT_TOPICS)})")
+    return {k: normalize_topic(v) for k, v in out.items()}
+
+
+@dataclass(slots=True)
+class Resolved:
+    """One input topic found in the bag."""
+
+    name: str  # input name (INTERFACE.md), e.g. 'wheel_speeds'
+    topic: str  # topic name in the bag
+    msgtype: str
+    connections: list[Any]
+    count: int  # messages in the bag's index
+
+
+@dataclass(slots=True)
+class _Conn:
+    """Hot-path state of one bag connection."""
+
+    topic: str
+    convert: Converter
+    read: int = 0
+    converted: int = 0
+    backwards: int = 0
+    record_time: int = 0
+    last_t: float = -math.inf
+    rejected: dict[str, int] = field(default_factory=dict)
+
+
+def _match(name: str, topics: Sequence[str]) -> list[str]:
+    """Bag topics that are the input ``name``: '/name' or any '/<ns>/name'."""
+    exact = [t for t in topics if t.strip("/") == name]
+    if exact:
+        return exact
+    return [t for t in topics if t.endswith("/" + name)]
+
+
+class BagInput:
+    """An open bag whose input topics are resolved; iterate :meth:`samples` once.
+
+    Use as a context manager. Problems that do not stop the replay (missing topics, wrong types,
+    a truncated file, stamps going backwards) are collected in :attr:`problems` and the counts.
+    """
+
+    def __init__(self, path: str | Path, params: Mapping[str, Value],
+                 topic_map: Mapping[str, str] | None = None) -> None:
+        self.path = Path(path)
+        self.params = params
+        self.topic_map = {k: normalize_topic(v) for k, v in (topic_map or {}).items()}
+        self.reader: Any = None
+        self.resolved: dict[str, Resolved] = {}
+        self.problems: list[str] = []
+        self.truncated: str | None = None
+        self.start_ns = 0
+        self.end_ns = 0
+        self._conns: dict[int, _Conn] = {}
+
+    # -- opening -----------------------------------------------------------------------------
+    def __enter__(self) -> BagInput:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def open(self) -> None:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+
+        if not self.path.exists():
+            raise UserError(f"bag not found: {self.path}")
+        paths = [self.path]
+        if self.path.is_dir() and not (self.path / "metadata.yaml").exists():
+            ros1 = sorted(self.path.glob("*.bag"))
+            if not ros1:
+                raise UserError(f"{self.path}: neither a rosbag2 directory (no metadata.yaml) nor ROS 1 bags")
+            paths = ros1
+        try:
+            reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_KILTED))
+            reader.open()
+        except Exception as exc:  # rosbags raises many kinds for broken files
+            raise UserError(f"cannot open bag {self.path}: {_one_line(exc)}") from None
+        self.reader = reader
+        try:
+            self._resolve()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self.reader is not None:
+            reader, self.reader = self.reader, None
+            with contextlib.suppress(Exception):  # closing a broken file must not hide the report
+                reader.close()
+
+    def _resolve(self) -> None:
+        reader = self.reader
+        topics = reader.topics
+        total = sum(info.msgcount for info in topics.values())
+        if not topics or total == 0:
+            raise UserError(f"bag {self.path} contains no messages")
+        self.start_ns, self.end_ns = reader.start_time, reader.end_time
+        names = sorted(topics)
+        for name, want in ros_io.INPUT_TOPICS.items():
+            if name in self.topic_map:
+                topic = self.topic_map[name]
+                if topic not in topics:
+                    self.problems.append(f"{name}: mapped topic {topic} is not in the bag")
+                    continue
+            else:
+                found = _match(name, names)
+                if not found:
+                    if name in REQUIRED_INPUTS:
+                        self.problems.append(f"{name}: no topic '{name}' in the bag (missing)")
+                    continue
+                if len(found) > 1:
+                    raise UserError(f"several bag topics match input '{name}': {', '.join(found)}; "
+                                    f"choose one with --topic {name}={found[0]}")
+                topic = found[0]
+            info = topics[topic]
+            msgtype = info.msgtype or "(mixed types)"
+            if msgtype != want:
+                self.problems.append(f"{name}: topic {topic} has type {msgtype}, expected {want}; "
+                                     f"skipped {info.msgcount} message(s)")
+                continue
+            self.resolved[name] = Resolved(name, topic, msgtype, list(info.connections), info.msgcount)
+        if not self.resolved:
+            have = ", ".join(f"{t} ({topics[t].msgtype})" for t in names[:8])
+            more = f" and {len(names) - 8} more" if len(names) > 8 else ""
+            raise UserError(f"bag {self.path} has none of the input topics "
+                            f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
+                            f"map them with --topic NAME=/bag/topic")
+        self._conns = {}
+        for res in self.resolved.values():
+            convert = self._converter(res.name)
+            for conn in res.connections:
+                self._conns[id(conn)] = _Conn(res.topic, convert)
+
+    def _converter(self, name: str) -> Converter:
+        p = self.params
+        if name == "wheel_speeds":
+            index = ros_io.WheelJointIndex(str(p["joints.fl"]), str(p["joints.fr"]),
+                                           str(p["joints.rl"]), str(p["joints.rr"]))
+            return lambda msg, t: ros_io.wheel_speeds(msg, t, index)
+        if name == "imu":
+            use_acc = bool(p["imu.use_acceleration"])
+            return lambda msg, t: ros_io.imu_samples(msg, t, use_acc) or "no_yaw_rate"
+        if name == "steering_angle":
+            return ros_io.steering
+        return ros_io.road_friction
+
+    # -- reading -----------------------------------------------------------------------------
+    @property
+    def total_messages(self) -> int:
+        """Messages on the resolved input topics (the bag index's count)."""
+        return sum(r.count for r in self.resolved.values())
+
+    def raw_messages(self) -> Iterator[tuple[Resolved, Any, int, bytes]]:
+        """(input, connection, record time ns, raw data) in record order; stops at a truncation."""
+        by_conn = {id(c): r for r in self.resolved.values() for c in r.connections}
+        conns = [c for r in self.resolved.values() for c in r.connections]
+        it = self.reader.messages(connections=conns)
+        while True:
+            try:
+                conn, t_ns, raw = next(it)
+            except StopIteration:
+                return
+            except Exception as exc:  # a truncated or corrupt file: keep what was read
+                self.truncated = _one_line(exc)
+                return
+            yield by_conn[id(conn)], conn, t_ns, raw
+
+    def samples(self) -> Iterator[Sample]:
+        """The bag's input messages as samples, in record order (the order the node receives them)."""
+        reader = self.reader
+        deserialize = reader.typestore.deserialize_cdr if reader.is2 else reader.typestore.deserialize_ros1
+        conns = self._conns
+        it = self.reader.messages(connections=[c for r in self.resolved.values() for c in r.connections])
+        while True:
+            try:
+                conn, t_ns, raw = next(it)
+            except StopIteration:
+                return
+            except Exception as exc:  # a truncated or corrupt file: keep what was read
+                self.truncated = _one_line(exc)
+                return
+            c = conns[id(conn)]
+            c.read += 1
+            try:
+                msg = deserialize(raw, conn.msgtype)
+            except Exception:
+                c.rejected["not_deserializable"] = c.rejected.get("not_deserializable", 0) + 1
+                continue
+            header = getattr(msg, "header", None)
+            if header is not None:
+                st = header.stamp
+                sec, nsec = st.sec, st.nanosec
+                if sec or nsec:
+                    t = sec + nsec * 1e-9
+                else:
+                    t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
+                    c.record_time += 1
+            else:
+                t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
+            if t < c.last_t:
+                c.backwards += 1
+            c.last_t = t
+            out = c.convert(msg, t)
+            if isinstance(out, str):
+                c.rejected[out] = c.rejected.get(out, 0) + 1
+            elif isinstance(out, list):
+                c.converted += 1
+                yield from out
+            else:
+                c.converted += 1
+                yield out
+
+    # -- report ------------------------------------------------------------------------------
+    def counts(self) -> ros_io.InputCounts:
+        """Per bag topic: read, converted, rejected_<reason>, stamp_from_record_time, stamp_backwards."""
+        counts = ros_io.InputCounts()
+        for c in self._conns.values():
+            counts.add(c.topic, "read", c.read)
+            counts.add(c.topic, "converted", c.converted)
+            for reason, n in c.rejected.items():
+                counts.add(c.topic, f"rejected_{reason}", n)
+            if c.record_time:
+                counts.add(c.topic, "stamp_from_record_time", c.record_time)
+            if c.backwards:
+                counts.add(c.topic, "stamp_backwards", c.backwards)
+        return counts
+
+    def report_lines(self) -> list[str]:
+        """Input accounting, one line per topic, then the problems."""
+        lines = []
+        for topic, c in sorted(self.counts().as_dict().items()):
+            name = next((r.name for r in self.resolved.values() if r.topic == topic), topic)
+            extra = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if k not in ("read", "converted"))
+            lines.append(f"  {topic} ({name}): read {c.get('read', 0)}, converted {c.get('converted', 0)}"
+                         + (f", {extra}" if extra else ""))
+        for p in self.problems:
+            lines.append(f"  problem: {p}")
+        if self.truncated:
+            lines.append(f"  problem: the bag ends early (truncated or corrupt), read stopped: {self.truncated}")
+        return lines
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]

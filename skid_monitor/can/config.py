@@ -1,0 +1,100 @@
+"""Which DBC and signal map to use, and the parameters that go with them.
+
+Parameters are layered: defaults < the profile's ``params`` overlay < the user's parameter file
+(only the names it sets) < command-line options (``--phi``). So a profile's typical steering ratio
+and drive apply unless the user sets them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .. import params as P  # noqa: N812
+from ..errors import ParameterError, UserError
+from .profiles import load_dbc, load_profile, resolve_dbc
+from .signal_map import SignalMap, load_signal_map
+
+
+@dataclass
+class CanSetup:
+    """A resolved CAN input: signal map, DBC, effective (validated) parameters and warnings."""
+
+    smap: SignalMap
+    dbc_path: Path
+    db: Any
+    params: dict[str, P.Value]
+    source: str  # 'profile toyota' or the map's path
+    warnings: list[str] = field(default_factory=list)
+
+    def decoder(self):
+        from .decoder import Decoder
+
+        return Decoder(self.db, self.smap, self.params)
+
+
+def profile_overlay(profile: str) -> dict[str, Any]:
+    """The parameter overlay of a shipped profile ({} for an empty name)."""
+    return dict(load_profile(profile).params or {}) if profile else {}
+
+
+def _select(profile: str, dbc: str, signals: str) -> tuple[SignalMap, Path, str]:
+    if profile and (dbc or signals):
+        raise UserError("give either --profile or --dbc with --signals, not both")
+    if profile:
+        smap = load_profile(profile)
+        return smap, resolve_dbc(smap.dbc), f"profile {profile}"
+    if bool(dbc) != bool(signals):
+        raise UserError("--dbc and --signals go together (or use --profile NAME)")
+    if not dbc:
+        raise UserError("no CAN signal source: give --profile NAME or --dbc FILE --signals MAP.yaml")
+    smap = load_signal_map(signals)
+    return smap, resolve_dbc(dbc), str(signals)
+
+
+def resolve(profile: str = "", dbc: str = "", signals: str = "", params_file: str | Path | None = None,
+            overrides: Mapping[str, Any] | None = None) -> CanSetup:
+    """The offline setup: the CAN source from the arguments, else from the parameter file's can.*."""
+    user: dict[str, Any] = {}
+    if params_file:
+        path = Path(params_file)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise UserError(f"parameter file not found: {path}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UserError(f"cannot read parameter file {path}: {exc}") from None
+        user = P.parse_params_yaml(text, source=str(path))
+        user.pop("use_sim_time", None)
+        try:
+            P.validate(user)  # the user's own mistakes, reported against their file
+        except ParameterError as exc:
+            raise ParameterError(f"{path}: {exc}") from None
+    if not (profile or dbc or signals):
+        profile = str(user.get("can.profile", "") or "")
+        dbc = str(user.get("can.dbc", "") or "")
+        signals = str(user.get("can.signals", "") or "")
+    smap, dbc_path, source = _select(profile, dbc, signals)
+    layered = {**(smap.params or {}), **user, **(overrides or {})}
+    try:
+        values = P.validate(layered)
+    except ParameterError as exc:
+        raise ParameterError(f"{source} with your parameters: {exc}") from None
+    setup = CanSetup(smap, dbc_path, load_dbc(dbc_path), values, source)
+    setup.warnings = list(setup.decoder().warnings)  # also checks the map against the DBC
+    return setup
+
+
+def setup_from_params(values: Mapping[str, Any]) -> CanSetup:
+    """The setup for already-effective parameters (the node's): can.profile or can.dbc + can.signals.
+
+    The profile's overlay is NOT applied here; a caller that wants it merges ``profile_overlay``
+    under the user's parameters first.
+    """
+    smap, dbc_path, source = _select(str(values.get("can.profile", "") or ""), str(values.get("can.dbc", "") or ""),
+                                     str(values.get("can.signals", "") or ""))
+    setup = CanSetup(smap, dbc_path, load_dbc(dbc_path), dict(values), source)
+    setup.warnings = list(setup.decoder().warnings)
+    return setup

@@ -1,0 +1,200 @@
+"""CAN log files → samples: every format python-can reads, and a faster reader for candump .log.
+
+``read_samples(path, decoder)`` yields the samples of a log in file order and counts every frame in
+``decoder.acc``. A damaged record (malformed line, truncated file) is counted as
+``rejected['unreadable']`` and, where the format allows, reading goes on; a log of which nothing at
+all can be read raises UserError. The candump reader skips unmapped ids before converting anything
+(one dict lookup per frame) and is checked against python-can's ``LogReader`` in the tests
+(identical samples and accounting).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from ..errors import UserError
+from ..samples import Sample
+from .decoder import EXT_FLAG, Decoder
+
+SUFFIXES = (".asc", ".blf", ".log", ".trc", ".csv", ".mf4")
+_CAN_ERR_FLAG = 0x20000000
+_CAN_ERR_BUSERROR = 0x00000080
+
+Progress = Callable[[int], None]  # called with bytes (or frames) done since the last call
+
+
+def check_log(path: str | Path) -> Path:
+    """The log's path, or UserError when it does not exist or its format is unknown."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"log file not found: {path}")
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise UserError(f"{path}: unknown log format {suffix!r} (python-can reads {' '.join(SUFFIXES)})")
+    if suffix == ".mf4":
+        try:
+            import asammdf  # noqa: F401
+        except ImportError:
+            raise UserError(f"{path}: reading .mf4 needs asammdf (pip install asammdf)") from None
+    return path
+
+
+def read_samples(path: str | Path, decoder: Decoder, *, fast: bool = True,
+                 progress: Progress | None = None) -> Iterator[Sample]:
+    """Samples of one log (file order). ``fast=False`` forces python-can's LogReader for .log too."""
+    path = check_log(path)
+    if fast and path.suffix.lower() == ".log":
+        yield from _candump(path, decoder, progress)
+    else:
+        yield from _generic(path, decoder, progress)
+    acc = decoder.finish()
+    if acc.read == 0 or acc.read == acc.rejected.get("unreadable", 0):
+        raise UserError(f"{path}: no CAN frames could be read" + (f" ({acc.notes[0]})" if acc.notes else ""))
+
+
+def _generic(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sample]:
+    import can
+
+    acc = dec.acc
+    n = 0
+    try:
+        reader = can.LogReader(str(path))
+    except Exception as exc:  # python-can raises format-specific errors on a bad header
+        raise UserError(f"{path}: cannot open as a CAN log: {_first_line(exc)}") from None
+    try:
+        with reader:
+            it = iter(reader)
+            while True:
+                try:
+                    msg = next(it)
+                except StopIteration:
+                    break
+                except Exception as exc:  # a damaged record ends what this format can read
+                    acc.reject(None, "unreadable")
+                    acc.notes.append(f"{path.name}: unreadable after frame {acc.read - 1}: {_first_line(exc)}")
+                    break
+                n += 1
+                if progress is not None and n % 4096 == 0:
+                    progress(4096)
+                out = dec.message(msg)
+                if out:
+                    yield from out
+    except UserError:
+        raise
+    except Exception as exc:  # errors while closing a truncated file
+        acc.notes.append(f"{path.name}: {_first_line(exc)}")
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _classify(ids: str, dec: Decoder) -> list:
+    """Cache entry for the id text of a candump line: [plan | None, key, kind, count]."""
+    try:
+        can_id = int(ids, 16)
+    except ValueError:
+        return [None, None, "bad", 0]
+    if can_id & _CAN_ERR_FLAG and can_id & _CAN_ERR_BUSERROR:
+        return [None, None, "error", 0]
+    key = (can_id & 0x1FFFFFFF) | (EXT_FLAG if len(ids) > 3 else 0)
+    return [dec.plans.get(key), key, "data", 0]
+
+
+def _candump(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sample]:
+    """candump -l/-L lines ``(timestamp) channel id#data`` (python-can's CanutilsLogWriter too)."""
+    acc = dec.acc
+    cache = dec.str_cache
+    decode = dec._decode
+    remote_ids: Counter = Counter()
+    try:
+        f = open(path, encoding="ascii", errors="replace")  # noqa: SIM115 (closed by the with below)
+    except OSError as exc:
+        raise UserError(f"cannot read {path}: {exc}") from None
+    last = 0
+    with f:
+        while True:
+            lines = f.readlines(1 << 20)
+            if not lines:
+                break
+            if progress is not None:
+                pos = f.buffer.tell()
+                progress(pos - last)
+                last = pos
+            for line in lines:
+                parts = line.split()
+                if len(parts) < 3:
+                    if parts:
+                        acc.reject(None, "unreadable")
+                    continue
+                frame = parts[2]
+                h = frame.find("#")
+                ent = cache.get(frame[:h]) if h > 0 else None
+                if ent is None:
+                    if h <= 0:
+                        acc.reject(None, "unreadable")
+                        continue
+                    ent = cache[frame[:h]] = _classify(frame[:h], dec)
+                plan = ent[0]
+                if plan is None:
+                    kind = ent[2]
+                    if kind == "data":
+                        if "R" in frame or "r" in frame:
+                            remote_ids[ent[1]] += 1
+                        else:
+                            ent[3] += 1
+                    elif kind == "error":
+                        ent[3] += 1
+                    else:
+                        acc.reject(None, "unreadable")
+                    continue
+                data_s = frame[h + 1:]
+                if data_s[:1] in ("R", "r"):
+                    remote_ids[ent[1]] += 1
+                    continue
+                if data_s[:1] == "#":  # CAN FD: '##<flags><data>'
+                    data_s = data_s[2:]
+                try:
+                    t = float(parts[0][1:-1])
+                    data = bytes.fromhex(data_s)
+                except ValueError:
+                    acc.reject(ent[1], "unreadable")
+                    continue
+                out = decode(plan, t, data)
+                if out:
+                    yield from out
+    # fold the cached counters into the accounting
+    for ent in cache.values():
+        n = ent[3]
+        if not n:
+            continue
+        ent[3] = 0
+        acc.read += n
+        if ent[2] == "error":
+            acc.error_frames += n
+        else:
+            acc.ignored += n
+            acc.per_id.setdefault(ent[1], Counter())["ignored"] += n
+    for key, n in remote_ids.items():
+        acc.read += n
+        acc.remote_frames += n
+        acc.per_id.setdefault(key, Counter())["remote"] += n
+
+
+def time_span(samples: list[Sample]) -> float:
+    """Seconds between the first and the last finite sample stamp (0 for fewer than two)."""
+    ts = [s.t for s in samples if math.isfinite(s.t)]
+    return max(ts) - min(ts) if len(ts) > 1 else 0.0
+
+
+def frames_of(path: str | Path) -> list[Any]:
+    """All python-can Messages of a log (python-can's LogReader; for tests and tools)."""
+    import can
+
+    with can.LogReader(str(path)) as reader:
+        return list(reader)

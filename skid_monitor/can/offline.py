@@ -1,0 +1,109 @@
+"""One CAN log through the monitor: samples → run_offline → results, events, accounting, files."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..result import CycleResult, Status
+from ..results import Event, events, format_events, write_csv
+from .config import CanSetup
+from .decoder import Accounting
+from .logs import Progress, read_samples
+
+
+@dataclass
+class LogRun:
+    """What one log gave: cycle results, skid-risk events, frame accounting and timings."""
+
+    path: Path
+    results: list[CycleResult]
+    events: list[Event]
+    accounting: Accounting
+    monitor_counts: dict[str, dict[str, int]]
+    n_samples: int
+    span: float  # s of log time covered by the cycles
+    seconds: float  # wall-clock processing time
+    statuses: dict[str, int] = field(default_factory=dict)
+
+    def summary_lines(self, setup: CanSetup | None = None) -> list[str]:
+        out = [f"{self.path.name}: {self.span:.1f} s of log, {len(self.results)} cycles, "
+               f"processed in {self.seconds:.2f} s"]
+        if setup is not None:
+            out.append(f"  signals: {setup.source} (DBC {setup.dbc_path.name}), drive {setup.params['drive']}, "
+                       f"steering_ratio {setup.params['steering_ratio']:g}, phi {setup.params['phi']:g}")
+            out.extend(f"  warning: {w}" for w in setup.warnings)
+        out.extend("  " + line for line in self.accounting.lines())
+        if self.statuses:
+            out.append("  status: " + ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items(),
+                                                                               key=lambda kv: -kv[1])))
+        if self.statuses.get(Status.OUTSIDE_MODEL):
+            out.append("  note: drive is not 'rear': the paper's model does not apply (status outside_model), "
+                       "the skid-risk flag stays false")
+        out.extend("  " + line for line in format_events(self.events))
+        return out
+
+    def summary_dict(self, setup: CanSetup | None = None) -> dict[str, Any]:
+        def num(x: float) -> float | str:
+            return x if math.isfinite(x) else str(x)
+
+        d: dict[str, Any] = {
+            "log": str(self.path), "span_s": self.span, "cycles": len(self.results), "samples": self.n_samples,
+            "processing_s": self.seconds, "status_counts": self.statuses,
+            "events": [{"start": e.start, "end": e.end, "duration": e.duration,
+                        "peak_epsilon_z": num(e.peak_epsilon_z), "min_margin": num(e.min_margin)}
+                       for e in self.events],
+            "accounting": self.accounting.as_dict(), "monitor_counts": self.monitor_counts,
+        }
+        if setup is not None:
+            d["signals"] = setup.source
+            d["dbc"] = str(setup.dbc_path)
+            d["warnings"] = setup.warnings
+        return d
+
+
+def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
+                progress: Progress | None = None) -> LogRun:
+    """Run one log through a fresh Monitor with ``setup.params`` (same code as the node)."""
+    from ..monitor import Monitor, run_offline
+
+    t0 = time.perf_counter()
+    dec = setup.decoder()
+    monitor = Monitor(setup.params)
+    n = 0
+
+    def counted():
+        nonlocal n
+        for s in read_samples(path, dec, fast=fast, progress=progress):
+            n += 1
+            yield s
+
+    results = list(run_offline(counted(), monitor=monitor))
+    statuses: dict[str, int] = {}
+    for r in results:
+        statuses[r.status] = statuses.get(r.status, 0) + 1
+    span = results[-1].t - results[0].t if len(results) > 1 else 0.0
+    return LogRun(Path(path), results, events(results), dec.acc, monitor.counts(), n, span,
+                  time.perf_counter() - t0, statuses)
+
+
+def write_outputs(run: LogRun, out_dir: str | Path, stem: str, setup: CanSetup | None = None,
+                  plot: bool = True) -> list[Path]:
+    """``<stem>.csv`` (INTERFACE.md table), ``<stem>.png`` (timeline), ``<stem>.summary.txt/.json``."""
+    from ..timeline import plot_timeline
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = [out / f"{stem}.csv", out / f"{stem}.summary.txt", out / f"{stem}.summary.json"]
+    write_csv(files[0], run.results)
+    files[1].write_text("\n".join(run.summary_lines(setup)) + "\n", encoding="utf-8")
+    files[2].write_text(json.dumps(run.summary_dict(setup), indent=1, default=str) + "\n", encoding="utf-8")
+    if plot:
+        png = out / f"{stem}.png"
+        plot_timeline(run.results, png, title=run.path.name)
+        files.append(png)
+    return files

@@ -1,0 +1,160 @@
+"""``skid-monitor bench``: run every benchmark area in this one process and print one table.
+
+Areas are the modules ``skid_monitor.bench.<area>`` (see ``AREAS``); a missing one, or one that
+fails, is skipped with a note, never a crash. ``--markdown`` prints a table for the README.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Any
+
+AREAS: tuple[str, ...] = ("model", "estimator", "can", "replay", "node", "soak")
+
+# distribution names shown in the header (import name in brackets where it differs)
+VERSIONS: tuple[str, ...] = ("numpy", "scipy", "filterpy", "cantools", "python-can", "rosbags", "rclpy")
+
+COLUMNS: tuple[str, ...] = ("area", "figure", "value", "unit", "baseline", "baseline value", "ratio", "target")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="short runs (seconds, less precise)")
+    parser.add_argument("--only", nargs="+", metavar="AREA", choices=AREAS, default=None,
+                        help=f"run only these areas ({', '.join(AREAS)})")
+    parser.add_argument("--markdown", action="store_true", help="print a Markdown table for the README")
+
+
+def versions() -> list[tuple[str, str]]:
+    """(distribution, version) of the packages the figures depend on; 'not installed' when absent."""
+    from importlib import metadata
+
+    out = []
+    for dist in VERSIONS:
+        try:
+            out.append((dist, metadata.version(dist)))
+        except metadata.PackageNotFoundError:
+            out.append((dist, "not installed"))
+    return out
+
+
+def _num(x: float) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return ""
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.4g}"
+
+
+def cells(row: Any) -> list[str]:
+    """The table cells of one BenchRow."""
+    ratio = row.ratio
+    return [row.area, row.name, _num(float(row.value)), row.unit, row.baseline,
+            _num(float(row.baseline_value)), _num(ratio), row.target]
+
+
+def run_areas(areas: tuple[str, ...] | list[str], quick: bool) -> tuple[list[Any], list[str]]:
+    """Run each area's ``run(quick)``; return all rows and one note per area skipped or failed."""
+    import importlib
+
+    rows: list[Any] = []
+    notes: list[str] = []
+    for area in areas:
+        name = f"skid_monitor.bench.{area}"
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                notes.append(f"{area}: skipped (no module {name})")
+            else:
+                notes.append(f"{area}: skipped (import failed: {exc})")
+            continue
+        except Exception as exc:  # a broken area must not stop the others
+            notes.append(f"{area}: skipped (import failed: {type(exc).__name__}: {exc})")
+            continue
+        fn = getattr(module, "run", None)
+        if not callable(fn):
+            notes.append(f"{area}: skipped ({name} has no run())")
+            continue
+        t0 = time.perf_counter()
+        try:
+            got = list(fn(quick=quick))
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # SystemExit from a helper included: report, go on
+            notes.append(f"{area}: failed after {time.perf_counter() - t0:.1f} s ({type(exc).__name__}: {exc})")
+            continue
+        bad = [r for r in got if not all(hasattr(r, k) for k in ("area", "name", "value", "unit"))]
+        if bad:
+            notes.append(f"{area}: {len(bad)} malformed row(s) ignored")
+        rows.extend(r for r in got if r not in bad)
+        notes.append(f"{area}: {len(got) - len(bad)} figure(s) in {time.perf_counter() - t0:.1f} s")
+    return rows, notes
+
+
+def format_plain(rows: list[Any]) -> list[str]:
+    """A fixed-width text table."""
+    table = [list(COLUMNS)] + [cells(r) for r in rows]
+    widths = [max(len(line[i]) for line in table) for i in range(len(COLUMNS))]
+    numeric = {2, 5, 6}
+    out = []
+    for k, line in enumerate(table):
+        pairs = enumerate(zip(line, widths, strict=True))
+        parts = [c.rjust(w) if i in numeric and k else c.ljust(w) for i, (c, w) in pairs]
+        out.append("  ".join(parts).rstrip())
+        if k == 0:
+            out.append("  ".join("-" * w for w in widths))
+    return out
+
+
+def _md(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def format_markdown(rows: list[Any]) -> list[str]:
+    """A Markdown (GitHub) table."""
+    out = ["| " + " | ".join(COLUMNS) + " |", "|" + "|".join([" --- "] * 2 + [" ---: ", " --- ", " --- "]
+                                                             + [" ---: "] * 2 + [" --- "]) + "|"]
+    out.extend("| " + " | ".join(_md(c) for c in cells(r)) + " |" for r in rows)
+    return out
+
+
+def header(quick: bool) -> list[str]:
+    """Machine, date, Python and package versions."""
+    from ..bench import machine
+
+    vers = ", ".join(f"{d} {v}" for d, v in versions())
+    return [
+        f"machine: {machine()}",
+        f"date: {time.strftime('%Y-%m-%d %H:%M:%S %Z')}" + ("   (--quick: short runs)" if quick else ""),
+        f"python: {sys.version.split()[0]} ({sys.executable})",
+        f"packages: {vers}",
+    ]
+
+
+def run(args: argparse.Namespace) -> int:
+    areas = tuple(dict.fromkeys(args.only)) if args.only else AREAS
+    rows, notes = run_areas(areas, quick=args.quick)
+    head = header(args.quick)
+    if args.markdown:
+        for line in head:
+            print(f"- {line}")
+        print()
+        for line in format_markdown(rows):
+            print(line)
+        print()
+        for n in notes:
+            print(f"- {n}")
+    else:
+        for line in head:
+            print(line)
+        print()
+        for line in format_plain(rows):
+            print(line)
+        print()
+        for n in notes:
+            print(f"note: {n}")
+    sys.stdout.flush()
+    return 0

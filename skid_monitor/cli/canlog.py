@@ -1,0 +1,129 @@
+"""``skid-monitor canlog LOG [LOG ...]``: CAN logs through the monitor pipeline (same code as the node).
+
+Per log, in ``--out``: ``<stem>.csv`` (the INTERFACE.md result table), ``<stem>.png`` (timeline),
+``<stem>.summary.txt`` and ``<stem>.summary.json`` (skid-risk events and the frame accounting).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("logs", nargs="+", metavar="LOG", help="CAN log(s): .asc .blf .log (candump) .trc .csv .mf4")
+    src = parser.add_argument_group("signals (one of)")
+    src.add_argument("--profile", default="", metavar="NAME",
+                     help="shipped signal map with its opendbc DBC (bmw_e9x, toyota)")
+    src.add_argument("--dbc", default="", metavar="FILE", help="DBC file (with --signals)")
+    src.add_argument("--signals", default="", metavar="MAP", help="YAML signal map (with --dbc)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="directory for the written files")
+    parser.add_argument("--params", default=None, metavar="FILE",
+                        help="ROS 2 parameter file (the node's); overrides the profile's parameters")
+    parser.add_argument("--phi", type=float, default=None, help="grip coefficient φ of the road")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="process N logs in parallel")
+    parser.add_argument("--no-plot", action="store_true", help="do not draw the PNG timelines")
+    parser.add_argument("--python-can-reader", action="store_true",
+                        help="read candump .log with python-can's LogReader instead of the faster reader")
+
+
+def _setup(a: dict[str, Any]):
+    from ..can.config import resolve
+
+    overrides = {"phi": a["phi"]} if a["phi"] is not None else {}
+    return resolve(a["profile"], a["dbc"], a["signals"], a["params"], overrides)
+
+
+def _one(a: dict[str, Any], log: str, stem: str, show_progress: bool) -> tuple[list[str], list[str]]:
+    """Process one log (also in a worker process); returns (summary lines, written files)."""
+    from ..can.offline import process_log, write_outputs
+
+    setup = _setup(a)
+    bar = None
+    progress = None
+    if show_progress:
+        from tqdm import tqdm
+
+        size = Path(log).stat().st_size if log.lower().endswith(".log") and not a["python_can_reader"] else None
+        bar = tqdm(total=size, unit="B" if size else "frame", unit_scale=True, desc=Path(log).name,
+                   leave=False, file=sys.stderr)
+        progress = bar.update
+    try:
+        run = process_log(log, setup, fast=not a["python_can_reader"], progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    files = write_outputs(run, a["out"], stem, setup, plot=not a["no_plot"])
+    return run.summary_lines(setup), [str(f) for f in files]
+
+
+def _stems(logs: list[str]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for log in logs:
+        stem = Path(log).stem
+        n = seen.get(stem, 0) + 1
+        seen[stem] = n
+        out.append(stem if n == 1 else f"{stem}_{n}")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..can.logs import check_log
+    from ..errors import UserError
+
+    if args.jobs < 1:
+        raise UserError(f"--jobs must be ≥ 1, got {args.jobs}")
+    a = {k: getattr(args, k) for k in ("profile", "dbc", "signals", "params", "phi", "out", "no_plot",
+                                        "python_can_reader")}
+    setup = _setup(a)  # every configuration mistake is reported once, before any work
+    for w in setup.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    for log in args.logs:
+        check_log(log)
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    stems = _stems(args.logs)
+    tty = sys.stderr.isatty()
+    failures: list[str] = []
+
+    def report(lines: list[str], files: list[str]) -> None:
+        print("\n".join(lines))
+        print("  wrote: " + ", ".join(files))
+
+    if args.jobs == 1 or len(args.logs) == 1:
+        for log, stem in zip(args.logs, stems, strict=True):
+            try:
+                report(*_one(a, log, stem, tty))
+            except UserError as exc:
+                if len(args.logs) == 1:
+                    raise
+                failures.append(f"{log}: {exc}")
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        bar = None
+        if tty:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(args.logs), unit="log", file=sys.stderr, leave=False)
+        with ProcessPoolExecutor(max_workers=min(args.jobs, len(args.logs))) as pool:
+            futures = {pool.submit(_one, a, log, stem, False): log for log, stem in zip(args.logs, stems, strict=True)}
+            done: dict[str, tuple[list[str], list[str]]] = {}
+            for fut in as_completed(futures):
+                log = futures[fut]
+                try:
+                    done[log] = fut.result()
+                except UserError as exc:
+                    failures.append(f"{log}: {exc}")
+                if bar is not None:
+                    bar.update(1)
+        if bar is not None:
+            bar.close()
+        for log in args.logs:
+            if log in done:
+                report(*done[log])
+    for f in failures:
+        print(f"skid-monitor canlog: error: {f}", file=sys.stderr)
+    return 1 if failures else 0

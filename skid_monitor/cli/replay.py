@@ -1,0 +1,77 @@
+"""``skid-monitor replay BAG``: a rosbag2 (sqlite3, mcap) or ROS 1 bag through the node's pipeline."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from typing import Any
+
+from ..errors import UserError
+from ..params import Value, defaults, load_params_file, validate
+
+
+def add_common(parser: argparse.ArgumentParser) -> None:
+    """--params, --phi, --topic, --topic-map (shared with ``demo``)."""
+    parser.add_argument("--params", metavar="FILE", help="ROS 2 parameter file (the YAML the node takes)")
+    parser.add_argument("--phi", type=float, metavar="X", help="road grip coefficient φ (overrides --params)")
+    parser.add_argument("--topic", action="append", metavar="NAME=/bag/topic", default=[],
+                        help="read input NAME (wheel_speeds, imu, steering_angle, road_friction) from this "
+                             "bag topic; by default '/NAME' or any '/<ns>/NAME'")
+    parser.add_argument("--topic-map", metavar="MAP.yaml", help="YAML 'NAME: /bag/topic' for several inputs")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", metavar="BAG", help="rosbag2 directory, .mcap or .db3 file, or ROS 1 .bag")
+    parser.add_argument("--out", metavar="DIR", default="out/replay",
+                        help="where result.csv, output_bag/ (mcap) and timeline.png go (default: out/replay)")
+    add_common(parser)
+    parser.add_argument("--no-bag", action="store_true", help="do not write the output bag")
+    parser.add_argument("--no-plot", action="store_true", help="do not draw the timeline")
+    parser.add_argument("--live", action="store_true",
+                        help="instead: publish the input topics over DDS at bag timing with /clock, for a node "
+                             "started with use_sim_time:=true (on a ROS 2 machine `ros2 bag play --clock` "
+                             "does the same)")
+    parser.add_argument("--rate", type=float, default=1.0, metavar="R", help="--live: playback speed factor")
+    parser.add_argument("--namespace", default="", metavar="NS",
+                        help="--live: publish under this namespace (default: '/': /wheel_speeds, ...)")
+
+
+def params_from_args(args: argparse.Namespace, base: Mapping[str, Value] | None = None) -> dict[str, Value]:
+    """Defaults (or ``base``), then --params, then --phi."""
+    values = dict(base or defaults())
+    if getattr(args, "params", None):
+        values = load_params_file(args.params, base=values)
+    if getattr(args, "phi", None) is not None:
+        values = validate({"phi": args.phi}, values)
+    return values
+
+
+def topic_map_from_args(args: argparse.Namespace) -> dict[str, str]:
+    from ..bag.reader import parse_topic_args
+
+    return parse_topic_args(getattr(args, "topic", None), getattr(args, "topic_map", None))
+
+
+def run(args: Any) -> int:
+    topic_map = topic_map_from_args(args)
+    if args.live:
+        from ..bag.live import play_bag
+
+        if not args.rate > 0:
+            raise UserError(f"--rate must be > 0, got {args.rate:g}")
+        for line in play_bag(args.bag, topic_map, rate=args.rate, namespace=args.namespace).lines():
+            print(line)
+        return 0
+    from ..bag.replay import replay_bag
+
+    params = params_from_args(args)
+    report = replay_bag(args.bag, args.out, params, topic_map, write_bag=not args.no_bag, plot=not args.no_plot)
+    for line in report.lines():
+        print(line)
+    if report.interrupted:
+        return 130
+    if report.cycles == 0:
+        print(f"skid-monitor replay: error: no monitor cycles: none of the input messages in {args.bag} "
+              "could be used (see inputs above)")
+        return 1
+    return 0

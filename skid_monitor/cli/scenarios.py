@@ -1,0 +1,108 @@
+"""``skid-monitor scenarios``: the simulated scenario benchmark (monitor vs ESC-style baseline)."""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import sys
+from pathlib import Path
+
+from ..errors import UserError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N", help="parallel processes (default 1)")
+    parser.add_argument("--out", metavar="DIR", help="write scenarios.csv (one row per scenario) here")
+    parser.add_argument("--only", metavar="PATTERN", action="append",
+                        help="run only scenarios whose name matches (glob, or a substring); repeatable")
+    parser.add_argument("--quick", action="store_true", help="a small subset: one scenario of each kind")
+    parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    parser.add_argument("--sensors", choices=("realistic", "no-roll", "ideal"), default="realistic",
+                        help="sensor model: realistic (default), no-roll (no IMU gravity leakage from body "
+                        "roll/pitch), ideal (no noise, bias or quantisation)")
+    parser.add_argument("--params", metavar="FILE", help="monitor parameter file (ROS 2 YAML) on top of the "
+                        "simulated car's vehicle parameters")
+    parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                        help="override one monitor parameter (YAML value), e.g. --set monitor.hysteresis=0.3")
+
+
+def _select(cat: list, args: argparse.Namespace) -> list:
+    if args.only:
+        pats = args.only
+        cat = [s for s in cat if any(fnmatch.fnmatch(s.name, p) or p in s.name for p in pats)]
+        if not cat:
+            raise UserError(f"no scenario matches {', '.join(pats)} (see --list)")
+    if args.quick:
+        seen: set[str] = set()
+        quick = []
+        for s in cat:
+            if s.kind not in seen:
+                seen.add(s.kind)
+                quick.append(s)
+        cat = quick
+    return cat
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    import yaml
+
+    from ..params import SPECS, parse_params_yaml
+
+    out: dict = {}
+    if args.params:
+        path = Path(args.params)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise UserError(f"cannot read parameter file {path}: {exc.strerror or exc}") from None
+        out.update(parse_params_yaml(text, source=str(path)))
+        out.pop("use_sim_time", None)
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise UserError(f"--set expects NAME=VALUE, got {item!r}")
+        if name not in SPECS:
+            raise UserError(f"unknown parameter {name!r}")
+        try:
+            out[name] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise UserError(f"--set {name}: cannot parse value {value!r}") from None
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..scenarios import SENSOR_MODELS, catalogue, evaluate
+
+    if args.jobs < 1:
+        raise UserError(f"--jobs must be ≥ 1, got {args.jobs}")
+    cat = _select(catalogue(), args)
+    if args.list:
+        for s in cat:
+            print(f"{s.name:40s} {s.kind:18s} {s.description}")
+        return 0
+    overrides = _overrides(args)
+    out_dir = Path(args.out) if args.out else None
+    if out_dir is not None:
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"cannot create output directory {out_dir}: {exc.strerror or exc}") from None
+
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(cat), unit="scenario", file=sys.stderr, leave=False)
+    report = evaluate(cat, overrides or None, jobs=args.jobs, seed=args.seed,
+                      progress=(lambda r: bar.update(1)) if bar else None, sensors=SENSOR_MODELS[args.sensors])
+    if bar is not None:
+        bar.close()
+    if args.sensors != "realistic":
+        print(f"sensor model: {args.sensors}")
+    print(report.table())
+    if out_dir is not None:
+        path = out_dir / "scenarios.csv"
+        report.write_csv(path)
+        print(f"\nwrote {path}")
+    return 0

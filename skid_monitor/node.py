@@ -1,0 +1,333 @@
+"""The ROS 2 node ``skid_monitor``: topics (or a CAN bus) in, skid risk out. ROS plumbing only.
+
+``ros2 run skid_monitor node [--ros-args --params-file config/skid_monitor.yaml]``, or
+``python -m skid_monitor.node``. Topics, types and parameters: shared/docs/INTERFACE.md.
+
+- Inputs (relative names, ``qos.inputs``: SensorDataQoS by default): ``wheel_speeds`` (JointState),
+  ``imu`` (Imu), ``steering_angle`` and ``road_friction`` (Float64). A sample carries its header
+  stamp; a message without one (Float64, or a zero stamp) gets the node-clock receive time.
+- A timer at ``rate_hz`` on the node clock runs ``Monitor.cycle(now)``, so with ``use_sim_time``
+  the node runs in /clock time. No cycle while the clock reads 0 (no /clock yet) or has not
+  advanced since the last cycle; a clock that jumps back resets the monitor (bag loop).
+- Outputs (reliable, depth 10), every cycle: ``skid_risk`` (Bool, always published; false while
+  an input is stale or the result is invalid); ``epsilon_z``, ``v_xstab``, ``slip_ratio``,
+  ``front_slip_angle``, ``sideslip_angle`` (Float64) are published only when the value exists:
+  a ``nan`` (not evaluated this cycle — no data, not moving, stale, invalid) is skipped, never
+  sent; ``v_xstab`` may be ``+inf`` (no speed is unstable).
+- ``/diagnostics`` at 1 Hz (steady clock) and at once when level, status or the stale inputs change.
+- Parameters: every entry of ``params.PARAMS`` with a descriptor; a bad value is refused with the
+  reason, at start-up (one line, exit 2) and at ``ros2 param set`` (the old value stays).
+- ``can.interface`` set: the input topics are not subscribed; ``can.live.CanInput`` feeds samples.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+import threading
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool, Float64
+
+from . import ros_io
+from .errors import ParameterError, UserError
+from .monitor import Monitor
+from .node_params import check_params_files, coerce, declare_all, is_ros_own, monitor_overrides
+from .params import NODE_NAME, SPECS, Value, validate
+from .result import CycleResult, Level
+from .samples import Sample
+
+FLOAT_OUTPUTS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
+MAX_QUEUE = 20000  # samples waiting for the next cycle; beyond this, new samples are dropped (counted)
+DIAG_PERIOD = 1.0  # s, steady clock
+
+
+class SkidMonitorNode(Node):
+    """Wraps one ``Monitor``: subscriptions push samples, a timer runs the cycle and publishes."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        overrides = monitor_overrides({n: p.value for n, p in self._parameter_overrides.items()})
+        self._values: dict[str, Value] = validate(overrides)  # ParameterError → caller: one line, exit 2
+        declare_all(self, self._values)
+        self._lock = threading.Lock()  # monitor + parameters (the CAN sink and the executor may differ)
+        self._queue: deque[Sample] = deque()
+        self._in_counts = ros_io.InputCounts()
+        self.monitor = Monitor(self._values)
+        self._last_t: float | None = None
+        self._last: CycleResult | None = None
+        self._last_key: tuple | None = None
+        self._cycle_error = ""
+        self._joints = self._joint_index()
+        self._use_accel = bool(self._values["imu.use_acceleration"])
+
+        self._pub = {name: self.create_publisher(Bool if name == "skid_risk" else Float64, name, 10)
+                     for name in ros_io.OUTPUT_TOPICS}
+        self._pub_float = [(name, self._pub[name], Float64()) for name in FLOAT_OUTPUTS]
+        self._risk_msg = Bool()
+        self._diag_pub = self.create_publisher(DiagnosticArray, ros_io.DIAGNOSTICS_TOPIC, 10)
+
+        self._can: Any = None
+        if self._values["can.interface"]:
+            self._can = self._make_can_input()
+        else:
+            self._subscribe()
+
+        self._cycle_timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_cycle)
+        self._diag_timer = self.create_timer(DIAG_PERIOD, self._publish_diagnostics,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_pre_set_parameters_callback(self._coerce_params)
+        self.add_on_set_parameters_callback(self._check_params)
+        self.add_post_set_parameters_callback(self._apply_params)
+        source = f"CAN {self._values['can.interface']}" if self._can else "topics"
+        self.get_logger().info(f"monitoring at {self._values['rate_hz']:g} Hz from {source}")
+
+    # ---- inputs -------------------------------------------------------------------------------
+    def _subscribe(self) -> None:
+        if self._values["qos.inputs"] == "reliable":
+            qos: QoSProfile = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        else:
+            qos = qos_profile_sensor_data
+        self.create_subscription(JointState, "wheel_speeds", self._on_wheels, qos)
+        self.create_subscription(Imu, "imu", self._on_imu, qos)
+        self.create_subscription(Float64, "steering_angle", self._on_steering, qos)
+        self.create_subscription(Float64, "road_friction", self._on_friction, qos)
+
+    def _make_can_input(self) -> Any:
+        try:
+            from .can.live import CanInput
+        except ImportError as exc:
+            raise UserError(f"can.interface is set but CAN input is not available: {exc}") from None
+        return CanInput(dict(self._values), sink=self._enqueue, log=self._can_log)
+
+    def _can_log(self, message: str, *_: Any) -> None:
+        self.get_logger().info(f"CAN: {message}")
+
+    def _joint_index(self) -> ros_io.WheelJointIndex:
+        v = self._values
+        return ros_io.WheelJointIndex(v["joints.fl"], v["joints.fr"], v["joints.rl"], v["joints.rr"])
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self, header: Any) -> float:
+        t = ros_io.stamp_seconds(header)
+        return self._now() if t is None else t
+
+    def _enqueue(self, sample: Sample, topic: str = "can") -> None:
+        """Hand one sample to the next cycle; thread-safe (deque.append), callable from the CAN thread."""
+        if len(self._queue) >= MAX_QUEUE:
+            self._in_counts.add(topic, "dropped_queue_full")
+            return
+        self._queue.append(sample)
+
+    def _on_wheels(self, msg: JointState) -> None:
+        self._in_counts.add("wheel_speeds", "received")
+        s = ros_io.wheel_speeds(msg, self._stamp(msg.header), self._joints)
+        if isinstance(s, str):
+            self._in_counts.add("wheel_speeds", s)
+        else:
+            self._enqueue(s, "wheel_speeds")
+
+    def _on_imu(self, msg: Imu) -> None:
+        self._in_counts.add("imu", "received")
+        samples = ros_io.imu_samples(msg, self._stamp(msg.header), self._use_accel)
+        if not samples:
+            self._in_counts.add("imu", "no_usable_field")
+        for s in samples:
+            self._enqueue(s, "imu")
+
+    def _on_steering(self, msg: Float64) -> None:
+        self._in_counts.add("steering_angle", "received")
+        self._enqueue(ros_io.steering(msg, self._now()), "steering_angle")
+
+    def _on_friction(self, msg: Float64) -> None:
+        self._in_counts.add("road_friction", "received")
+        self._enqueue(ros_io.road_friction(msg, self._now()), "road_friction")
+
+    # ---- cycle ----------------------------------------------------------------------------------
+    def _on_cycle(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns == 0:
+            return  # use_sim_time and no /clock yet
+        t = now_ns * 1e-9
+        with self._lock:
+            if self._last_t is not None and t <= self._last_t:
+                if t == self._last_t:
+                    return  # the clock has not advanced (sim time paused or the timer caught up)
+                # the monitor restarts its filter itself when the jump exceeds estimator.time_jump_back
+                self.get_logger().warning(f"time jumped back from {self._last_t:.3f} s to {t:.3f} s")
+            self._last_t = t
+            queue, push = self._queue, self.monitor.push
+            while queue:
+                push(queue.popleft())
+            try:
+                r = self.monitor.cycle(t)
+            except Exception as exc:  # a bug must not take the node down silently: ERROR diagnostics
+                if not self._cycle_error:
+                    self.get_logger().error(f"monitor cycle failed: {exc!r}")
+                self._cycle_error = f"monitor cycle failed: {exc!r}"
+                self._risk_msg.data = False
+                self._pub["skid_risk"].publish(self._risk_msg)
+                return
+            self._cycle_error = ""
+        self._publish(r)
+
+    def _publish(self, r: CycleResult) -> None:
+        for name, pub, msg in self._pub_float:
+            x = getattr(r, name)
+            if not math.isnan(x):
+                msg.data = float(x)
+                pub.publish(msg)
+        self._risk_msg.data = bool(r.skid_risk)
+        self._pub["skid_risk"].publish(self._risk_msg)
+        self._last = r
+        key = (r.level, r.status, r.stale)
+        if key != self._last_key:
+            self._last_key = key
+            self._publish_diagnostics()
+
+    # ---- diagnostics ----------------------------------------------------------------------------
+    def _diagnostic_status(self) -> DiagnosticStatus:
+        st = DiagnosticStatus(name=ros_io.DIAGNOSTIC_NAME, hardware_id=ros_io.HARDWARE_ID)
+        r = self._last
+        values: list[tuple[str, str]] = []
+        if self._cycle_error:
+            level, message = Level.ERROR, self._cycle_error
+        elif r is None:
+            level = Level.STALE
+            message = "waiting for /clock (use_sim_time)" if self._last_t is None else "no cycle yet"
+        else:
+            level, message = Level(r.level), ros_io.diagnostic_message(r)
+            values = ros_io.diagnostic_values(r)
+        if self._can is not None:
+            can_level, can_message, can_counts = self._can.status()
+            if int(can_level) > int(level):
+                level = Level(can_level)
+            message = f"{message}; CAN: {can_message}"
+            values.extend((f"CAN {k}", str(v)) for k, v in dict(can_counts).items())
+        with self._lock:
+            counts = self.monitor.counts()
+        values.extend((f"input {topic} {what}", str(n))
+                      for topic, c in self._in_counts.as_dict().items() for what, n in c.items())
+        values.extend((f"samples {ch} {what}", str(n)) for ch, c in counts.items() for what, n in c.items())
+        st.level = bytes([int(level)])
+        st.message = message
+        st.values = [KeyValue(key=k, value=v) for k, v in values]
+        return st
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [self._diagnostic_status()]
+        self._diag_pub.publish(msg)
+
+    # ---- parameters -----------------------------------------------------------------------------
+    def _coerce_params(self, params: list[Parameter]) -> list[Parameter]:
+        """``ros2 param set skid_monitor phi 1`` sends an integer: make it the declared double."""
+        out = []
+        for p in params:
+            v = coerce(p.name, p.value)
+            out.append(p if v is p.value else Parameter(p.name, Parameter.Type.DOUBLE, v))
+        return out
+
+    def _changes(self, params: list[Parameter]) -> dict[str, Any]:
+        return {p.name: p.value for p in params if not is_ros_own(p.name)}
+
+    def _check_params(self, params: list[Parameter]) -> SetParametersResult:
+        changes = self._changes(params)
+        for name in changes:
+            spec = SPECS.get(name)
+            if spec is not None and spec.read_only:
+                return SetParametersResult(successful=False, reason=f"{name} is read-only (set it at start-up)")
+        try:
+            validate(changes, self._values)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_params(self, params: list[Parameter]) -> None:
+        changes = self._changes(params)
+        if not changes:
+            return
+        with self._lock:
+            old_rate = self._values["rate_hz"]
+            self._values = validate(changes, self._values)
+            self.monitor.set_params(self._values)
+            self._joints = self._joint_index()
+            self._use_accel = bool(self._values["imu.use_acceleration"])
+        if self._values["rate_hz"] != old_rate:
+            self._cycle_timer.cancel()
+            self.destroy_timer(self._cycle_timer)
+            self._cycle_timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_cycle)
+        self.get_logger().info("parameters set: " + ", ".join(f"{k}={v}" for k, v in changes.items()))
+
+    # ---- life cycle -----------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start what runs outside the executor (the CAN reader thread)."""
+        if self._can is not None:
+            self._can.start()
+
+    def stop(self) -> None:
+        if self._can is not None:
+            self._can.stop()
+
+
+def _fail(message: str) -> int:
+    print(f"{NODE_NAME}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``ros2 run skid_monitor node``; returns the exit status (0 on SIGINT/SIGTERM)."""
+    argv = list(sys.argv if args is None else args)
+    try:
+        check_params_files(argv)
+    except UserError as exc:
+        return _fail(str(exc))
+    try:
+        rclpy.init(args=argv)  # installs the SIGINT and SIGTERM handlers: both shut the context down
+    except Exception as exc:  # RCLError: unparsable arguments or parameter file
+        return _fail(f"cannot start: {_first_line(exc)}")
+    node: SkidMonitorNode | None = None
+    status = 0
+    try:
+        node = SkidMonitorNode()
+        node.start()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except UserError as exc:
+        status = _fail(str(exc))
+    except Exception as exc:
+        if type(exc).__name__ != "RCLError":
+            raise
+        status = _fail(f"cannot start: {_first_line(exc)}")
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+def _first_line(exc: BaseException) -> str:
+    """The first line of an rcl error without its source locations (", at /project/src/x.c:800")."""
+    text = re.sub(r",? at /\S+:\d+", "", str(exc)).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""The Kalman filter on its own: equations, time handling, signs (synthetic inputs, fast)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from skid_monitor.estimator import REJECT_OUTLIER, REJECT_TOO_OLD, Estimator, EstimatorConfig
+from skid_monitor.params import defaults
+
+RD = 0.29  # paper's wheel radius
+
+
+def make(**over) -> Estimator:
+    p = defaults()
+    p.update(over)
+    return Estimator(EstimatorConfig.from_params(p))
+
+
+def drive_straight(est: Estimator, v: float, t0: float, t1: float, dt: float = 0.01, s_x: float = 0.0):
+    t = t0
+    while t <= t1 + 1e-9:
+        w = v / RD
+        est.wheels(t, w, w, w / (1 - s_x), w / (1 - s_x))
+        est.yaw_rate(t, 0.0)
+        est.steering(t, 0.0)
+        t += dt
+    return t
+
+
+def test_fast_update_matches_filterpy():
+    a, b = make(), make()
+    for est in (a, b):
+        est.kf.x[:] = (10.0, 0.3, 0.1, 0.002)
+        est.kf.P = np.array([[1.0, 0.1, 0.0, 0.0], [0.1, 0.5, 0.05, 0.0], [0.0, 0.05, 0.2, 0.01],
+                             [0.0, 0.0, 0.01, 0.001]])
+    H = np.array([0.99, 0.1, 0.8, 0.0])
+    z, hx, var = 10.4, 10.1, 0.02
+    a._h[:] = H
+    assert a._update(z, hx, var)
+    b.update_filterpy(z, H, hx, var)
+    np.testing.assert_allclose(a.kf.x, b.kf.x, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a.kf.P, b.kf.P, rtol=1e-9, atol=1e-12)
+
+
+def test_straight_line_speed_from_wheels():
+    est = make()
+    drive_straight(est, 20.0, 0.0, 1.0)
+    assert est.v_x == pytest.approx(20.0, abs=0.01)
+    assert abs(est.v_y) < 0.01 and abs(est.r) < 0.005
+
+
+def test_left_steer_turns_left():
+    """REP-103: a positive road-wheel angle gives a positive yaw rate and leftward v_y at the front."""
+    est = make()
+    drive_straight(est, 15.0, 0.0, 0.5)
+    est.steering(est.t, 0.02)
+    est.predict(0.3)
+    assert est.r > 0.02
+    assert est.v_y + est.cfg.a * est.r > 0.0
+
+
+def test_gyro_bias_learnt_at_standstill():
+    est = make()
+    t = 0.0
+    for _ in range(300):
+        est.wheels(t, 0.0, 0.0, 0.0, 0.0)
+        est.yaw_rate(t, 0.006)
+        t += 0.01
+    assert est.gyro_bias == pytest.approx(0.006, abs=0.001)
+    assert abs(est.r) < 0.001
+
+
+def test_late_sample_applied_without_going_back_and_too_old_rejected():
+    est = make()
+    drive_straight(est, 10.0, 0.0, 1.0)
+    t_f = est.t
+    assert est.yaw_rate(t_f - 0.05, 0.0) == ""  # within max_sample_age (0.1 s)
+    assert est.t == t_f
+    assert est.yaw_rate(t_f - 0.5, 0.0) == REJECT_TOO_OLD
+
+
+def test_time_jump_back_resets():
+    est = make()
+    drive_straight(est, 10.0, 100.0, 101.0)
+    assert est.wheels(5.0, 3 / RD, 3 / RD, 3 / RD, 3 / RD) == ""
+    assert est.reset_pending and est.resets == 1
+    assert est.t == 5.0 and est.v_x == pytest.approx(3.0)
+
+
+def test_wheel_outlier_rejected_by_innovation_gate():
+    est = make()
+    drive_straight(est, 10.0, 0.0, 1.0)
+    w = 30.0 / RD
+    assert est.wheels(1.01, w, w, w, w) == REJECT_OUTLIER
+    assert est.v_x == pytest.approx(10.0, abs=0.05)
+
+
+def test_wheels_lost_for_long_reset_filter():
+    """Persistent wheel rejections mean the filter lost v_x: it restarts from the wheels."""
+    est = make()
+    drive_straight(est, 10.0, 0.0, 1.0)
+    t = 1.01
+    for _ in range(80):
+        est.wheels(t, 25.0 / RD, 25.0 / RD, 25.0 / RD, 25.0 / RD)
+        t += 0.01
+    assert est.resets == 1
+    assert est.v_x == pytest.approx(25.0, abs=0.5)
+
+
+def test_long_gap_stays_finite():
+    est = make()
+    drive_straight(est, 10.0, 0.0, 1.0)
+    est.steering(1.0, 0.05)
+    est.yaw_rate(30.0, 0.1)
+    assert all(math.isfinite(v) for v in est.kf.x)
+    assert np.isfinite(est.kf.P).all()

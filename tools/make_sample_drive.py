@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Regenerate the bundled sample drive (skid_monitor/data/sample_drive.mcap and sample_drive.yaml).
+
+The drive comes from the truth simulator (skid_monitor.sim, seed ``SEED``): 4 s straight at 12 m/s
+on a dry road (μ 0.9), a left bend of R ≈ 40 m held for 14 s (stable), then a low-grip patch
+(μ 0.3 for 1 s) under a throttle step: the rear axle slides out (power oversteer). The simulated
+car does not catch the slide, so the recording stops ``TAIL`` s after the patch. Topics: wheel_speeds
+(JointState, 50 Hz), imu (Imu, 100 Hz), steering_angle (Float64, 100 Hz) and road_friction (Float64,
+10 Hz, the true μ as a friction estimator would report it); zstd-compressed mcap, stamps from
+``T0`` (2026-01-01 00:00:00 UTC). Deterministic: the same command writes the same messages.
+
+    PYTHONPATH=. python tools/make_sample_drive.py [--out-dir skid_monitor/data]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+import sys
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+
+SEED = 7
+T0 = 1_767_225_600.0  # s, bag time of the simulation's t = 0
+T_PATCH = 18.0  # s, the low-grip patch starts (throttle step)
+PATCH = 1.0  # s on the patch
+TAIL = 2.0  # s recorded after the patch
+RADIUS = 40.0  # m, the bend
+V0 = 12.0  # m/s
+
+
+def scenario():
+    from skid_monitor import sim
+
+    base = sim._base_params()
+    d = math.atan((base.a + base.b) / RADIUS)
+    t1, t2 = T_PATCH, T_PATCH + PATCH
+    return sim.Scenario(
+        name="sample_drive", kind="sample_drive", duration=t2 + TAIL, v0=V0,
+        steer=((0.0, 0.0), (4.0, 0.0), (5.0, d), (t2, d), (t2 + 0.3, -0.5 * d), (t2 + 1.5, 0.0)),
+        mu=((0.0, 0.9), (t1, 0.9), (t1 + 0.05, 0.3), (t2, 0.3), (t2 + 0.05, 0.9)),
+        accel=((t1, 0.0), (t1 + 0.2, 3.0), (t2, 3.0), (t2 + 0.3, -4.0)), hold_until=t1, t_event=t1,
+        friction_topic=True,
+        description=f"{V0 * 3.6:.0f} km/h, bend R≈{RADIUS:g} m on μ 0.9, μ 0.3 patch with throttle at {t1:g} s",
+    )
+
+
+def params_yaml(overrides: dict) -> str:
+    """A ROS 2 parameter file (nested keys) for the simulated car."""
+    tree: dict = {}
+    for name, value in sorted(overrides.items()):
+        *path, leaf = name.split(".")
+        node = tree
+        for part in path:
+            node = node.setdefault(part, {})
+        node[leaf] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+    import yaml
+
+    body = yaml.safe_dump({"skid_monitor": {"ros__parameters": tree}}, sort_keys=True)
+    return ("# Parameters of the simulated car of the bundled sample drive (tools/make_sample_drive.py).\n"
+            "# Use with: skid-monitor replay skid_monitor/data/sample_drive.mcap --params THIS_FILE\n" + body)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out-dir", default=str(Path(__file__).resolve().parents[1] / "skid_monitor" / "data"))
+    args = ap.parse_args(argv)
+    from skid_monitor import sim
+    from skid_monitor.bag.inputbag import write_input_bag
+
+    run = sim.simulate(scenario(), seed=SEED)
+    samples = [replace(s, t=s.t + T0) for s in run.samples]
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = write_input_bag(Path(tmp) / "bag", samples, "mcap", compress=True)
+        mcaps = list(bag.glob("*.mcap"))
+        shutil.copyfile(mcaps[0], out / "sample_drive.mcap")
+    overrides = run.params()
+    (out / "sample_drive.yaml").write_text(params_yaml(overrides), encoding="utf-8")
+    size = (out / "sample_drive.mcap").stat().st_size
+    print(f"wrote {out / 'sample_drive.mcap'} ({size / 1024:.0f} KiB, {len(samples)} samples, "
+          f"{run.scenario.duration:g} s, first |β| > 5° at t = {run.t_beta5} s) and {out / 'sample_drive.yaml'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
