@@ -14,9 +14,14 @@ sideslip state β = atan(v_y / v_x) is positive when the velocity points to the 
 Deviations from the stock vehicle-2 parameters (documented, needed by the manoeuvres): the steering
 rate limit is raised from 0.4 to ``STEER_RATE_MAX`` rad/s road-wheel (an FMVSS 126 steering robot turns
 the wheel much faster than 0.4 rad/s); the drive torque is limited to ``P_MAX`` at the rear wheels'
-speed (engine power), so a spinning wheel stops gaining torque. The model has no air drag
-(``vehicle.kF`` = 0) and no roll: the accelerometer's roll/pitch gravity leakage is added by the
-sensor model (``SensorSpec.roll_gradient``).
+speed (engine power), so a spinning wheel stops gaining torque; the tyre's asymmetric terms
+``SYMMETRIC_ZERO`` are zeroed (one axle stands for two mirrored tyres; mirrored manoeuvres give exactly
+mirrored truth). The model has no air drag (``vehicle.kF`` = 0) and no roll: the accelerometer's
+roll/pitch gravity leakage is added by the sensor model (``SensorSpec.roll_gradient``).
+
+Limits: the tyre's cornering stiffness is proportional to load, so the car is neutral-steer
+(``understeer_gradient()`` ≈ 0) and more eager to spin than a production car tuned to understeer;
+both axles see the same μ (a μ change is in time, no per-axle μ-split); sensors have no latency.
 
 Driver: the road-wheel angle follows the scenario's reference with a feed-forward + proportional
 steering-rate controller; the longitudinal input is a PI speed controller until ``hold_until``, then

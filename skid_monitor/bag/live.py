@@ -185,9 +185,12 @@ def play_bag(bag: str | Path, topic_map: Mapping[str, str] | None = None, rate: 
         try:
             node = rclpy.create_node("skid_monitor_player", context=context)
             player = Player(node, source, namespace, clock_hz)
-            if wait > 0:
-                player.wait_for_subscribers(wait)
+            unheard = wait > 0 and not player.wait_for_subscribers(wait)
             report = player.play(rate)
+            if unheard:
+                missing = [p.topic_name for p in player.endpoints() if p.get_subscription_count() == 0]
+                report.problems.append(f"no subscriber within {wait:g} s on {', '.join(missing)} (is the node "
+                                       "running on this ROS_DOMAIN_ID?)")
             time.sleep(0.2)  # let the last messages leave before the participant goes
             node.destroy_node()
         finally:

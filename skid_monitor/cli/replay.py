@@ -32,6 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "started with use_sim_time:=true (on a ROS 2 machine `ros2 bag play --clock` "
                              "does the same)")
     parser.add_argument("--rate", type=float, default=1.0, metavar="R", help="--live: playback speed factor")
+    parser.add_argument("--wait", type=float, default=10.0, metavar="S",
+                        help="--live: wait up to S s for subscribers on every input topic and /clock (default 10)")
     parser.add_argument("--namespace", default="", metavar="NS",
                         help="--live: publish under this namespace (default: '/': /wheel_speeds, ...)")
 
@@ -59,7 +61,7 @@ def run(args: Any) -> int:
 
         if not args.rate > 0:
             raise UserError(f"--rate must be > 0, got {args.rate:g}")
-        for line in play_bag(args.bag, topic_map, rate=args.rate, namespace=args.namespace).lines():
+        for line in play_bag(args.bag, topic_map, rate=args.rate, namespace=args.namespace, wait=args.wait).lines():
             print(line)
         return 0
     from ..bag.replay import replay_bag
