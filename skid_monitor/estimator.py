@@ -1,6 +1,11 @@
-"""Vehicle state estimator: an extended Kalman filter over v_x, v_y, yaw rate r and gyro bias b_g.
+"""Vehicle state estimator: an extended Kalman filter over v_x, v_y, yaw rate r, gyro bias b_g and
+the lateral accelerometer's scale error k.
 
-State ``x = [v_x, v_y, r, b_g]`` (m/s, m/s, rad/s, rad/s), body frame REP-103 at the centre of mass.
+State ``x = [v_x, v_y, r, b_g, k]`` (m/s, m/s, rad/s, rad/s, 1), body frame REP-103 at the centre
+of mass. k models the roll leakage of a body-fixed IMU: the body rolls out of the bend by an angle
+proportional to a_y, so the sensor reads ``a_y·(1 + k)`` (k ≈ g·roll gradient, 0.05–0.12 for
+cars); it is learnt where the tyre model anchors v_y and keeps the integration honest where it
+cannot (in a skid).
 
 Process model (single track, explicit Euler in sub-steps of at most ``MAX_STEP`` s; the state is
 predicted to every sample's stamp, the covariance in steps of at least ``P_STEP`` = 5 ms, so that
@@ -8,10 +13,14 @@ the 1–3 ms phase offsets between sensors cost one covariance propagation per c
 
 - ``v_x' = a_x + r·v_y`` with ``a_x`` the accelerometer when it is fresh, else 0 (random walk
   driven by ``estimator.process_accel``);
-- ``v_y' = a_y − r·v_x`` with ``a_y`` the accelerometer when fresh, else the tyre model's lateral
-  acceleration ``(F_yf·cos δ + F_yr)/m``;
-- ``r' = (a·F_yf·cos δ − b·F_yr)/I_z`` (tyre model), b = L − a, I_z = m·i_z²;
-- ``b_g' = 0`` (random walk ``estimator.gyro_bias_walk``).
+- without a fresh accelerometer: ``v_y' = (F_yf·cos δ + F_yr)/m − r·v_x`` and
+  ``r' = (a·F_yf·cos δ − b·F_yr)/I_z`` (tyre model), b = L − a, I_z = m·i_z²;
+- with it: ``v_y' = a_y,meas/(1 + k) − r·v_x`` and, while the gyro is fresh too, ``r' = 0`` (random walk
+  ``estimator.process_yaw_accel``, corrected by the gyro; without the gyro r follows the tyre
+  model's yaw moment; the velocities' process noise is then ``estimator.accel_noise``); the
+  tyre model enters through the a_y pseudo-measurement only, so a wrong tyre model or a wrong φ
+  (an unannounced ice patch) biases v_y slowly instead of pinning it;
+- ``b_g' = 0`` (random walk ``estimator.gyro_bias_walk``), ``k' = 0`` (``estimator.accel_scale_walk``).
 
 Tyre model per axle (simplified magic formula): ``F_y = −D·sin(C·atan(B·α))`` with the static
 axle load F_z, peak ``D = φ·F_z``, shape ``C = estimator.tyre_shape`` and ``B = C_α/(C·D)``,
@@ -33,12 +42,14 @@ Measurements (sequential scalar updates, each gated by its innovation χ²):
   make it a biased yaw-rate sensor (0.1 % radius error is 0.01 rad/s at 15 m/s), worse than a gyro;
 - all wheels at rest: ``v_y = r = 0`` (this is where the gyro bias is learnt);
 - accelerometer a_y when fresh and above ``model_speed``: ``z = (F_yf·cos δ + F_yr)/m`` with the
-  noise ``accel_noise² + tyre_model_noise²`` — a pseudo-measurement that ties v_y to the tyre
-  model while the integrated ``a_y`` carries the transients;
+  noise ``accel_noise² + tyre_model_noise²`` per 10 ms — a pseudo-measurement that ties v_y to
+  the tyre model while the integrated ``a_y`` carries the transients. It is a slow anchor, so it
+  is applied every ``ANCHOR_DT`` = 50 ms with the variance scaled to the time it stands for (the
+  same information at any IMU rate), and skipped where the tyre curve is flat (near its peak);
 - a reported vehicle speed: ``z = v_x``.
 
 Why an EKF and not a UKF: the model is smooth and only mildly nonlinear, its Jacobian is cheap in
-closed form, and an UKF needs 2n+1 = 9 model evaluations per prediction — more than the 40 µs cycle
+closed form, and an UKF needs 2n+1 = 11 model evaluations per prediction — more than the 40 µs cycle
 budget in Python (``python -m skid_monitor.bench.estimator`` measures both filterpy classes).
 filterpy's ``ExtendedKalmanFilter`` is the filter object (x, P, Q, R live in it, and
 ``update_filterpy`` runs filterpy's own update for cross-checks); the per-sample predict/update use
@@ -66,9 +77,14 @@ MAX_STEP = 0.01  # s, longest explicit Euler step of the process model
 P_STEP = 0.005  # s, the covariance is propagated in steps of at least this (state: to every stamp)
 MAX_GAP = 2.0  # s, a longer silence is propagated in one coarse step (covariance only grows)
 BIAS0 = 0.01  # rad/s, prior σ of the gyro bias
+SCALE0 = 0.1  # prior σ of the lateral accelerometer's scale error k
+K_MAX = 0.3  # |k| used at most
 STANDSTILL = 0.02  # m/s, all wheels slower than this: the car stands still
 SAT_MAX = 0.7  # tyre slope below 30 % of the linear one: no a_y pseudo-measurement
 SAT_GAIN = 4.0  # the pseudo-measurement's σ grows by this factor times the saturation
+GYRO_HOLD = 0.03  # s, without a gyro sample for longer, r follows the tyre model again
+ANCHOR_DT = 0.05  # s, the a_y pseudo-measurement is applied at most this often …
+NOISE_DT = 0.01  # s, … with its noise (tyre_model_noise) defined per this much time
 KIN_TAU = 0.1  # s, relaxation time to the kinematic single track at low speed
 
 # Reasons a measurement can be refused (the Monitor's rejected_<reason> counts).
@@ -95,6 +111,7 @@ class EstimatorConfig:
     q_accel: float
     q_yaw: float
     q_bias: float
+    q_scale: float
     gate2: float  # innovation gate squared (χ², one degree of freedom)
     max_sample_age: float
     time_jump_back: float
@@ -117,7 +134,7 @@ class EstimatorConfig:
             wheel_noise=float(d["estimator.wheel_speed_noise"]) * r_d,
             yaw_noise=float(d["estimator.yaw_rate_noise"]), accel_noise=float(d["estimator.accel_noise"]),
             q_accel=float(d["estimator.process_accel"]), q_yaw=float(d["estimator.process_yaw_accel"]),
-            q_bias=float(d["estimator.gyro_bias_walk"]),
+            q_bias=float(d["estimator.gyro_bias_walk"]), q_scale=float(d["estimator.accel_scale_walk"]),
             gate2=float(d["estimator.innovation_gate"]) ** 2,
             max_sample_age=float(d["estimator.max_sample_age"]),
             time_jump_back=float(d["estimator.time_jump_back"]),
@@ -143,7 +160,7 @@ def _side(left: float, right: float, half: float) -> float | None:
 class Estimator:
     """EKF over [v_x, v_y, r, b_g]; feed it samples in time order, read the state any time."""
 
-    N = 4
+    N = 5
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         self.kf = ExtendedKalmanFilter(dim_x=self.N, dim_z=1)
@@ -156,6 +173,7 @@ class Estimator:
         self._K = np.zeros(self.N)
         self._phc = self._ph.reshape(self.N, 1)
         self._phr = self._ph.reshape(1, self.N)
+        self._hph = 0.0
         self._q = np.zeros(self.N)
         self._J = np.zeros((self.N, self.N))
         self._Q = np.zeros((self.N, self.N))
@@ -163,6 +181,7 @@ class Estimator:
         self._p_dt = 0.0
         self._I = np.eye(self.N)
         self._qh_h = -1.0  # h for which _Qh = Q·h holds
+        self._qh_acc = False
         self._diag = np.arange(self.N) * (self.N + 1)  # flat indices of the diagonal
         self.phi = 0.8
         self.set_config(cfg)
@@ -179,16 +198,20 @@ class Estimator:
         self._iz = cfg.mass * cfg.i_z**2
         self._shape = cfg.shape
         self._sat = 0.0
-        self._q[:] = (cfg.q_accel**2, cfg.q_accel**2, cfg.q_yaw**2, cfg.q_bias**2)
+        self._q[:] = (cfg.q_accel**2, cfg.q_accel**2, cfg.q_yaw**2, cfg.q_bias**2, cfg.q_scale**2)
         self.kf.Q = np.diag(self._q)
         self._Q[:] = self.kf.Q
+        # with the IMU as process input the velocities only carry the accelerometer's noise
+        self._Q_acc = self._Q.copy()
+        self._Q_acc[0, 0] = self._Q_acc[1, 1] = cfg.accel_noise**2
         self._qh_h = -1.0
         self._wheel_var = cfg.wheel_noise**2 * (9.0 if cfg.drive == "all" else 1.0)
+        self._yaw_var = cfg.yaw_noise**2
 
     def reset(self) -> None:
         """Forget the state: the next wheel-speed sample initialises v_x."""
         self.kf.x[:] = 0.0
-        self.kf.P = np.diag([100.0, 4.0, 1.0, BIAS0**2])
+        self.kf.P = np.diag([100.0, 4.0, 1.0, BIAS0**2, SCALE0**2])
         self.t: float | None = None  # filter time, s
         self._p_dt = 0.0  # s of prediction not yet applied to the covariance
         self.initialised = False
@@ -197,6 +220,8 @@ class Estimator:
         self.ax = math.nan  # accelerometer (held), m/s²
         self.ay = math.nan
         self.t_acc = -math.inf
+        self._t_anchor = -math.inf  # last a_y pseudo-measurement
+        self.t_gyro = -math.inf  # last gyro sample
         self.acc_timeout = 0.25
         self.use_acc = True
         self.s_x = 0.0  # drive slip, fed back by the monitor for the driven axle's capacity
@@ -245,12 +270,13 @@ class Estimator:
         c = self._shape
         c_f = cfg.c_norm * self._fzf
         c_r = cfg.c_norm * self._fzr
+        cap = self._cap
         fmax_f = phi * self._fzf
         if cfg.drive != "rear":
-            fmax_f *= self._capacity()
+            fmax_f *= cap
         fmax_r = phi * self._fzr
         if cfg.drive != "front":
-            fmax_r *= self._capacity()
+            fmax_r *= cap
         af = math.atan2(uf, vxe) - self.delta
         ar = math.atan2(ur, vxe)
         # simplified magic formula F = -D·sin(C·atan(B·α)), B = C_α / (C·D)
@@ -276,12 +302,16 @@ class Estimator:
         )
         return Ff, Fr, d
 
-    def _capacity(self) -> float:
-        """Share of the driven axle's grip left for lateral force at the current drive slip."""
-        s = self.s_x / self.cfg.slip_peak if self.s_x > 0.0 else 0.0
-        if s >= 0.995:
-            return 0.1
-        return max(math.sqrt(1.0 - s * s), 0.1)
+    @property
+    def s_x(self) -> float:
+        """Drive slip of the driven axle, fed back by the monitor (shrinks its lateral capacity)."""
+        return self._s_x
+
+    @s_x.setter
+    def s_x(self, value: float) -> None:
+        self._s_x = value
+        s = value / self.cfg.slip_peak if value > 0.0 else 0.0
+        self._cap = 0.1 if s >= 0.995 else max(math.sqrt(1.0 - s * s), 0.1)
 
     def predict(self, dt: float) -> None:
         """Propagate the state by dt seconds (sub-stepped); the covariance follows in steps ≥ P_STEP."""
@@ -318,9 +348,10 @@ class Estimator:
             F, T, Qh = self._F, self._T, self._Qh
             np.multiply(J, h, out=F)
             F += self._I
-            if h != self._qh_h:
-                np.multiply(self._Q, h, out=Qh)
-                self._qh_h = h
+            acc = self._acc_fresh() and math.isfinite(self.ay)
+            if h != self._qh_h or acc != self._qh_acc:
+                np.multiply(self._Q_acc if acc else self._Q, h, out=Qh)
+                self._qh_h, self._qh_acc = h, acc
             for _ in range(n):
                 np.dot(F, P, out=T)
                 np.dot(T, self._FT, out=P)
@@ -329,29 +360,66 @@ class Estimator:
             self._diverged(self.t)
 
     def _deriv(self, vx: float, vy: float, r: float, J: np.ndarray | None) -> tuple[float, float, float]:
-        """dv_x/dt, dv_y/dt, dr/dt of the process model; fills the Jacobian J (4×4) if given."""
+        """dv_x/dt, dv_y/dt, dr/dt of the process model; fills the Jacobian J (4×4) if given.
+
+        With a fresh accelerometer the velocities integrate it and r is a random walk (the gyro
+        corrects it at 100 Hz; the tyre model's yaw moment is wrong exactly when it matters, in a
+        skid), so the tyre model only enters through the a_y pseudo-measurement.
+        """
         cfg = self.cfg
-        cd = math.cos(self.delta)
-        Ff, Fr, d = self._tyres(vx, vy, r, J is not None)
-        m, a, b, iz = cfg.mass, cfg.a, self._b, self._iz
-        acc = self._acc_fresh()
-        ax = self.ax if acc and math.isfinite(self.ax) else 0.0
-        ay_meas = acc and math.isfinite(self.ay)
-        # blend weight: tyre model above model_speed, kinematic relaxation below half of it
+        ay_meas = False
+        ax = 0.0
+        if self.use_acc and self.t is not None and self.t - self.t_acc <= self.acc_timeout:
+            ay_meas = math.isfinite(self.ay)
+            if math.isfinite(self.ax):
+                ax = self.ax
         ms = cfg.model_speed
+        gyro = self.t is not None and self.t - self.t_gyro <= GYRO_HOLD
+        if ay_meas:  # the accelerometer reads a_y·(1 + k): roll leakage
+            k = float(self.kf.x[4])
+            k = K_MAX if k > K_MAX else (-K_MAX if k < -K_MAX else k)
+            ay = self.ay / (1.0 + k)
+            day_dk = -ay / (1.0 + k)
+        else:
+            ay = day_dk = 0.0
+        if J is not None:
+            J[1, 4] = day_dk
+        if ay_meas and gyro and vx >= ms:  # fast path: pure kinematics
+            if J is not None:
+                J[0, 1] = r
+                J[0, 2] = vy
+                J[1, 0], J[1, 1], J[1, 2] = -r, 0.0, -vx
+                J[2, 0], J[2, 1], J[2, 2] = 0.0, 0.0, 0.0
+            return ax + r * vy, ay - r * vx, 0.0
+        # blend weight: tyre model above model_speed, kinematic relaxation below half of it
         v1 = 0.5 * ms
         w = 1.0 if vx >= ms else (0.0 if vx <= v1 else (vx - v1) / (ms - v1))
-        ay_in = self.ay if ay_meas else (Ff * cd + Fr) / m
-        vy_dot = ay_in - r * vx
-        r_dot = (a * Ff * cd - b * Fr) / iz
-        if J is not None:
-            # partials of the model part, rows v_y and r, columns v_x, v_y, r
-            if ay_meas:
+        m, a, b, iz = cfg.mass, cfg.a, self._b, self._iz
+        if ay_meas and gyro:
+            vy_dot = ay - r * vx
+            r_dot = 0.0
+            if J is not None:
                 dvy = (-r, 0.0, -vx)
-            else:
+                dr = (0.0, 0.0, 0.0)
+        elif ay_meas:  # no gyro: the yaw moment of the tyre model carries r
+            cd = math.cos(self.delta)
+            Ff, Fr, d = self._tyres(vx, vy, r, J is not None)
+            vy_dot = ay - r * vx
+            r_dot = (a * Ff * cd - b * Fr) / iz
+            if J is not None:
+                dvy = (-r, 0.0, -vx)
+                dr = ((a * d[0] * cd - b * d[3]) / iz, (a * d[1] * cd - b * d[4]) / iz,
+                      (a * d[2] * cd - b * d[5]) / iz)
+        else:
+            cd = math.cos(self.delta)
+            Ff, Fr, d = self._tyres(vx, vy, r, J is not None)
+            vy_dot = (Ff * cd + Fr) / m - r * vx
+            r_dot = (a * Ff * cd - b * Fr) / iz
+            if J is not None:
+                # partials of the model part, rows v_y and r, columns v_x, v_y, r
                 dvy = ((d[0] * cd + d[3]) / m - r, (d[1] * cd + d[4]) / m, (d[2] * cd + d[5]) / m - vx)
-            dr = ((a * d[0] * cd - b * d[3]) / iz, (a * d[1] * cd - b * d[4]) / iz,
-                  (a * d[2] * cd - b * d[5]) / iz)
+                dr = ((a * d[0] * cd - b * d[3]) / iz, (a * d[1] * cd - b * d[4]) / iz,
+                      (a * d[2] * cd - b * d[5]) / iz)
         if w < 1.0:
             tan_d = math.tan(self.delta)
             kl = tan_d / cfg.wheelbase
@@ -370,12 +438,18 @@ class Estimator:
         return ax + r * vy, vy_dot, r_dot
 
     # ---------------------------------------------------------------- measurement update
-    def _update(self, z: float, hx: float, var: float) -> bool:
-        """Scalar EKF update with the row self._h; False if the innovation is gated out."""
+    def _update(self, z: float, hx: float, var: float, ph_ready: bool = False) -> bool:
+        """Scalar EKF update with the row self._h; False if the innovation is gated out.
+
+        ``ph_ready``: the caller has already put P·h into self._ph and h·P·h into self._hph.
+        """
         P = self.kf.P
         ph = self._ph
-        np.dot(P, self._h, out=ph)
-        S = ph.dot(self._h) + var
+        if ph_ready:
+            S = self._hph + var
+        else:
+            np.dot(P, self._h, out=ph)
+            S = ph.dot(self._h) + var
         y = z - hx
         if y * y > self.cfg.gate2 * S:
             return False
@@ -416,18 +490,29 @@ class Estimator:
         x = self.kf.x
         if x[0] < cfg.model_speed:
             return ACCEPTED
+        elapsed = t - self._t_anchor
+        if 0.0 <= elapsed < ANCHOR_DT:
+            return ACCEPTED
+        self._t_anchor = t
         Ff, Fr, d = self._tyres(float(x[0]), float(x[1]), float(x[2]), True)
         cd = math.cos(self.delta)
         m = cfg.mass
+        k = float(x[4])
+        k = K_MAX if k > K_MAX else (-K_MAX if k < -K_MAX else k)
+        g = 1.0 + k
+        ay_mod = (Ff * cd + Fr) / m
         h = self._h
-        h[0] = (d[0] * cd + d[3]) / m
-        h[1] = (d[1] * cd + d[4]) / m
-        h[2] = (d[2] * cd + d[5]) / m
+        h[0] = g * (d[0] * cd + d[3]) / m
+        h[1] = g * (d[1] * cd + d[4]) / m
+        h[2] = g * (d[2] * cd + d[5]) / m
         h[3] = 0.0
+        h[4] = ay_mod
         if self._sat > SAT_MAX:  # near or beyond the peak the tyre model says nothing about α
             return ACCEPTED
         sig = cfg.model_noise * (1.0 + SAT_GAIN * self._sat)
-        ok = self._update(ay, (Ff * cd + Fr) / m, cfg.accel_noise**2 + sig * sig)
+        # the noise is defined per NOISE_DT of anchoring: scale by the time this update stands for
+        share = NOISE_DT / min(max(elapsed, NOISE_DT), 0.5)
+        ok = self._update(ay, g * ay_mod, (cfg.accel_noise**2 + sig * sig) * share)
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def yaw_rate(self, t: float, r: float) -> str:
@@ -435,12 +520,16 @@ class Estimator:
         why = self._time(t)
         if why:
             return why
-        h = self._h
-        h[:] = (0.0, 0.0, 1.0, 1.0)
         x = self.kf.x
         if not self.initialised:
             x[2] = r - x[3]
-        ok = self._update(r, float(x[2] + x[3]), self.cfg.yaw_noise**2)
+        if t > self.t_gyro:
+            self.t_gyro = t
+        P = self.kf.P
+        ph = self._ph
+        np.add(P[:, 2], P[:, 3], out=ph)  # P·h for h = (0, 0, 1, 1)
+        self._hph = ph[2] + ph[3]
+        ok = self._update(r, x[2] + x[3], self._yaw_var, True)
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def vehicle_speed(self, t: float, v: float, var: float = 0.3**2) -> str:
@@ -449,7 +538,7 @@ class Estimator:
         if why:
             return why
         h = self._h
-        h[:] = (1.0, 0.0, 0.0, 0.0)
+        h[:] = (1.0, 0.0, 0.0, 0.0, 0.0)
         if not self.initialised:
             self.kf.x[0] = v
             return ACCEPTED
@@ -487,7 +576,7 @@ class Estimator:
                 tried += 1
                 z = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
                 vx, vy, r = float(x[0]), float(x[1]), float(x[2])
-                h[:] = (cd, sd, side * cd + cfg.a * sd, 0.0)
+                h[:] = (cd, sd, side * cd + cfg.a * sd, 0.0, 0.0)
                 hx = (vx + side * r) * cd + (vy + cfg.a * r) * sd
                 accepted += self._update(z, hx, var if side else 0.5 * var)
         if drive != "rear":
@@ -496,7 +585,7 @@ class Estimator:
                 tried += 1
                 z = rd * (0.5 * (rl + rr) if side == 0.0 else (rl if side < 0.0 else rr))
                 vx, r = float(x[0]), float(x[2])
-                h[:] = (1.0, 0.0, side, 0.0)
+                h[:] = (1.0, 0.0, side, 0.0, 0.0)
                 accepted += self._update(z, vx + side * r, var if side else 0.5 * var)
         if tried and not accepted:
             return self._wheel_rejected(t)
@@ -544,10 +633,34 @@ class Estimator:
     def gyro_bias(self) -> float:
         return float(self.kf.x[3])
 
+    @property
+    def accel_scale(self) -> float:
+        """Estimated scale error k of the lateral accelerometer (roll leakage: it reads a_y·(1 + k))."""
+        return float(self.kf.x[4])
+
     def std(self, i: int) -> float:
         """Standard deviation of state i from the covariance."""
         v = float(self.kf.P[i, i])
         return math.sqrt(v) if v > 0.0 else 0.0
+
+    def stds(self, lever: float) -> tuple[float, float, float]:
+        """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad), from P."""
+        vx, vy, r = self.kf.x.tolist()[:3]
+        P = self.kf.P.tolist()
+        p00, p01, p02 = P[0][0], P[0][1], P[0][2]
+        p11, p12, p22 = P[1][1], P[1][2], P[2][2]
+        out = [math.sqrt(p00) if p00 > 0.0 else 0.0]
+        for lv in (0.0, lever):
+            u = vy + lv * r
+            n = vx * vx + u * u
+            if n <= 0.0:
+                out.append(math.nan)
+                continue
+            g0, g1, g2 = -u / n, vx / n, lv * vx / n
+            var = (g0 * g0 * p00 + g1 * g1 * p11 + g2 * g2 * p22
+                   + 2.0 * (g0 * g1 * p01 + g0 * g2 * p02 + g1 * g2 * p12))
+            out.append(math.sqrt(var) if var > 0.0 else 0.0)
+        return out[0], out[1], out[2]
 
     def angle_std(self, lever: float) -> float:
         """σ of atan((v_y + lever·r)/v_x), rad, by first-order propagation of P."""

@@ -59,6 +59,11 @@ class Monitor:
 
     def __init__(self, params: Mapping[str, Value] | None = None) -> None:
         self._buf: list[Sample] = []
+        self._buf_sorted = True  # the buffer is in stamp order
+        self._buf_max = -math.inf  # largest stamp in the buffer
+        self._handlers = {WheelSpeeds: self._on_wheels, YawRate: self._on_yaw, Steering: self._on_steering,
+                          Acceleration: self._on_accel, RoadFriction: self._on_friction,
+                          VehicleSpeed: self._on_speed}
         self._counts: dict[Channel, dict[str, int]] = {}
         self._params: dict[str, Value] = {}
         self.est: Estimator | None = None
@@ -101,6 +106,8 @@ class Monitor:
         self._gate_angle = float(p["monitor.gate_slip_angle"])
         self._gate_ratio = float(p["monitor.gate_slip_ratio"])
         self._gate_peak = float(p["monitor.gate_peak_share"])
+        self._peak_phi = _NAN  # φ for which _peak (the peak-share slip-angle threshold, rad) holds
+        self._peak = 0.0
         self._lead = float(p["monitor.gate_lead_time"])
         self._min_on = float(p["monitor.min_on_time"])
         self._drive = str(p["drive"])
@@ -138,6 +145,7 @@ class Monitor:
         for s in self._buf:
             self._count(s.channel, "rejected_reset")
         self._buf.clear()
+        self._buf_sorted, self._buf_max = True, -math.inf
         self.est.reset()
         self._clear_state()
 
@@ -156,43 +164,51 @@ class Monitor:
     def push(self, sample: Sample) -> None:
         """Buffer one sample; it is used by the first cycle whose time is ≥ its stamp."""
         self._counts[sample.channel]["received"] += 1
-        if not _isfinite(sample.t):
+        t = sample.t
+        if not _isfinite(t):
             self._count(sample.channel, "rejected_nonfinite")
             return
+        if t < self._buf_max:
+            self._buf_sorted = False
+        else:
+            self._buf_max = t
         self._buf.append(sample)
 
     def _apply(self, s: Sample) -> str:
         """Run one sample through the estimator; '' if used, else the rejection reason."""
-        est = self.est
-        t = s.t
-        if isinstance(s, WheelSpeeds):
-            fl, fr, rl, rr = s.fl, s.fr, s.rl, s.rr
-            if not (_isfinite(fl) or _isfinite(fr) or _isfinite(rl) or _isfinite(rr)):
-                return REJECT_NONFINITE
-            why = est.wheels(t, fl, fr, rl, rr)
-            if not why and (_isfinite(rl) or _isfinite(rr)):
-                if _isfinite(rl) and _isfinite(rr):
-                    self._w_rear = 0.5 * (rl + rr)
-                else:
-                    self._w_rear = rl if _isfinite(rl) else rr
-            return why
-        if isinstance(s, YawRate):
-            return est.yaw_rate(t, s.r) if _isfinite(s.r) else REJECT_NONFINITE
-        if isinstance(s, Steering):
-            return est.steering(t, s.angle / self._ratio) if _isfinite(s.angle) else REJECT_NONFINITE
-        if isinstance(s, Acceleration):
-            if not (_isfinite(s.ax) or _isfinite(s.ay)):
-                return REJECT_NONFINITE
-            return est.acceleration(t, s.ax, s.ay)
-        if isinstance(s, RoadFriction):
-            if not (_isfinite(s.phi) and s.phi > 0.0):
-                return REJECT_NONFINITE
-            if t >= self._t_friction:
-                self._friction, self._t_friction = s.phi, t
-            return ACCEPTED
-        if isinstance(s, VehicleSpeed):
-            return est.vehicle_speed(t, s.v) if _isfinite(s.v) else REJECT_NONFINITE
-        return "unknown"
+        handler = self._handlers.get(type(s))
+        return handler(s) if handler is not None else "unknown"
+
+    def _on_wheels(self, s: WheelSpeeds) -> str:
+        fl, fr, rl, rr = s.fl, s.fr, s.rl, s.rr
+        frl, frr = _isfinite(rl), _isfinite(rr)
+        if not (_isfinite(fl) or _isfinite(fr) or frl or frr):
+            return REJECT_NONFINITE
+        why = self.est.wheels(s.t, fl, fr, rl, rr)
+        if not why and (frl or frr):
+            self._w_rear = 0.5 * (rl + rr) if frl and frr else (rl if frl else rr)
+        return why
+
+    def _on_yaw(self, s: YawRate) -> str:
+        return self.est.yaw_rate(s.t, s.r) if _isfinite(s.r) else REJECT_NONFINITE
+
+    def _on_steering(self, s: Steering) -> str:
+        return self.est.steering(s.t, s.angle / self._ratio) if _isfinite(s.angle) else REJECT_NONFINITE
+
+    def _on_accel(self, s: Acceleration) -> str:
+        if not (_isfinite(s.ax) or _isfinite(s.ay)):
+            return REJECT_NONFINITE
+        return self.est.acceleration(s.t, s.ax, s.ay)
+
+    def _on_friction(self, s: RoadFriction) -> str:
+        if not (_isfinite(s.phi) and s.phi > 0.0):
+            return REJECT_NONFINITE
+        if s.t >= self._t_friction:
+            self._friction, self._t_friction = s.phi, s.t
+        return ACCEPTED
+
+    def _on_speed(self, s: VehicleSpeed) -> str:
+        return self.est.vehicle_speed(s.t, s.v) if _isfinite(s.v) else REJECT_NONFINITE
 
     # ---------------------------------------------------------------- cycle
     def cycle(self, t: float) -> CycleResult:
@@ -206,19 +222,30 @@ class Monitor:
         self._t_cycle = t
         buf = self._buf
         if buf:
-            if buf[-1].t <= t and all(buf[i].t <= buf[i + 1].t for i in range(len(buf) - 1)):
+            if self._buf_sorted and self._buf_max <= t:
                 due, self._buf = buf, []
+                self._buf_max = -math.inf
             else:
                 due = sorted((s for s in buf if s.t <= t), key=_stamp)
-                self._buf = [s for s in buf if s.t > t]
+                self._buf = rest = [s for s in buf if s.t > t]
+                self._buf_sorted = True
+                self._buf_max = -math.inf
+                for s in rest:
+                    if s.t < self._buf_max:
+                        self._buf_sorted = False
+                    else:
+                        self._buf_max = s.t
             last = self._last
+            handlers = self._handlers
+            counts = self._counts
             for s in due:
-                why = self._apply(s)
+                handler = handlers.get(type(s))
+                why = handler(s) if handler is not None else "unknown"
                 ch = s.channel
                 if why:
                     self._count(ch, "rejected_" + why)
                 else:
-                    self._counts[ch]["used"] += 1
+                    counts[ch]["used"] += 1
                     self._any = True
                     if s.t > last.get(ch, -math.inf):
                         last[ch] = s.t
@@ -256,7 +283,7 @@ class Monitor:
         if not est.initialised:
             return _invalid(t, phi, Status.STALE, Level.STALE,
                             "waiting for wheel speeds: " + ", ".join(stale), stale)
-        vx, vy, r = est.v_x, est.v_y, est.r
+        vx, vy, r, bias, k_ay = est.kf.x.tolist()
         a, b = self._a, self._b
         w_rear = self._w_rear
         v_circ = self._rd * w_rear
@@ -295,7 +322,9 @@ class Monitor:
         # gate and hysteresis
         g_angle = self._gate_angle
         if self._gate_peak > 0.0:
-            g_angle = max(g_angle, self._gate_peak * est.peak_slip_angle())
+            if phi != self._peak_phi:
+                self._peak_phi, self._peak = phi, self._gate_peak * est.peak_slip_angle()
+            g_angle = max(g_angle, self._peak)
         a2 = abs(delta2)
         if self._lead > 0.0:  # where the rear slip angle will be in `lead` s (filtered rate)
             if self._t_a2 is not None and t > self._t_a2:
@@ -340,16 +369,14 @@ class Monitor:
             status, level, msg = mode, Level.OK, f"braking (S_x = {s_x:.3f}) clamped to 0"
         else:
             status, level, msg = Status.OK, Level.OK, ""
-        vstd = est.std(0)
+        vstd, beta_std, d1_std = est.stds(a)
+        # positional in CycleResult's field order (t … valid, v_x_std … sideslip_angle_std, extras)
         return CycleResult(
-            t=t, v_x=vx, omega_z=r, slip_ratio=s_x, front_slip_angle=delta1, rear_slip_angle=delta2,
-            sideslip_angle=beta, phi=phi, epsilon_z=eps, v_xstab=vxs, raw_risk=raw, skid_risk=flag,
-            status=status, level=level, message=msg, stale=stale, valid=True,
-            v_x_std=vstd,
-            slip_ratio_std=vstd / v_circ if _isfinite(v_circ) and v_circ > 0.1 else _NAN,
-            front_slip_angle_std=est.angle_std(a), sideslip_angle_std=est.angle_std(0.0),
-            extras={"v_y": vy, "gyro_bias": est.gyro_bias, "steering": est.delta,
-                    "gate_sliding": float(sliding), "v_circ": v_circ if _isfinite(v_circ) else _NAN},
+            t, vx, r, s_x, delta1, delta2, beta, phi, eps, vxs, raw, flag, status, level, msg, stale, True,
+            vstd, vstd / v_circ if _isfinite(v_circ) and v_circ > 0.1 else _NAN, d1_std, beta_std,
+            {"v_y": vy, "gyro_bias": bias, "accel_scale": k_ay, "steering": est.delta,
+             "gate_sliding": float(sliding),
+             "v_circ": v_circ if _isfinite(v_circ) else _NAN},
         )
 
     def _result_standstill(self, t, vx, r, phi, stale) -> CycleResult:

@@ -112,10 +112,10 @@ PARAMS: tuple[ParamSpec, ...] = (
        "the rear axle slides", choices=("none", "rear_sliding")),
     _p("monitor.gate_slip_angle", 0.035, "rear slip angle above which the rear axle counts as sliding",
        "rad", lo=0.0, hi=1.0),
-    _p("monitor.gate_peak_share", 0.0, "if > 0, the rear slip angle counts as sliding only above this "
+    _p("monitor.gate_peak_share", 0.6, "if > 0, the rear slip angle counts as sliding only above this "
        "share of the tyre model's peak slip angle at the current φ (and above gate_slip_angle)", "",
        lo=0.0, hi=2.0),
-    _p("monitor.gate_lead_time", 0.0, "the gate looks at the rear slip angle this far ahead (its rate "
+    _p("monitor.gate_lead_time", 0.3, "the gate looks at the rear slip angle this far ahead (its rate "
        "times this time added); 0: the present value", "s", lo=0.0, hi=2.0),
     _p("monitor.gate_slip_ratio", 0.1, "drive slip above which the rear axle counts as sliding", "",
        lo=0.0, hi=1.0),
@@ -146,13 +146,16 @@ PARAMS: tuple[ParamSpec, ...] = (
        "(bag loop, clock reset) resets the filter", "s", lo=0.0, lo_open=True, hi=3600.0),
     _p("estimator.gyro_bias_walk", 1e-5, "process noise: gyro bias random walk", "rad/s/√s",
        lo=0.0, lo_open=True, hi=1.0),
-    _p("estimator.cornering_stiffness", 15.0, "axle cornering stiffness per unit axle load (tyre model)",
+    _p("estimator.accel_scale_walk", 0.001, "process noise: random walk of the lateral accelerometer's "
+       "scale error (roll leakage)", "1/√s", lo=0.0, lo_open=True, hi=1.0),
+    _p("estimator.cornering_stiffness", 20.0, "axle cornering stiffness per unit axle load (tyre model; "
+       "passenger-car tyres 15-25)",
        "1/rad", lo=0.0, lo_open=True, hi=100.0),
     _p("estimator.tyre_shape", 1.3, "shape factor C of the tyre model's lateral curve "
        "F = D·sin(C·atan(B·α)) (peak at a finite slip angle)", "", lo=1.0, hi=1.9),
     _p("estimator.slip_peak", 0.15, "drive slip at which the driven axle has no lateral grip left "
        "(friction circle of the tyre model)", "", lo=0.0, lo_open=True, hi=1.0),
-    _p("estimator.tyre_model_noise", 0.5, "tyre-model error of the lateral acceleration (1σ), weighs "
+    _p("estimator.tyre_model_noise", 5.0, "tyre-model error of the lateral acceleration (1σ), weighs "
        "a_y as a pseudo-measurement", "m/s²", lo=0.0, lo_open=True, hi=100.0),
     _p("estimator.model_speed", 3.0, "below this speed the lateral states follow the kinematic "
        "single track instead of the tyre model", "m/s", lo=0.0, lo_open=True, hi=50.0),
@@ -221,8 +224,8 @@ def parse_params_yaml(text: str, source: str = "parameter file", node_name: str 
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
         raise UserError(f"{source}: not valid YAML{where}") from None
-    except ValueError as exc:  # PyYAML's constructors: bad timestamps (2001-13-45), !!int 0x, !!float x
-        raise UserError(f"{source}: not valid YAML ({exc})") from None
+    except Exception as exc:  # PyYAML's constructors: ValueError (2001-13-45, !!int 0x), AttributeError
+        raise UserError(f"{source}: not valid YAML ({type(exc).__name__}: {exc})") from None  # (!!timestamp x)
     if doc is None:
         return {}
     if not isinstance(doc, Mapping):

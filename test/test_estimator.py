@@ -33,10 +33,10 @@ def drive_straight(est: Estimator, v: float, t0: float, t1: float, dt: float = 0
 def test_fast_update_matches_filterpy():
     a, b = make(), make()
     for est in (a, b):
-        est.kf.x[:] = (10.0, 0.3, 0.1, 0.002)
-        est.kf.P = np.array([[1.0, 0.1, 0.0, 0.0], [0.1, 0.5, 0.05, 0.0], [0.0, 0.05, 0.2, 0.01],
-                             [0.0, 0.0, 0.01, 0.001]])
-    H = np.array([0.99, 0.1, 0.8, 0.0])
+        est.kf.x[:] = (10.0, 0.3, 0.1, 0.002, 0.05)
+        est.kf.P = np.array([[1.0, 0.1, 0.0, 0.0, 0.0], [0.1, 0.5, 0.05, 0.0, 0.01], [0.0, 0.05, 0.2, 0.01, 0.0],
+                             [0.0, 0.0, 0.01, 0.001, 0.0], [0.0, 0.01, 0.0, 0.0, 0.01]])
+    H = np.array([0.99, 0.1, 0.8, 0.0, 0.3])
     z, hx, var = 10.4, 10.1, 0.02
     a._h[:] = H
     assert a._update(z, hx, var)

@@ -150,6 +150,8 @@ def test_mutated_parameter_file_only_user_errors(data):
     "/**: {ros__parameters: {phi: !!int 0x}}",
     "/**: {ros__parameters: {phi: !!float x}}",
     "/**: {ros__parameters: {phi: !!binary zzz}}",
+    "/**: {ros__parameters: {phi: !!timestamp x}}",  # AttributeError inside PyYAML
+    "/**: {ros__parameters: {phi: " + "[" * 5000 + "]" * 5000 + "}}",  # deep nesting
 ])
 def test_yaml_oddities_are_one_user_error(text):
     with bounded(), pytest.raises(UserError):

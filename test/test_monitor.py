@@ -178,9 +178,7 @@ def simrun(kind: str):
 
 
 def params_of(run_):
-    p = dict(run_.params())
-    p["estimator.cornering_stiffness"] = sim.cornering_stiffness_per_load()
-    return p
+    return dict(run_.params())  # the simulated car; estimator and gate at their defaults
 
 
 def beta_error(res, truth, t0, t1):
@@ -193,9 +191,9 @@ def beta_error(res, truth, t0, t1):
 def test_flag_rises_before_beta5_in_power_oversteer():
     r = simrun("oversteer")
     res = run(r.samples, **params_of(r))
-    flagged = [x.t for x in res if x.skid_risk and x.t >= r.scenario.t_event]
+    flagged = [x.t for x in res if x.skid_risk]
     assert r.t_beta5 is not None
-    assert flagged and flagged[0] < r.t_beta5
+    assert flagged and r.scenario.t_event <= flagged[0] < r.t_beta5
 
 
 def test_flag_stays_down_in_steady_bend():

@@ -4,8 +4,7 @@ Lock-step runs use ``use_sim_time``: the test publishes /clock one cycle at a ti
 node's output, so the node's cycles land on the offline grid k / rate_hz and its outputs can be
 compared with ``run_offline`` on the same samples. Stamped inputs (JointState, Imu) are sent two
 cycles ahead. Steering (Float64, no stamp) is stamped by the node with its clock on receipt: the
-test sends it right after a cycle's output, waits until the node's reader acknowledged it and 10 ms
-more, and only then advances the clock — so the node stamps it t_j and uses it in cycle j+1; the
+test sends it right after a cycle's output and waits 15 ms before it advances the clock — so the node stamps it t_j and uses it in cycle j+1; the
 offline list carries it at t_j + 1 ns (consumed by the same cycle; the 1 ns is the only difference,
 hence the 1e-6 relative tolerance). Steering goes at 10 Hz to keep these waits short.
 """
@@ -32,6 +31,7 @@ pytestmark = pytest.mark.dds
 
 RATE = 100.0
 STEER_EVERY = 10  # cycles between steering messages in lock-step runs
+STEER_MARGIN = 0.015  # s between a steering message and the next /clock (the node stamps it on receipt)
 FLOATS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
 
 
@@ -112,18 +112,22 @@ def lockstep(peer, samples, params: dict):
         for topic, msg in batches.get(k, ()):
             pubs[topic].publish(msg)
 
+    time.sleep(0.5)  # our side has matched; give the node's side time to match our writers too
     publish_batch(k0)
     publish_batch(k0 + 1)
-    time.sleep(0.3)
+    time.sleep(0.2)
     for n, k in enumerate(grid):
         ns = k * 10_000_000
-        clock.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+        stamp = Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+        clock.publish(stamp)
+        # the first /clock may reach the node before its (best-effort) reader knows our writer: repeat it
+        while n == 0 and not outs["skid_risk"].wait_count(1, timeout=0.2):
+            clock.publish(stamp)
         assert outs["skid_risk"].wait_count(n + 1, timeout=10), f"no output for cycle t = {k / RATE:.2f} s"
         publish_batch(k + 2)
         if k in plan:
             pubs["steering_angle"].publish(node_peer.float64(plan[k]))
-            pubs["steering_angle"].wait_for_all_acked()
-            time.sleep(0.01)
+            time.sleep(STEER_MARGIN)
     for name in FLOATS:
         expected = sum(1 for r in offline if not math.isnan(getattr(r, name)))
         outs[name].wait_count(expected, timeout=5)

@@ -3,6 +3,7 @@ same cycles and skid-risk events; broken bags give a clear report, never a trace
 
 from __future__ import annotations
 
+import itertools
 import math
 import shutil
 from dataclasses import replace
@@ -53,31 +54,58 @@ def test_bag_replay_is_identical_to_samples(drive, tmp_path, fmt):
     rep = replay_bag(bag, tmp_path / "out", params, keep_results=True, plot=False)
     assert [_key(r) for r in rep.results] == [_key(r) for r in offline]
     assert rep.events == events(offline) and rep.events
+    assert not any("decoded_by_rosbags" in line for line in rep.input_lines)  # the direct decoders took all
     rows = read_csv(tmp_path / "out" / "result.csv")
     assert len(rows) == len(offline)
     assert [int(r["skid_risk"]) for r in rows] == [int(r.skid_risk) for r in offline]
 
 
-def test_output_bag_has_outputs_and_diagnostics_at_cycle_times(drive, tmp_path):
+def test_output_bag_has_what_the_node_publishes_at_cycle_times(drive, tmp_path):
     from rosbags.highlevel import AnyReader
 
     samples, params, offline = drive
     bag = write_input_bag(tmp_path / "in", samples, "mcap")
     rep = replay_bag(bag, tmp_path / "out", params, plot=False)
+    by_ns = {round(r.t * 1e9): r for r in offline}
     with AnyReader([tmp_path / "out" / "output_bag"]) as reader:
         topics = reader.topics
         assert set(topics) == {"/" + n for n in ros_io.OUTPUT_TOPICS} | {ros_io.DIAGNOSTICS_TOPIC}
-        assert all(info.msgcount == rep.cycles for info in topics.values())
-        risk = [(t, reader.deserialize(raw, c.msgtype).data) for c, t, raw in reader.messages()
-                if c.topic == "/skid_risk"]
-        diag = [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()
-                if c.topic == ros_io.DIAGNOSTICS_TOPIC]
-    assert [t for t, _ in risk] == [round(r.t * 1e9) for r in offline]
-    assert [v for _, v in risk] == [r.skid_risk for r in offline]
-    i = next(k for k, r in enumerate(offline) if r.skid_risk)
-    st = diag[i][1].status[0]
-    assert st.name == ros_io.DIAGNOSTIC_NAME and st.message == ros_io.diagnostic_message(offline[i])
-    assert [(kv.key, kv.value) for kv in st.values] == ros_io.diagnostic_values(offline[i])
+        got: dict[str, list] = {t: [] for t in topics}
+        for c, t, raw in reader.messages():
+            got[c.topic].append((t, reader.deserialize(raw, c.msgtype)))
+    # skid_risk every cycle; a Float64 output only when it has a value (as the node)
+    assert rep.cycles == len(offline)
+    assert [(t, m.data) for t, m in got["/skid_risk"]] == [(round(r.t * 1e9), r.skid_risk) for r in offline]
+    eps = [(round(r.t * 1e9), r.epsilon_z) for r in offline if not math.isnan(r.epsilon_z)]
+    assert [(t, m.data) for t, m in got["/epsilon_z"]] == eps
+    assert any(math.isinf(m.data) for _, m in got["/v_xstab"]) or got["/v_xstab"]
+    # /diagnostics: the first cycle, each change of level/status/stale inputs, else at least 1 Hz
+    diag = got[ros_io.DIAGNOSTICS_TOPIC]
+    stamps = [t for t, _ in diag]
+    assert stamps[0] == round(offline[0].t * 1e9)
+    assert max(b - a for a, b in itertools.pairwise(stamps)) <= 1.0e9 + 1
+    changes = [round(r.t * 1e9) for p, r in itertools.pairwise(offline)
+               if (p.level, p.status, p.stale) != (r.level, r.status, r.stale)]
+    assert set(changes) <= set(stamps) and len(diag) < len(offline) / 5
+    for t, arr in diag:
+        r = by_ns[t]
+        st = arr.status[0]
+        assert arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec == t
+        assert (st.level, st.name, st.message) == (int(r.level), ros_io.DIAGNOSTIC_NAME, ros_io.diagnostic_message(r))
+        assert [(kv.key, kv.value) for kv in st.values] == ros_io.diagnostic_values(r)
+
+
+def test_packed_cdr_is_what_rosbags_serializes():
+    from rosbags.typesys import Stores, get_typestore
+
+    from skid_monitor.bag.writer import BOOL_CDR, float64_cdr
+
+    ts = get_typestore(Stores.ROS2_KILTED)
+    for x in (0.0, -1.5, 1e300, math.inf):
+        assert float64_cdr(x) == bytes(ts.serialize_cdr(ts.types["std_msgs/msg/Float64"](data=x),
+                                                        "std_msgs/msg/Float64"))
+    for b in (False, True):
+        assert BOOL_CDR[b] == bytes(ts.serialize_cdr(ts.types["std_msgs/msg/Bool"](data=b), "std_msgs/msg/Bool"))
 
 
 def test_cli_prints_events_and_accounting(drive, tmp_path, capsys):
@@ -120,6 +148,14 @@ def test_namespaced_topics_and_remapping(drive, tmp_path, capsys):
     assert main(["replay", str(tmp_path / "two"), "--out", str(tmp_path / "o3"), "--no-plot",
                  "--topic", "steering_angle=/car2/steering_angle"]) == 0
     assert "/car2/steering_angle (steering_angle): read 1, converted 1" in capsys.readouterr().out
+    tmap = tmp_path / "map.yaml"
+    tmap.write_text("steering_angle: car1/steering_angle\n")
+    assert main(["replay", str(tmp_path / "two"), "--out", str(tmp_path / "o4"), "--no-plot",
+                 "--topic-map", str(tmap), "--phi", "0.4"]) == 0
+    assert "/car1/steering_angle (steering_angle): read 1, converted 1" in capsys.readouterr().out
+    assert read_csv(tmp_path / "o4" / "result.csv")[0]["phi"] == "0.4"
+    assert main(["replay", str(tmp_path / "two"), "--out", str(tmp_path / "o5"), "--topic", "yaw=/x"]) == 2
+    assert "unknown input name(s) in topic mapping: yaw" in capsys.readouterr().err
 
 
 def test_missing_topic_is_reported_and_inputs_go_stale(drive, tmp_path, capsys):
@@ -164,22 +200,36 @@ def test_wrong_type_and_backwards_stamps_are_counted(drive, tmp_path, capsys):
     assert "stamp_backwards 1" in out
 
 
-@pytest.mark.parametrize("fmt", ["mcap", "sqlite3", "ros1"])
+@pytest.mark.parametrize("fmt", ["sqlite3", "ros1"])
 def test_truncated_bag_is_one_line(drive, tmp_path, capsys, fmt):
     samples, _, _ = drive
     bag = write_input_bag(_bag_name(tmp_path, fmt), samples, fmt)
-    files = [bag] if bag.is_file() else [p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")]
-    size = files[0].stat().st_size
+    files = [bag] if bag.is_file() else [p for p in bag.iterdir() if p.suffix == ".db3"]
     with open(files[0], "r+b") as f:
-        f.truncate(size // 2)
-    code = main(["replay", str(bag), "--out", str(tmp_path / "o"), "--no-plot"])
-    captured = capsys.readouterr()
-    assert "Traceback" not in captured.err
-    if code != 0:  # could not be opened: one clear line
-        assert code == 2 and len(captured.err.strip().splitlines()) == 1
-        assert str(bag) in captured.err
-    else:  # what was readable was replayed and the truncation is reported
-        assert "truncated" in captured.out
+        f.truncate(files[0].stat().st_size // 2)
+    assert main(["replay", str(bag), "--out", str(tmp_path / "o"), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert f"cannot open bag {bag}" in err and "(truncated or corrupt file)" in err
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_truncated_mcap_replays_what_is_left(drive, tmp_path, capsys, compress):
+    """A recorder killed mid-write leaves an mcap without its summary: the complete records count."""
+    samples, params, offline = drive
+    bag = write_input_bag(tmp_path / "cut", samples, "mcap", compress=compress)
+    mcap = next(bag.glob("*.mcap"))
+    with open(mcap, "r+b") as f:
+        f.truncate(mcap.stat().st_size // 3)
+    rep = replay_bag(mcap, tmp_path / "o", params, plot=False, keep_results=True)
+    assert 0 < rep.cycles < len(offline)
+    assert any("the bag ends early (truncated or corrupt)" in line and "cut off after" in line
+               for line in rep.input_lines)
+    # what was read is replayed exactly as the complete bag would be, up to the cut
+    n = rep.cycles - 30  # the last cycles miss the messages that were cut off
+    assert [_key(r) for r in rep.results[:n]] == [_key(r) for r in offline[:n]]
+    assert main(["replay", str(mcap), "--out", str(tmp_path / "o2"), "--no-plot"]) == 0
+    assert "read stopped" in capsys.readouterr().out
 
 
 def test_empty_bag_and_no_input_topics_are_one_line(tmp_path, capsys):
@@ -220,3 +270,36 @@ def test_interrupt_keeps_csv_and_bag_valid(drive, tmp_path):
     with AnyReader([tmp_path / "out" / "output_bag"]) as reader:
         assert reader.topics["/skid_risk"].msgcount == 100
     assert any("interrupted" in line for line in rep.lines())
+
+
+@pytest.mark.parametrize("frame", ["", "a", "imu_link", "base_link_long_7"])
+def test_direct_cdr_decoders_match_rosbags(frame):
+    """The replay's direct decoders read the same values as rosbags, whatever the string alignment."""
+    import numpy as np
+    from rosbags.typesys import Stores, get_typestore
+
+    from skid_monitor.bag.fastcdr import decode_float64, decode_imu, decode_joint_state
+
+    ts = get_typestore(Stores.ROS2_KILTED)
+    T = ts.types
+    hdr = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1767225600, nanosec=123456789),
+                                   frame_id=frame)
+    V3 = T["geometry_msgs/msg/Vector3"]
+    cov = np.arange(9, dtype=np.float64) + 0.5
+    imu = T["sensor_msgs/msg/Imu"](
+        header=hdr, orientation=T["geometry_msgs/msg/Quaternion"](x=0.1, y=0.2, z=0.3, w=0.9),
+        orientation_covariance=cov * 3, angular_velocity=V3(x=1.0, y=2.0, z=-0.37), angular_velocity_covariance=-cov,
+        linear_acceleration=V3(x=4.5, y=-6.25, z=9.81), linear_acceleration_covariance=cov * 7)
+    m = decode_imu(bytes(ts.serialize_cdr(imu, "sensor_msgs/msg/Imu")))
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == (1767225600, 123456789)
+    assert (m.angular_velocity.z, m.angular_velocity_covariance[0]) == (-0.37, -0.5)
+    assert (m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration_covariance[0]) == (4.5, -6.25, 3.5)
+    for names in ([], ["w"], ["wheel_fl", "wheel_fr", "x", "wheel_rl_longer_name", "wheel_rr"]):
+        vel = np.linspace(-3.0, 7.0, len(names))
+        js = T["sensor_msgs/msg/JointState"](header=hdr, name=names, position=np.ones(len(names)) * 2,
+                                             velocity=vel, effort=np.zeros(0))
+        m = decode_joint_state(bytes(ts.serialize_cdr(js, "sensor_msgs/msg/JointState")))
+        assert m.name == names and list(m.velocity) == list(vel)
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (1767225600, 123456789)
+    f = T["std_msgs/msg/Float64"](data=-0.0123)
+    assert decode_float64(bytes(ts.serialize_cdr(f, "std_msgs/msg/Float64"))).data == -0.0123

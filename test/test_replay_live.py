@@ -64,11 +64,9 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
     clock = peer.subscribe(Clock, "/clock", QoSProfile(depth=1000))
     risk = peer.subscribe(Bool, "/skid_risk", QoSProfile(depth=1000))
     deadline = time.monotonic() + 20
-    while peer.node.count_publishers("/skid_risk") == 0 or peer.node.count_publishers("/clock") > 0:
+    while peer.node.count_publishers("/skid_risk") == 0:  # the node is up
         assert node.alive(), node.stderr()
         assert time.monotonic() < deadline, "node did not come up"
-        if peer.node.count_publishers("/skid_risk"):
-            break
         time.sleep(0.05)
     done = _cli(["replay", str(bag), "--live", "--rate", "1"], ros_domain)
     assert done.returncode == 0, done.stderr

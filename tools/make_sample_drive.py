@@ -2,7 +2,7 @@
 """Regenerate the bundled sample drive (skid_monitor/data/sample_drive.mcap and sample_drive.yaml).
 
 The drive comes from the truth simulator (skid_monitor.sim, seed ``SEED``): 4 s straight at 12 m/s
-on a dry road (μ 0.9), a left bend of R ≈ 40 m held for 14 s (stable), then a low-grip patch
+on a dry road (μ 0.9), then a left bend of R ≈ 40 m (steered in over 4–5 s, held, stable) until a low-grip patch
 (μ 0.3 for 1 s) under a throttle step: the rear axle slides out (power oversteer). The simulated
 car does not catch the slide, so the recording stops ``TAIL`` s after the patch. Topics: wheel_speeds
 (JointState, 50 Hz), imu (Imu, 100 Hz), steering_angle (Float64, 100 Hz) and road_friction (Float64,

@@ -76,10 +76,12 @@ class _Conn:
 
     topic: str
     convert: Converter
+    fast: Callable[[bytes], Any] | None = None  # direct CDR decoder (fastcdr), else rosbags
     read: int = 0
     converted: int = 0
     backwards: int = 0
     record_time: int = 0
+    fallback: int = 0  # messages the direct decoder did not take (rosbags decoded them)
     last_t: float = -math.inf
     rejected: dict[str, int] = field(default_factory=dict)
 
@@ -100,8 +102,9 @@ class BagInput:
     """
 
     def __init__(self, path: str | Path, params: Mapping[str, Value],
-                 topic_map: Mapping[str, str] | None = None) -> None:
+                 topic_map: Mapping[str, str] | None = None, fast: bool = True) -> None:
         self.path = Path(path)
+        self.fast = fast  # decode the input types directly (fastcdr) where the bag is ROS 2 CDR
         self.params = params
         self.topic_map = {k: normalize_topic(v) for k, v in (topic_map or {}).items()}
         self.reader: Any = None
@@ -136,13 +139,32 @@ class BagInput:
             reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_KILTED))
             reader.open()
         except Exception as exc:  # rosbags raises many kinds for broken files
-            raise UserError(f"cannot open bag {self.path}: {_one_line(exc)}") from None
+            reader = self._salvage(exc)
         self.reader = reader
         try:
             self._resolve()
         except BaseException:
             self.close()
             raise
+
+    def _salvage(self, exc: Exception) -> Any:
+        """A truncated mcap (no summary at its end): scan what is there, or raise the one-line error."""
+        from .salvage import SalvageReader
+
+        why = _one_line(exc)
+        files = [self.path] if self.path.is_file() else sorted(self.path.glob("*.mcap"))
+        if files and all(f.suffix == ".mcap" for f in files):
+            try:
+                reader = SalvageReader(files)
+            except Exception:
+                reader = None
+            if reader is not None and reader.topics and reader.start_time:
+                self.truncated = reader.reason or why
+                return reader
+            why += " (the file is truncated: no readable messages)"
+        elif "malformed" in why or "damaged" in why:
+            why += " (truncated or corrupt file)"
+        raise UserError(f"cannot open bag {self.path}: {why}") from None
 
     def close(self) -> None:
         if self.reader is not None:
@@ -187,11 +209,14 @@ class BagInput:
             raise UserError(f"bag {self.path} has none of the input topics "
                             f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
                             f"map them with --topic NAME=/bag/topic")
+        from .fastcdr import DECODERS
+
         self._conns = {}
         for res in self.resolved.values():
             convert = self._converter(res.name)
             for conn in res.connections:
-                self._conns[id(conn)] = _Conn(res.topic, convert)
+                fast = DECODERS.get(res.msgtype) if self.fast and reader.is2 else None
+                self._conns[id(conn)] = _Conn(res.topic, convert, fast)
 
     def _converter(self, name: str) -> Converter:
         p = self.params
@@ -244,10 +269,15 @@ class BagInput:
             c = conns[id(conn)]
             c.read += 1
             try:
-                msg = deserialize(raw, conn.msgtype)
+                fast = c.fast is not None and raw[1] == 1  # little-endian CDR
+                msg = c.fast(raw) if fast else deserialize(raw, conn.msgtype)
             except Exception:
-                c.rejected["not_deserializable"] = c.rejected.get("not_deserializable", 0) + 1
-                continue
+                try:  # let rosbags judge a message the direct decoder did not take
+                    msg = deserialize(raw, conn.msgtype)
+                    c.fallback += fast
+                except Exception:
+                    c.rejected["not_deserializable"] = c.rejected.get("not_deserializable", 0) + 1
+                    continue
             header = getattr(msg, "header", None)
             if header is not None:
                 st = header.stamp
@@ -274,7 +304,8 @@ class BagInput:
 
     # -- report ------------------------------------------------------------------------------
     def counts(self) -> ros_io.InputCounts:
-        """Per bag topic: read, converted, rejected_<reason>, stamp_from_record_time, stamp_backwards."""
+        """Per bag topic: read, converted, rejected_<reason>, stamp_from_record_time, stamp_backwards,
+        decoded_by_rosbags (the direct CDR decoder declined: unusual encoding)."""
         counts = ros_io.InputCounts()
         for c in self._conns.values():
             counts.add(c.topic, "read", c.read)
@@ -285,6 +316,8 @@ class BagInput:
                 counts.add(c.topic, "stamp_from_record_time", c.record_time)
             if c.backwards:
                 counts.add(c.topic, "stamp_backwards", c.backwards)
+            if c.fallback:
+                counts.add(c.topic, "decoded_by_rosbags", c.fallback)
         return counts
 
     def report_lines(self) -> list[str]:

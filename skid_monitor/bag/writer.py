@@ -1,18 +1,35 @@
 """Write the monitor's outputs as a rosbag2 (mcap): the node's output topics and /diagnostics.
 
-Each cycle becomes one message per output topic (std_msgs Bool/Float64) and one DiagnosticArray,
-all recorded at the cycle's time on the input clock, serialized with rosbags' Kilted typestore.
+What the node publishes, recorded at the cycle's time on the input clock: every cycle
+``skid_risk`` (std_msgs/Bool) and each Float64 output whose value exists (a ``nan`` is not sent,
+as in the node); /diagnostics (DiagnosticArray, ros_io's status and key values) at the first cycle,
+whenever level, status or the stale inputs change, and otherwise once per second of input time
+(the node: 1 Hz and at once on a change). Bool and Float64 are packed directly as little-endian
+CDR (the bytes rosbags' serializer gives, checked by the tests); the DiagnosticArray goes through
+rosbags' Kilted typestore.
 """
 
 from __future__ import annotations
 
+import math
 import shutil
+import struct
 from pathlib import Path
 from typing import Any
 
 from .. import ros_io
 from ..errors import UserError
 from ..result import CycleResult
+
+CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: CDR, little endian
+BOOL_CDR = (CDR_LE + b"\x00", CDR_LE + b"\x01")
+DIAG_PERIOD = 1.0  # s of input time between /diagnostics without a change
+_pack_double = struct.Struct("<d").pack
+
+
+def float64_cdr(x: float) -> bytes:
+    """std_msgs/Float64 serialized (CDR, little endian)."""
+    return CDR_LE + _pack_double(x)
 
 
 def diagnostic_array(types: dict[str, Any], r: CycleResult, t_ns: int) -> Any:
@@ -56,8 +73,10 @@ class OutputBag:
                          for name, typ in ros_io.OUTPUT_TOPICS.items()]
         self._diag = self._writer.add_connection(ros_io.DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray",
                                                  typestore=self.typestore)
-        self._Float64 = self._types["std_msgs/msg/Float64"]
-        self._Bool = self._types["std_msgs/msg/Bool"]
+        self._risk = next(conn for name, conn, _ in self._outputs if name == "skid_risk")
+        self._floats = [(name, conn) for name, conn, _ in self._outputs if name != "skid_risk"]
+        self._diag_key: tuple | None = None
+        self._diag_t = -math.inf
         self.messages = 0
 
     def __enter__(self) -> OutputBag:
@@ -69,14 +88,21 @@ class OutputBag:
     def write(self, r: CycleResult) -> None:
         """Record cycle ``r`` at its time ``r.t`` (s)."""
         t_ns = round(r.t * 1e9)
-        w, ser, F = self._writer.write, self._ser, self._Float64
-        for name, conn, typ in self._outputs:
-            if name == "skid_risk":
-                w(conn, t_ns, ser(self._Bool(data=bool(r.skid_risk)), typ))
-            else:
-                w(conn, t_ns, ser(F(data=float(getattr(r, name))), typ))
-        w(self._diag, t_ns, ser(diagnostic_array(self._types, r, t_ns), "diagnostic_msgs/msg/DiagnosticArray"))
-        self.messages += len(self._outputs) + 1
+        w = self._writer.write
+        w(self._risk, t_ns, BOOL_CDR[bool(r.skid_risk)])
+        n = 1
+        for name, conn in self._floats:
+            x = getattr(r, name)
+            if not math.isnan(x):
+                w(conn, t_ns, CDR_LE + _pack_double(x))
+                n += 1
+        key = (r.level, r.status, r.stale)
+        if key != self._diag_key or r.t - self._diag_t >= DIAG_PERIOD or r.t < self._diag_t:
+            self._diag_key, self._diag_t = key, r.t
+            msg = diagnostic_array(self._types, r, t_ns)
+            w(self._diag, t_ns, self._ser(msg, "diagnostic_msgs/msg/DiagnosticArray"))
+            n += 1
+        self.messages += n
 
     def close(self) -> None:
         if self._writer is not None:

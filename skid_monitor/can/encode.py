@@ -1,8 +1,8 @@
 """Samples → CAN frames through a signal map and its DBC (cantools encode): the inverse of the
 decoder, for tests, benchmarks and virtual-bus demos. Frames carry the sample's own timestamp.
 
-Every sample re-sends the messages that carry its inputs, with the latest value of every other
-input mapped into the same message (0 until known). Signals of a message that the map does not
+A message is sent whenever a sample of its first mapped input arrives, with the latest value of
+every other input mapped into the same message (0 until known). Signals of a message that the map does not
 use are sent as 0; without VehicleSpeed samples the speed signal is the mean wheel speed.
 Several signals feeding one input (coarse + fine) are filled coarse first.
 """
@@ -87,7 +87,9 @@ class Encoder:
             if inp in self.by_input and math.isfinite(v):
                 self.values[inp] = v
                 for k in self.by_input[inp]:
-                    if k not in keys:
+                    # a message is sent at the rate of its first input (as an ECU sends at its own
+                    # period); the other inputs in it only update their latest value
+                    if k not in keys and self.dec.plans[k].inputs[0] == inp:
                         keys.append(k)
         return [can.Message(timestamp=s.t, arbitration_id=k & 0x1FFFFFFF, is_extended_id=bool(k & EXT_FLAG),
                             data=self._data(k), dlc=self.dec.plans[k].length, channel="can0")

@@ -1,11 +1,12 @@
-"""CAN log files → samples: every format python-can reads, and a faster reader for candump .log.
+"""CAN log files → samples: every format python-can reads, and faster readers for .log, .asc, .csv.
 
 ``read_samples(path, decoder)`` yields the samples of a log in file order and counts every frame in
 ``decoder.acc``. A damaged record (malformed line, truncated file) is counted as
 ``rejected['unreadable']`` and, where the format allows, reading goes on; a log of which nothing at
-all can be read raises UserError. The candump reader skips unmapped ids before converting anything
-(one dict lookup per frame) and is checked against python-can's ``LogReader`` in the tests
-(identical samples and accounting).
+all can be read raises UserError. The fast readers (candump .log, Vector .asc, python-can .csv)
+skip unmapped ids before converting anything (one dict lookup per frame) and are checked against
+python-can's ``LogReader`` in the tests (identical samples and accounting); ``fast=False`` uses
+python-can's readers for every format.
 """
 
 from __future__ import annotations
@@ -47,8 +48,9 @@ def read_samples(path: str | Path, decoder: Decoder, *, fast: bool = True,
                  progress: Progress | None = None) -> Iterator[Sample]:
     """Samples of one log (file order). ``fast=False`` forces python-can's LogReader for .log too."""
     path = check_log(path)
-    if fast and path.suffix.lower() == ".log":
-        yield from _candump(path, decoder, progress)
+    reader = _FAST.get(path.suffix.lower()) if fast else None
+    if reader is not None:
+        yield from reader(path, decoder, progress)
     else:
         yield from _generic(path, decoder, progress)
     acc = decoder.finish()
@@ -112,63 +114,55 @@ def _candump(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sa
     cache = dec.str_cache
     decode = dec._decode
     remote_ids: Counter = Counter()
-    try:
-        f = open(path, encoding="ascii", errors="replace")  # noqa: SIM115 (closed by the with below)
-    except OSError as exc:
-        raise UserError(f"cannot read {path}: {exc}") from None
-    last = 0
-    with f:
-        while True:
-            lines = f.readlines(1 << 20)
-            if not lines:
-                break
-            if progress is not None:
-                pos = f.buffer.tell()
-                progress(pos - last)
-                last = pos
-            for line in lines:
-                parts = line.split()
-                if len(parts) < 3:
-                    if parts:
-                        acc.reject(None, "unreadable")
+    for lines in _lines(path, progress):
+        for line in lines:
+            parts = line.split()
+            if len(parts) < 3:
+                if parts:
+                    acc.reject(None, "unreadable")
+                continue
+            frame = parts[2]
+            h = frame.find("#")
+            ent = cache.get(frame[:h]) if h > 0 else None
+            if ent is None:
+                if h <= 0:
+                    acc.reject(None, "unreadable")
                     continue
-                frame = parts[2]
-                h = frame.find("#")
-                ent = cache.get(frame[:h]) if h > 0 else None
-                if ent is None:
-                    if h <= 0:
-                        acc.reject(None, "unreadable")
-                        continue
-                    ent = cache[frame[:h]] = _classify(frame[:h], dec)
-                plan = ent[0]
-                if plan is None:
-                    kind = ent[2]
-                    if kind == "data":
-                        if "R" in frame or "r" in frame:
-                            remote_ids[ent[1]] += 1
-                        else:
-                            ent[3] += 1
-                    elif kind == "error":
-                        ent[3] += 1
+                ent = cache[frame[:h]] = _classify(frame[:h], dec)
+            plan = ent[0]
+            if plan is None:
+                kind = ent[2]
+                if kind == "data":
+                    if "R" in frame or "r" in frame:
+                        remote_ids[ent[1]] += 1
                     else:
-                        acc.reject(None, "unreadable")
-                    continue
-                data_s = frame[h + 1:]
-                if data_s[:1] in ("R", "r"):
-                    remote_ids[ent[1]] += 1
-                    continue
-                if data_s[:1] == "#":  # CAN FD: '##<flags><data>'
-                    data_s = data_s[2:]
-                try:
-                    t = float(parts[0][1:-1])
-                    data = bytes.fromhex(data_s)
-                except ValueError:
-                    acc.reject(ent[1], "unreadable")
-                    continue
-                out = decode(plan, t, data)
-                if out:
-                    yield from out
-    # fold the cached counters into the accounting
+                        ent[3] += 1
+                elif kind == "error":
+                    ent[3] += 1
+                else:
+                    acc.reject(None, "unreadable")
+                continue
+            data_s = frame[h + 1:]
+            if data_s[:1] in ("R", "r"):
+                remote_ids[ent[1]] += 1
+                continue
+            if data_s[:1] == "#":  # CAN FD: '##<flags><data>'
+                data_s = data_s[2:]
+            try:
+                t = float(parts[0][1:-1])
+                data = bytes.fromhex(data_s)
+            except ValueError:
+                acc.reject(ent[1], "unreadable")
+                continue
+            out = decode(plan, t, data)
+            if out:
+                yield from out
+    _fold(dec, cache, remote_ids)
+
+
+def _fold(dec: Decoder, cache: dict, remote_ids: Counter) -> None:
+    """Add the per-id counters kept in a fast reader's cache to the accounting."""
+    acc = dec.acc
     for ent in cache.values():
         n = ent[3]
         if not n:
@@ -184,6 +178,164 @@ def _candump(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sa
         acc.read += n
         acc.remote_frames += n
         acc.per_id.setdefault(key, Counter())["remote"] += n
+
+
+def _lines(path: Path, progress: Progress | None) -> Iterator[list[str]]:
+    """The file's lines in chunks of about 1 MB, reporting bytes read to ``progress``."""
+    try:
+        f = open(path, encoding="ascii", errors="replace")  # noqa: SIM115 (closed by the with below)
+    except OSError as exc:
+        raise UserError(f"cannot read {path}: {exc}") from None
+    last = 0
+    with f:
+        while True:
+            lines = f.readlines(1 << 20)
+            if not lines:
+                return
+            if progress is not None:
+                pos = f.buffer.tell()
+                progress(pos - last)
+                last = pos
+            yield lines
+
+
+def _asc(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sample]:
+    """Vector ASC as python-can's ASCReader reads it (relative timestamps, header via python-can)."""
+    import can
+    from can.util import dlc2len
+
+    cache: dict[str, list] = {}
+    remote_ids: Counter = Counter()
+    try:
+        f = open(path, encoding="ascii", errors="replace")  # noqa: SIM115 (closed by the with below)
+    except OSError as exc:
+        raise UserError(f"cannot read {path}: {exc}") from None
+    with f:
+        # python-can's header parser and CAN FD line parser on the same file object: identical results
+        helper = can.ASCReader(f)
+        helper._extract_header()
+        base = helper._converted_base
+        start = helper.start_time
+        yield from _asc_lines(f, dec, helper, base, start, cache, remote_ids, dlc2len)
+    if progress is not None:
+        progress(path.stat().st_size)
+    _fold(dec, cache, remote_ids)
+
+
+def _asc_lines(f: Any, dec: Decoder, helper: Any, base: int, start: float, cache: dict, remote_ids: Counter,
+               dlc2len: Callable[[int], int]) -> Iterator[Sample]:
+    acc = dec.acc
+    plans = dec.plans
+    for line in f:
+        parts = line.split(None, 4)
+        if len(parts) < 3 or not parts[0][:1].isdigit():
+            continue  # Begin/End Triggerblock, comments (relative stamps: start_time stays 0)
+        ch = parts[1]
+        if ch == "CANFD":
+            try:
+                msg = helper._process_fd_can_frame(line.strip().split(None, 2)[2],
+                                                   {"timestamp": float(parts[0]) + start, "is_fd": True})
+            except (ValueError, IndexError):
+                acc.reject(None, "unreadable")
+                continue
+            out = dec.message(msg)
+            if out:
+                yield from out
+            continue
+        if not ch.isdigit():
+            continue  # statistics, J1939 TP and other events
+        ids = parts[2]
+        if ids[:10].lower() == "errorframe":
+            acc.read += 1
+            acc.error_frames += 1
+            continue
+        if len(parts) < 5 or parts[3] not in ("Rx", "Tx", "rx", "tx", "RX", "TX"):
+            continue  # not a frame line (python-can's ASC_MESSAGE_REGEX)
+        ent = cache.get(ids)
+        if ent is None:
+            try:
+                can_id = int(ids[:-1], base) if ids[-1:] in ("x", "X") else int(ids, base)
+                key = (can_id | EXT_FLAG) if ids[-1:] in ("x", "X") else can_id
+                ent = cache[ids] = [plans.get(key), key, "data", 0]
+            except ValueError:  # python-can's reader stops here; this one counts it and goes on
+                acc.reject(None, "unreadable")
+                continue
+        rest = parts[4]
+        if rest[:1] in ("r", "R"):
+            remote_ids[ent[1]] += 1
+            continue
+        plan = ent[0]
+        if plan is None:
+            ent[3] += 1
+            continue
+        try:
+            t = float(parts[0]) + start
+            fields = rest.split(None, 2)
+            n = min(8, dlc2len(int(fields[1], base)))
+            tokens = fields[2].split()[:n] if len(fields) > 2 else []
+            data = bytes.fromhex("".join(tokens)) if base == 16 else bytes(int(b, 10) for b in tokens)
+        except (ValueError, IndexError):
+            acc.reject(ent[1], "unreadable")
+            continue
+        out = dec._decode(plan, t, data)
+        if out:
+            yield from out
+
+
+def _csv(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sample]:
+    """python-can's CSV format: timestamp,arbitration_id,extended,remote,error,dlc,data(base64)."""
+    from binascii import Error as B64Error
+    from binascii import a2b_base64
+
+    acc = dec.acc
+    plans = dec.plans
+    cache: dict[str, list] = {}
+    remote_ids: Counter = Counter()
+    first = True
+    for lines in _lines(path, progress):
+        if first:
+            lines = lines[1:]  # the header line
+            first = False
+        for line in lines:
+            f = line.split(",")
+            if len(f) != 7:
+                if line.strip():
+                    acc.reject(None, "unreadable")
+                continue
+            if f[4] == "1":
+                acc.read += 1
+                acc.error_frames += 1
+                continue
+            idk = f[1] + f[2]
+            ent = cache.get(idk)
+            if ent is None:
+                try:
+                    can_id = int(f[1], 16)
+                except ValueError:
+                    acc.reject(None, "unreadable")
+                    continue
+                key = (can_id | EXT_FLAG) if f[2] == "1" else can_id
+                ent = cache[idk] = [plans.get(key), key, "data", 0]
+            if f[3] == "1":
+                remote_ids[ent[1]] += 1
+                continue
+            plan = ent[0]
+            if plan is None:
+                ent[3] += 1
+                continue
+            try:
+                t = float(f[0])
+                data = a2b_base64(f[6])
+            except (ValueError, B64Error):
+                acc.reject(ent[1], "unreadable")
+                continue
+            out = dec._decode(plan, t, data)
+            if out:
+                yield from out
+    _fold(dec, cache, remote_ids)
+
+
+_FAST = {".log": _candump, ".asc": _asc, ".csv": _csv}
 
 
 def time_span(samples: list[Sample]) -> float:

@@ -130,7 +130,7 @@ def parse_signal_map(doc: Any, source: str = "signal map") -> SignalMap:
             if key not in raw:
                 raise UserError(f"{source}: signals[{i}] has no '{key}'")
         inp = raw["input"]
-        if inp not in INPUTS:
+        if not isinstance(inp, str) or inp not in INPUTS:  # a YAML list/mapping here is not hashable
             raise UserError(f"{source}: signals[{i}].input must be one of {', '.join(INPUTS)}, got {inp!r}")
         unit = raw.get("unit")
         if unit is not None and str(unit) not in UNITS:
@@ -165,6 +165,6 @@ def load_signal_map(path: str | Path) -> SignalMap:
         raise UserError(f"signal map not found: {path}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise UserError(f"cannot read signal map {path}: {exc}") from None
-    except yaml.YAMLError:
+    except Exception:  # YAMLError, and PyYAML's constructors: ValueError (2001-13-45), AttributeError (!!timestamp x)
         raise UserError(f"{path}: not valid YAML") from None
     return parse_signal_map(doc, str(path))

@@ -83,7 +83,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {w}", file=sys.stderr)
     for log in args.logs:
         check_log(log)
-    Path(args.out).mkdir(parents=True, exist_ok=True)
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create the output directory {args.out}: {exc.strerror or exc}") from None
     stems = _stems(args.logs)
     tty = sys.stderr.isatty()
     failures: list[str] = []

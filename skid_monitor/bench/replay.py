@@ -1,0 +1,103 @@
+"""Offline bag replay speed, side by side with rosbags alone reading the same messages.
+
+Drive: the bundled sample drive (21 s; wheel speeds 50 Hz, imu and steering 100 Hz, road friction
+10 Hz; zstd mcap), monitor at 100 Hz. Each figure is the best of ``repeat`` runs in this process:
+- baseline: ``AnyReader.messages()`` + ``deserialize`` of every input message (rosbags alone);
+- reader: the same bag → monitor samples (skid_monitor.bag.reader: read, decode, convert), with
+  the direct CDR decoder (fastcdr) and, for comparison, with rosbags' deserializer;
+- monitor: ``run_offline`` on the samples already in memory (the pipeline, no I/O);
+- replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot).
+``python -m skid_monitor.bench.replay [--quick]``
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from . import BenchRow, machine, print_rows
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def _best(fn: Callable[[], object], repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def run(quick: bool = False) -> list[BenchRow]:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from ..bag.reader import BagInput
+    from ..bag.replay import replay_bag
+    from ..monitor import run_offline
+    from ..params import load_params_file
+
+    bag = DATA / "sample_drive.mcap"
+    params = load_params_file(DATA / "sample_drive.yaml")
+    repeat = 1 if quick else 5
+    typestore = get_typestore(Stores.ROS2_KILTED)
+
+    def baseline() -> int:
+        n = 0
+        with AnyReader([bag], default_typestore=typestore) as reader:
+            for conn, _, raw in reader.messages():
+                reader.deserialize(raw, conn.msgtype)
+                n += 1
+        return n
+
+    def reader() -> list:
+        with BagInput(bag, params) as source:
+            return list(source.samples())
+
+    def reader_rosbags() -> list:
+        with BagInput(bag, params, fast=False) as source:
+            return list(source.samples())
+
+    samples = reader()
+    with AnyReader([bag]) as r:
+        drive_s = r.duration * 1e-9
+        n_msgs = r.message_count
+
+    def monitor() -> int:
+        return sum(1 for _ in run_offline(samples, params))
+
+    tmp = tempfile.TemporaryDirectory()
+
+    def replay() -> None:
+        replay_bag(bag, Path(tmp.name) / "out", params, plot=False, progress=False)
+
+    baseline()  # warm-up: typestores, imports
+    t_base = _best(baseline, repeat)
+    t_read = _best(reader, repeat)
+    t_read_rb = _best(reader_rosbags, repeat)
+    t_mon = _best(monitor, repeat)
+    t_rep = _best(replay, repeat)
+    tmp.cleanup()
+    base = "rosbags read+deserialize"
+    return [
+        BenchRow("replay", f"rosbags read+deserialize, {n_msgs} msgs", t_base * 1e3, "ms"),
+        BenchRow("replay", "bag → samples (reader)", t_read * 1e3, "ms", base, t_base * 1e3, "≤ 2× baseline"),
+        BenchRow("replay", "bag → samples, rosbags deserializer (no fastcdr)", t_read_rb * 1e3, "ms", base,
+                 t_base * 1e3),
+        BenchRow("replay", "monitor alone (run_offline, samples in memory)", t_mon * 1e3, "ms"),
+        BenchRow("replay", "replay end to end (CSV + output bag)", t_rep * 1e3, "ms", base, t_base * 1e3,
+                 "≤ 2× baseline"),
+        BenchRow("replay", f"replay speed ({drive_s:.0f} s drive)", drive_s / t_rep, "× real time",
+                 target="≥ 200×"),
+        BenchRow("replay", "reader speed", drive_s / t_read, "× real time", target="≥ 200×"),
+        BenchRow("replay", "rosbags alone speed", drive_s / t_base, "× real time"),
+    ]
+
+
+if __name__ == "__main__":
+    print(machine())
+    print_rows(run(quick="--quick" in sys.argv[1:]))

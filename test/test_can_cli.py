@@ -1,0 +1,90 @@
+"""``skid-monitor canlog``: files written per log, summaries, parallel jobs, one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import can
+import pytest
+
+from skid_monitor.can.encode import simulated_drive
+from skid_monitor.can.profiles import opendbc_dir
+from skid_monitor.cli import main
+from skid_monitor.results import COLUMNS, read_csv
+
+INTERFACE_COLUMNS = ["t", "v_x", "omega_z", "slip_ratio", "front_slip_angle", "sideslip_angle", "phi",
+                     "epsilon_z", "v_xstab", "skid_risk", "status"]
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("logs")
+    _, _, frames = simulated_drive("bmw_e9x", seed=3, traffic_hz=200.0)
+    paths = []
+    for name in ("drive.log", "drive.blf"):
+        with can.Logger(str(d / name)) as w:
+            for m in frames:
+                w.on_message_received(m)
+        paths.append(d / name)
+    return paths
+
+
+def test_canlog_writes_csv_png_and_summaries_for_each_log(logs, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["canlog", *map(str, logs), "--profile", "bmw_e9x", "--out", str(out), "--jobs", "2"])
+    assert rc == 0
+    text = capsys.readouterr()
+    assert "assumed" in text.err  # the BMW yaw-rate scale warning
+    assert text.out.count("frames read") == 2 and "skid-risk event" in text.out
+    for stem in ("drive", "drive_2"):  # same stem twice: the second gets a suffix
+        rows = read_csv(out / f"{stem}.csv")
+        assert list(rows[0])[: len(INTERFACE_COLUMNS)] == INTERFACE_COLUMNS and tuple(rows[0]) == COLUMNS
+        assert any(r["skid_risk"] == "1" for r in rows)  # the simulated power oversteer skids
+        assert (out / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        summary = json.loads((out / f"{stem}.summary.json").read_text())
+        acc = summary["accounting"]
+        assert acc["frames_read"] == acc["decoded"] + acc["ignored"] + acc["rejected_total"] + \
+            acc["error_frames"] + acc["remote_frames"]
+        assert summary["events"] and "0x0CE" in acc["per_id"]
+        assert "skid-risk event" in (out / f"{stem}.summary.txt").read_text()
+
+
+def test_canlog_with_own_dbc_and_signal_map_and_params(logs, tmp_path, capsys):
+    smap = tmp_path / "map.yaml"
+    smap.write_text("signals:\n"
+                    + "".join(f"  - {{message: WheelSpeeds, signal: Wheel_{w}, input: wheel_{w.lower()}}}\n"
+                              for w in ("FL", "FR", "RL", "RR"))
+                    + "  - {message: 0x1A0, signal: YawRate, input: yaw_rate, unit: deg/s, factor: 0.05}\n")
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    vehicle:\n      wheel_radius: 0.31\n")
+    rc = main(["canlog", str(logs[0]), "--dbc", str(opendbc_dir() / "bmw_e9x_e8x.dbc"), "--signals", str(smap),
+               "--params", str(params), "--phi", "0.3", "--out", str(tmp_path / "o"), "--no-plot"])
+    assert rc == 0
+    assert "phi 0.3" in capsys.readouterr().out
+    assert not (tmp_path / "o" / "drive.png").exists() and (tmp_path / "o" / "drive.csv").exists()
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["/nonexistent/x.log", "--profile", "toyota"], "log file not found"),
+    (["LOG", "--dbc", "x.dbc"], "--dbc and --signals go together"),
+    (["LOG"], "no CAN signal source"),
+    (["LOG", "--profile", "toyota", "--phi", "7"], "phi"),
+    (["LOG.txt", "--profile", "toyota"], "unknown log format"),
+])
+def test_canlog_mistakes_are_one_line_and_nonzero(logs, tmp_path, capsys, argv, match):
+    txt = tmp_path / "x.txt"
+    txt.write_text("(1.0) can0 0AA#00\n")
+    argv = [{"LOG": str(logs[0]), "LOG.txt": str(txt)}.get(a, a) for a in argv]
+    rc = main(["canlog", *argv, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc != 0 and len(err) == 1 and match in err[0] and "Traceback" not in err[0]
+
+
+def test_one_unreadable_log_among_several_is_reported_the_others_written(logs, tmp_path, capsys):
+    bad = tmp_path / "bad.log"
+    bad.write_text("not a candump line\n")
+    rc = main(["canlog", str(logs[0]), str(bad), "--profile", "bmw_e9x", "--out", str(tmp_path / "o"),
+               "--no-plot"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "bad.log: no CAN frames could be read" in err
+    assert (tmp_path / "o" / "drive.csv").exists()
