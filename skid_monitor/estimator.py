@@ -1,11 +1,14 @@
-"""Vehicle state estimator: an extended Kalman filter over v_x, v_y, yaw rate r, gyro bias b_g and
-the lateral accelerometer's scale error k.
+"""Vehicle state estimator: an extended Kalman filter over v_x, v_y, yaw rate r, gyro bias b_g,
+the lateral accelerometer's scale error k and (optionally) the road's grip μ.
 
-State ``x = [v_x, v_y, r, b_g, k]`` (m/s, m/s, rad/s, rad/s, 1), body frame REP-103 at the centre
-of mass. k models the roll leakage of a body-fixed IMU: the body rolls out of the bend by an angle
-proportional to a_y, so the sensor reads ``a_y·(1 + k)`` (k ≈ g·roll gradient, 0.05–0.12 for
-cars); it is learnt where the tyre model anchors v_y and keeps the integration honest where it
-cannot (in a skid).
+State ``x = [v_x, v_y, r, b_g, k, μ]`` (m/s, m/s, rad/s, rad/s, 1, 1), body frame REP-103 at the
+centre of mass. k models the roll leakage of a body-fixed IMU: the body rolls out of the bend by an
+angle proportional to a_y, so the sensor reads ``a_y·(1 + k)`` (k ≈ g·roll gradient, 0.05–0.12
+for cars); it is learnt where the tyre model anchors v_y and keeps the integration honest where it
+cannot (in a skid). μ is frozen at φ (parameter or road_friction topic) unless
+``estimator.estimate_friction`` is set (experimental, off by default): then it is a random walk
+starting at φ and is observed through the a_y pseudo-measurement where the tyre curve bends
+(∂F/∂μ is zero in its linear range).
 
 Process model (single track, explicit Euler in sub-steps of at most ``MAX_STEP`` s; the state is
 predicted to every sample's stamp, the covariance in steps of at least ``P_STEP`` = 5 ms, so that
@@ -15,15 +18,16 @@ the 1–3 ms phase offsets between sensors cost one covariance propagation per c
   driven by ``estimator.process_accel``);
 - without a fresh accelerometer: ``v_y' = (F_yf·cos δ + F_yr)/m − r·v_x`` and
   ``r' = (a·F_yf·cos δ − b·F_yr)/I_z`` (tyre model), b = L − a, I_z = m·i_z²;
-- with it: ``v_y' = a_y,meas/(1 + k) − r·v_x`` and, while the gyro is fresh too, ``r' = 0`` (random walk
-  ``estimator.process_yaw_accel``, corrected by the gyro; without the gyro r follows the tyre
+- with it: ``v_y' = a_y,meas/(1 + k) − r·v_x`` and, while the gyro is fresh too, ``r' = 0``
+  (random walk ``estimator.process_yaw_accel``, corrected by the gyro; without the gyro r follows the tyre
   model's yaw moment; the velocities' process noise is then ``estimator.accel_noise``); the
   tyre model enters through the a_y pseudo-measurement only, so a wrong tyre model or a wrong φ
   (an unannounced ice patch) biases v_y slowly instead of pinning it;
-- ``b_g' = 0`` (random walk ``estimator.gyro_bias_walk``), ``k' = 0`` (``estimator.accel_scale_walk``).
+- ``b_g' = 0`` (random walk ``estimator.gyro_bias_walk``), ``k' = 0``
+  (``estimator.accel_scale_walk``), ``μ' = 0`` (``estimator.friction_walk``).
 
 Tyre model per axle (simplified magic formula): ``F_y = −D·sin(C·atan(B·α))`` with the static
-axle load F_z, peak ``D = φ·F_z``, shape ``C = estimator.tyre_shape`` and ``B = C_α/(C·D)``,
+axle load F_z, peak ``D = μ·F_z`` (μ = φ unless estimated), shape ``C = estimator.tyre_shape`` and ``B = C_α/(C·D)``,
 ``C_α = estimator.cornering_stiffness·F_z``; on the driven axle the peak shrinks with the drive
 slip S_x (friction circle, ``D = φ·F_z·sqrt(1 − min(S_x/estimator.slip_peak, 1)²)``, at least
 10 %). Slip angles
@@ -45,12 +49,13 @@ Measurements (sequential scalar updates, each gated by its innovation χ²):
   noise ``accel_noise² + tyre_model_noise²`` per 10 ms — a pseudo-measurement that ties v_y to
   the tyre model while the integrated ``a_y`` carries the transients. It is a slow anchor, so it
   is applied every ``ANCHOR_DT`` = 50 ms with the variance scaled to the time it stands for (the
-  same information at any IMU rate), and skipped where the tyre curve is flat (near its peak);
+  same information at any IMU rate), and skipped where the tyre curve is flat (near its peak)
+  unless μ is estimated;
 - a reported vehicle speed: ``z = v_x``.
 
 Why an EKF and not a UKF: the model is smooth and only mildly nonlinear, its Jacobian is cheap in
-closed form, and an UKF needs 2n+1 = 11 model evaluations per prediction — more than the 40 µs cycle
-budget in Python (``python -m skid_monitor.bench.estimator`` measures both filterpy classes).
+closed form, and an UKF needs 2n+1 = 13 model evaluations per prediction — far more than the
+40 µs cycle budget in Python (``python -m skid_monitor.bench.estimator`` measures both filterpy classes).
 filterpy's ``ExtendedKalmanFilter`` is the filter object (x, P, Q, R live in it, and
 ``update_filterpy`` runs filterpy's own update for cross-checks); the per-sample predict/update use
 the same equations on preallocated arrays, because filterpy's generic methods allocate and invert
@@ -79,6 +84,7 @@ MAX_GAP = 2.0  # s, a longer silence is propagated in one coarse step (covarianc
 BIAS0 = 0.01  # rad/s, prior σ of the gyro bias
 SCALE0 = 0.1  # prior σ of the lateral accelerometer's scale error k
 K_MAX = 0.3  # |k| used at most
+MU_MIN, MU_MAX = 0.05, 1.5  # range of the estimated grip coefficient
 STANDSTILL = 0.02  # m/s, all wheels slower than this: the car stands still
 SAT_MAX = 0.7  # tyre slope below 30 % of the linear one: no a_y pseudo-measurement
 SAT_GAIN = 4.0  # the pseudo-measurement's σ grows by this factor times the saturation
@@ -112,6 +118,9 @@ class EstimatorConfig:
     q_yaw: float
     q_bias: float
     q_scale: float
+    estimate_mu: bool
+    q_mu: float
+    mu0_std: float
     gate2: float  # innovation gate squared (χ², one degree of freedom)
     max_sample_age: float
     time_jump_back: float
@@ -135,6 +144,8 @@ class EstimatorConfig:
             yaw_noise=float(d["estimator.yaw_rate_noise"]), accel_noise=float(d["estimator.accel_noise"]),
             q_accel=float(d["estimator.process_accel"]), q_yaw=float(d["estimator.process_yaw_accel"]),
             q_bias=float(d["estimator.gyro_bias_walk"]), q_scale=float(d["estimator.accel_scale_walk"]),
+            estimate_mu=bool(d["estimator.estimate_friction"]), q_mu=float(d["estimator.friction_walk"]),
+            mu0_std=float(d["estimator.friction_prior_std"]),
             gate2=float(d["estimator.innovation_gate"]) ** 2,
             max_sample_age=float(d["estimator.max_sample_age"]),
             time_jump_back=float(d["estimator.time_jump_back"]),
@@ -160,7 +171,7 @@ def _side(left: float, right: float, half: float) -> float | None:
 class Estimator:
     """EKF over [v_x, v_y, r, b_g]; feed it samples in time order, read the state any time."""
 
-    N = 5
+    N = 6
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         self.kf = ExtendedKalmanFilter(dim_x=self.N, dim_z=1)
@@ -184,6 +195,7 @@ class Estimator:
         self._qh_acc = False
         self._diag = np.arange(self.N) * (self.N + 1)  # flat indices of the diagonal
         self.phi = 0.8
+        self.phi_informed = False
         self.set_config(cfg)
         self.reset()
 
@@ -198,7 +210,8 @@ class Estimator:
         self._iz = cfg.mass * cfg.i_z**2
         self._shape = cfg.shape
         self._sat = 0.0
-        self._q[:] = (cfg.q_accel**2, cfg.q_accel**2, cfg.q_yaw**2, cfg.q_bias**2, cfg.q_scale**2)
+        self._q[:] = (cfg.q_accel**2, cfg.q_accel**2, cfg.q_yaw**2, cfg.q_bias**2, cfg.q_scale**2,
+                      cfg.q_mu**2 if cfg.estimate_mu else 0.0)
         self.kf.Q = np.diag(self._q)
         self._Q[:] = self.kf.Q
         # with the IMU as process input the velocities only carry the accelerometer's noise
@@ -211,7 +224,8 @@ class Estimator:
     def reset(self) -> None:
         """Forget the state: the next wheel-speed sample initialises v_x."""
         self.kf.x[:] = 0.0
-        self.kf.P = np.diag([100.0, 4.0, 1.0, BIAS0**2, SCALE0**2])
+        self.kf.P = np.diag([100.0, 4.0, 1.0, BIAS0**2, SCALE0**2, 0.0])
+        self.kf.x[5] = self.phi
         self.t: float | None = None  # filter time, s
         self._p_dt = 0.0  # s of prediction not yet applied to the covariance
         self.initialised = False
@@ -255,6 +269,31 @@ class Estimator:
         self.resets += 1
         self.reset_pending = True
 
+    def _mu(self) -> float:
+        """Grip coefficient used by the tyre model: the estimated one, or the given φ."""
+        if not self.cfg.estimate_mu or self.phi_informed:
+            return self.phi
+        mu = float(self.kf.x[5])
+        return MU_MIN if mu < MU_MIN else (MU_MAX if mu > MU_MAX else mu)
+
+    def set_phi(self, phi: float, informed: bool) -> None:
+        """φ from the parameter or a fresh road_friction topic (informed); restarts the μ state
+        from it when the source or value changes."""
+        if phi == self.phi and informed == self.phi_informed:
+            return
+        self.phi, self.phi_informed = phi, informed
+        self.kf.x[5] = phi
+        P = self.kf.P
+        P[5, :] = 0.0
+        P[:, 5] = 0.0
+        if self.cfg.estimate_mu and not informed:
+            P[5, 5] = (self.cfg.mu0_std * phi) ** 2
+
+    @property
+    def mu(self) -> float:
+        """The grip coefficient the filter works with (estimated when estimator.estimate_friction)."""
+        return self._mu()
+
     def _acc_fresh(self) -> bool:
         return self.use_acc and self.t is not None and self.t - self.t_acc <= self.acc_timeout
 
@@ -264,7 +303,7 @@ class Estimator:
         cfg = self.cfg
         a, b = cfg.a, self._b
         vxe = vx if vx > 1.0 else 1.0
-        phi = self.phi
+        phi = self._mu()
         uf = vy + a * r
         ur = vy - b * r
         c = self._shape
@@ -292,6 +331,11 @@ class Estimator:
             return Ff, Fr, None
         kf = -c_f * math.cos(uf_) / (1.0 + xf * xf)  # dF/dα
         kr = -c_r * math.cos(ur_) / (1.0 + xr * xr)
+        # dF/dμ (D = μ·F_z·cap, B ∝ 1/D): zero in the linear range, large at the peak
+        self._dF_dmu = (
+            (fmax_f / phi) * (-math.sin(uf_) + c * math.cos(uf_) * xf / (1.0 + xf * xf)),
+            (fmax_r / phi) * (-math.sin(ur_) + c * math.cos(ur_) * xr / (1.0 + xr * xr)),
+        )
         self._sat = max(1.0 + kf / c_f, 1.0 + kr / c_r)  # 0 linear … 1 at the peak
         nf = vxe * vxe + uf * uf
         nr = vxe * vxe + ur * ur
@@ -507,8 +551,10 @@ class Estimator:
         h[2] = g * (d[2] * cd + d[5]) / m
         h[3] = 0.0
         h[4] = ay_mod
-        if self._sat > SAT_MAX:  # near or beyond the peak the tyre model says nothing about α
-            return ACCEPTED
+        est_mu = cfg.estimate_mu and not self.phi_informed
+        h[5] = g * (self._dF_dmu[0] * cd + self._dF_dmu[1]) / m if est_mu else 0.0
+        if self._sat > SAT_MAX and not est_mu:  # near the peak the model says nothing about α …
+            return ACCEPTED  # … but with μ estimated, exactly there it says something about μ
         sig = cfg.model_noise * (1.0 + SAT_GAIN * self._sat)
         # the noise is defined per NOISE_DT of anchoring: scale by the time this update stands for
         share = NOISE_DT / min(max(elapsed, NOISE_DT), 0.5)
@@ -538,7 +584,7 @@ class Estimator:
         if why:
             return why
         h = self._h
-        h[:] = (1.0, 0.0, 0.0, 0.0, 0.0)
+        h[:] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         if not self.initialised:
             self.kf.x[0] = v
             return ACCEPTED
@@ -576,7 +622,7 @@ class Estimator:
                 tried += 1
                 z = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
                 vx, vy, r = float(x[0]), float(x[1]), float(x[2])
-                h[:] = (cd, sd, side * cd + cfg.a * sd, 0.0, 0.0)
+                h[:] = (cd, sd, side * cd + cfg.a * sd, 0.0, 0.0, 0.0)
                 hx = (vx + side * r) * cd + (vy + cfg.a * r) * sd
                 accepted += self._update(z, hx, var if side else 0.5 * var)
         if drive != "rear":
@@ -585,7 +631,7 @@ class Estimator:
                 tried += 1
                 z = rd * (0.5 * (rl + rr) if side == 0.0 else (rl if side < 0.0 else rr))
                 vx, r = float(x[0]), float(x[2])
-                h[:] = (1.0, 0.0, side, 0.0, 0.0)
+                h[:] = (1.0, 0.0, side, 0.0, 0.0, 0.0)
                 accepted += self._update(z, vx + side * r, var if side else 0.5 * var)
         if tried and not accepted:
             return self._wheel_rejected(t)
@@ -612,10 +658,10 @@ class Estimator:
         return REJECT_OUTLIER
 
     # ---------------------------------------------------------------- outputs
-    def peak_slip_angle(self) -> float:
-        """Slip angle (rad) at which the tyre model's lateral force peaks at the current φ."""
+    def peak_slip_angle(self, mu: float | None = None) -> float:
+        """Slip angle (rad) at which the tyre model's lateral force peaks at grip mu (default: φ)."""
         c = self._shape
-        return math.tan(0.5 * math.pi / c) * c * self.phi / self.cfg.c_norm
+        return math.tan(0.5 * math.pi / c) * c * (self.phi if mu is None else mu) / self.cfg.c_norm
 
     @property
     def v_x(self) -> float:

@@ -4,13 +4,29 @@ Per cycle ``t``: the buffered samples with stamp ≤ t go through the estimator 
 (``skid_monitor.estimator``); the state at the newest consumed sample gives V = v_x, ω_z = r,
 S_x = 1 − V / V_circ (V_circ = r_d · mean rear wheel speed, eq. 3), δ1 = −s·atan((v_y + a·r)/v_x)
 and the rear axle's angle δ2 = −s·atan((v_y − b·r)/v_x) (s = sign ω_z, +1 at 0). The model gives
-ε_z (eq. 23, always when evaluable) and V_Xstab; ``raw_risk = V > V_Xstab``.
+ε_z (eq. 23, always when evaluable) and V_Xstab; ``raw_risk = V > V_Xstab``. The state is the
+filter's at its newest sample (≤ t, at most one sample period old), not extrapolated to t; late
+samples (stamp ≤ the filter time, within ``estimator.max_sample_age``) are applied without
+predicting backwards. A cycle time more than ``estimator.time_jump_back`` before the previous one
+(bag loop) restarts the filter (status filter_reset).
 
-Gate (``monitor.gate``): eq. (23) assumes the rear axle slides at the friction limit (eq. 21). With
-``rear_sliding`` the raw risk only counts while the rear axle does slide, i.e. while
-``|δ2| > monitor.gate_slip_angle`` or ``S_x > monitor.gate_slip_ratio``; with ``none`` the paper's
-flag is published as is. Hysteresis: once up, the flag stays up while the gate holds at half its
-thresholds and ``V ≥ V_Xstab − monitor.hysteresis``, and for at least ``monitor.min_on_time``.
+Gate (``monitor.gate``): eq. (23) assumes the rear axle slides at the friction limit (eq. 21);
+in ordinary cornering on a slippery road V > V_Xstab holds long before anything slides, so the
+paper's flag alone (``none``) raises false alarms in every brisk bend. With ``rear_sliding``
+(default) the raw risk only counts while the rear axle does slide:
+
+- ``S_x > monitor.gate_slip_ratio`` (drive slip: power oversteer), or
+- the rear slip angle, looked ahead by ``monitor.gate_lead_time`` s along its low-passed rate
+  (``|δ2| + lead·max(d|δ2|/dt, 0)``), above ``max(monitor.gate_slip_angle,
+  monitor.gate_peak_share · α_peak(φ))``, where α_peak is the slip angle at which the
+  estimator's tyre curve peaks at the current φ (``Estimator.peak_slip_angle``): the threshold
+  scales with the road's grip, so "sliding" means "close to the top of the tyre curve" on ice and
+  on dry asphalt alike, and the look-ahead catches a slip angle that is running away.
+
+The defaults (share 0.7, lead 0.3 s, 0.035 rad, 0.1) were chosen on the simulated scenario
+benchmark (``skid-monitor scenarios``) over two noise seeds and checked on a third. Hysteresis:
+once up, the flag stays up while the gate holds at half its thresholds (without look-ahead) and
+``V ≥ V_Xstab − monitor.hysteresis``, and for at least ``monitor.min_on_time``.
 The flag is forced false while a required input is stale, the state is invalid, the car is not
 moving (V < model.v_min) or not rotating (|ω_z| < model.omega_min).
 
@@ -276,14 +292,15 @@ class Monitor:
     def _evaluate(self, t: float) -> CycleResult:
         est = self.est
         phi = self._phi_now(t)
-        est.phi = phi
+        est.set_phi(phi, t - self._t_friction <= self._f_timeout)
+        phi = est.mu
         stale = self._stale(t)
         if not self._any:
             return _invalid(t, phi, Status.NO_DATA, Level.STALE, "no input received yet", stale)
         if not est.initialised:
             return _invalid(t, phi, Status.STALE, Level.STALE,
                             "waiting for wheel speeds: " + ", ".join(stale), stale)
-        vx, vy, r, bias, k_ay = est.kf.x.tolist()
+        vx, vy, r, bias, k_ay, _mu = est.kf.x.tolist()
         a, b = self._a, self._b
         w_rear = self._w_rear
         v_circ = self._rd * w_rear
@@ -323,7 +340,7 @@ class Monitor:
         g_angle = self._gate_angle
         if self._gate_peak > 0.0:
             if phi != self._peak_phi:
-                self._peak_phi, self._peak = phi, self._gate_peak * est.peak_slip_angle()
+                self._peak_phi, self._peak = phi, self._gate_peak * est.peak_slip_angle(phi)
             g_angle = max(g_angle, self._peak)
         a2 = abs(delta2)
         if self._lead > 0.0:  # where the rear slip angle will be in `lead` s (filtered rate)

@@ -112,7 +112,7 @@ PARAMS: tuple[ParamSpec, ...] = (
        "the rear axle slides", choices=("none", "rear_sliding")),
     _p("monitor.gate_slip_angle", 0.035, "rear slip angle above which the rear axle counts as sliding",
        "rad", lo=0.0, hi=1.0),
-    _p("monitor.gate_peak_share", 0.6, "if > 0, the rear slip angle counts as sliding only above this "
+    _p("monitor.gate_peak_share", 0.7, "if > 0, the rear slip angle counts as sliding only above this "
        "share of the tyre model's peak slip angle at the current φ (and above gate_slip_angle)", "",
        lo=0.0, hi=2.0),
     _p("monitor.gate_lead_time", 0.3, "the gate looks at the rear slip angle this far ahead (its rate "
@@ -148,6 +148,12 @@ PARAMS: tuple[ParamSpec, ...] = (
        lo=0.0, lo_open=True, hi=1.0),
     _p("estimator.accel_scale_walk", 0.001, "process noise: random walk of the lateral accelerometer's "
        "scale error (roll leakage)", "1/√s", lo=0.0, lo_open=True, hi=1.0),
+    _p("estimator.estimate_friction", False, "estimate the grip coefficient in the filter (prior: phi) "
+       "while no road_friction topic is fresh; the model then uses the estimate"),
+    _p("estimator.friction_walk", 0.05, "process noise: random walk of the estimated grip coefficient",
+       "1/√s", lo=0.0, lo_open=True, hi=10.0),
+    _p("estimator.friction_prior_std", 0.5, "σ of the grip estimate's prior, as a share of phi", "",
+       lo=0.0, lo_open=True, hi=10.0),
     _p("estimator.cornering_stiffness", 20.0, "axle cornering stiffness per unit axle load (tyre model; "
        "passenger-car tyres 15-25)",
        "1/rad", lo=0.0, lo_open=True, hi=100.0),

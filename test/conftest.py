@@ -179,6 +179,14 @@ class NodeProcess:
         return self.proc.returncode
 
 
+def die_with_parent() -> None:
+    """preexec_fn: the child gets SIGTERM when the test process dies (no orphans even if pytest is killed)."""
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 @pytest.fixture
 def start_node(colcon_install: Install, tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
     """Factory: ``start_node(domain_id, ros_args=[...], executable='node', args=[], env={})``."""
@@ -197,7 +205,7 @@ def start_node(colcon_install: Install, tmp_path: Path) -> Iterator[Callable[...
         full_env.update(env or {})
         with open(out, "wb") as fo, open(err, "wb") as fe:
             proc = subprocess.Popen(cmd, env=full_env, stdout=fo, stderr=fe, cwd=tmp_path,
-                                    start_new_session=True)
+                                    start_new_session=True, preexec_fn=die_with_parent)
         np_ = NodeProcess(proc, out, err, cmd)
         started.append(np_)
         return np_

@@ -228,3 +228,30 @@ def test_survives_one_second_dropout(channel):
     t = np.array([x.t for x in res if x.t >= 5.0])
     vx = np.array([x.v_x for x in res if x.t >= 5.0])
     assert np.abs(vx - r.truth.at("v_x", t)).max() < 0.1
+
+
+def test_cycle_result_fields_in_the_order_the_monitor_builds_them():
+    """The monitor builds CycleResult positionally (speed): an inserted field must fail here."""
+    from dataclasses import fields
+
+    from skid_monitor.result import CycleResult
+
+    names = [f.name for f in fields(CycleResult)]
+    assert names[:22] == [
+        "t", "v_x", "omega_z", "slip_ratio", "front_slip_angle", "rear_slip_angle", "sideslip_angle", "phi",
+        "epsilon_z", "v_xstab", "raw_risk", "skid_risk", "status", "level", "message", "stale", "valid",
+        "v_x_std", "slip_ratio_std", "front_slip_angle_std", "sideslip_angle_std", "extras"]
+    r = run(circle(0.0, 1.0, v=12.0, r=0.2))[-1]
+    assert r.valid is True and isinstance(r.extras, dict) and r.v_x_std > 0.0
+    assert r.front_slip_angle_std > 0.0 and r.sideslip_angle_std > 0.0
+    assert r.v_xstab > 0.0 and isinstance(r.status, str)
+
+
+def test_gate_none_publishes_the_papers_flag():
+    """Bend at half the grip with a little drive slip (5 %): V > V_Xstab, yet nothing slides —
+    the gate keeps the flag down, gate 'none' raises it."""
+    samples = circle(0.0, 2.0, v=15.0, r=0.15, s_x=0.05)
+    gated = run(samples, phi=0.5)[-1]
+    raw = run(samples, phi=0.5, **{"monitor.gate": "none"})[-1]
+    assert gated.raw_risk and raw.raw_risk
+    assert not gated.skid_risk and raw.skid_risk

@@ -4,9 +4,10 @@ Lock-step runs use ``use_sim_time``: the test publishes /clock one cycle at a ti
 node's output, so the node's cycles land on the offline grid k / rate_hz and its outputs can be
 compared with ``run_offline`` on the same samples. Stamped inputs (JointState, Imu) are sent two
 cycles ahead. Steering (Float64, no stamp) is stamped by the node with its clock on receipt: the
-test sends it right after a cycle's output and waits 15 ms before it advances the clock — so the node stamps it t_j and uses it in cycle j+1; the
-offline list carries it at t_j + 1 ns (consumed by the same cycle; the 1 ns is the only difference,
-hence the 1e-6 relative tolerance). Steering goes at 10 Hz to keep these waits short.
+test sends it right after a cycle's output and waits 15 ms before it advances the clock, so the node
+stamps it t_j and uses it in cycle j+1; the offline list carries it at t_j + 1 ns (consumed by the
+same cycle; the 1 ns is the only difference, hence the 1e-6 relative tolerance).
+Steering goes at 10 Hz to keep these waits short.
 """
 
 from __future__ import annotations

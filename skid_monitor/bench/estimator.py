@@ -72,11 +72,12 @@ def _filterpy_baselines():
     from ..params import defaults
 
     est = Estimator(EstimatorConfig.from_params(defaults()))
-    est.kf.x[:] = (15.0, 0.1, 0.2, 0.0, 0.0)
+    est.kf.x[:] = (15.0, 0.1, 0.2, 0.0, 0.0, 0.8)
     est.initialised = True
     est.delta = 0.04
-    H = np.array([1.0, 0.04, 0.05, 0.0, 0.0])
+    H = np.array([1.0, 0.04, 0.05, 0.0, 0.0, 0.0])
     P0 = est.kf.P.copy()
+    P0[-1, -1] = max(P0[-1, -1], 1e-4)  # the UKF needs a positive-definite P (μ is frozen by default)
 
     def ours_update():
         est.kf.P[:] = P0
@@ -89,21 +90,21 @@ def _filterpy_baselines():
 
     def ours_predict():
         est.kf.P[:] = P0
-        est.kf.x[:] = (15.0, 0.1, 0.2, 0.0, 0.0)
+        est.kf.x[:] = (15.0, 0.1, 0.2, 0.0, 0.0, 0.8)
         est.predict(0.01)
 
     def fx(x, dt):
         d = est._deriv(float(x[0]), float(x[1]), float(x[2]), None)
-        return np.array([x[0] + dt * d[0], x[1] + dt * d[1], x[2] + dt * d[2], x[3], x[4]])
+        return np.array([x[0] + dt * d[0], x[1] + dt * d[1], x[2] + dt * d[2], x[3], x[4], x[5]])
 
-    ukf = UnscentedKalmanFilter(5, 1, 0.01, hx=lambda x: x[:1], fx=fx,
-                                points=MerweScaledSigmaPoints(5, 0.1, 2.0, 0.0))
-    ukf.x = np.array([15.0, 0.1, 0.2, 0.0, 0.0])
+    ukf = UnscentedKalmanFilter(6, 1, 0.01, hx=lambda x: x[:1], fx=fx,
+                                points=MerweScaledSigmaPoints(6, 0.1, 2.0, 0.0))
+    ukf.x = np.array([15.0, 0.1, 0.2, 0.0, 0.0, 0.8])
     ukf.P = P0.copy()
-    ukf.Q = np.eye(5) * 1e-3
+    ukf.Q = np.eye(6) * 1e-3
 
     def ukf_predict():
-        ukf.x = np.array([15.0, 0.1, 0.2, 0.0, 0.0])
+        ukf.x = np.array([15.0, 0.1, 0.2, 0.0, 0.0, 0.8])
         ukf.P = P0.copy()
         ukf.predict()
 

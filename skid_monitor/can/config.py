@@ -68,10 +68,14 @@ def resolve(profile: str = "", dbc: str = "", signals: str = "", params_file: st
             raise UserError(f"cannot read parameter file {path}: {exc}") from None
         user = P.parse_params_yaml(text, source=str(path))
         user.pop("use_sim_time", None)
-        try:
-            P.validate(user)  # the user's own mistakes, reported against their file
-        except ParameterError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
+        for name, value in user.items():  # the user's own mistakes, reported against their file
+            spec = P.SPECS.get(name)
+            try:
+                if spec is None:
+                    raise ParameterError(f"unknown parameter {name!r}")
+                spec.check(value)
+            except ParameterError as exc:
+                raise ParameterError(f"{path}: {exc}") from None
     if not (profile or dbc or signals):
         profile = str(user.get("can.profile", "") or "")
         dbc = str(user.get("can.dbc", "") or "")

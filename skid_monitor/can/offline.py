@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +46,13 @@ class LogRun:
         if self.statuses.get(Status.OUTSIDE_MODEL):
             out.append("  note: drive is not 'rear': the paper's model does not apply (status outside_model), "
                        "the skid-risk flag stays false")
-        out.extend("  " + line for line in format_events(self.events))
+        evts = self.events
+        t0 = self.results[0].t if self.results else 0.0
+        if evts and abs(t0) > 1e6:  # epoch stamps: say when, then count from the first cycle
+            start = datetime.fromtimestamp(t0, timezone.utc)
+            out.append(f"  event times in s from the first cycle at {start:%Y-%m-%d %H:%M:%S.%f} UTC (t = {t0:.3f})")
+            evts = [dataclasses.replace(e, start=e.start - t0, end=e.end - t0) for e in evts]
+        out.extend("  " + line for line in format_events(evts))
         return out
 
     def summary_dict(self, setup: CanSetup | None = None) -> dict[str, Any]:

@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=2.0, metavar="R",
                         help="live playback speed factor (default 2: the 21 s drive in about 11 s)")
     parser.add_argument("--domain", type=int, metavar="ID",
-                        help="ROS_DOMAIN_ID of the live run (default: a private one, 90-101)")
+                        help="ROS_DOMAIN_ID of the live run (default: the first of 90-101 without other nodes)")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S",
                         help="how long to wait for the node to come up (default 30 s)")
 
@@ -70,11 +70,32 @@ def _stop(proc: subprocess.Popen) -> str:
         return "node did not stop on SIGINT within 10 s and was killed"
 
 
-def run_live(out: Path, rate: float, domain: int, timeout: float) -> dict[str, Any]:
+def _private_context(domain: int | None) -> tuple[Any, int]:
+    """An rclpy context on ``domain``, or on the first of 90–101 (from a pid-based start) where no
+    other ROS node is seen within 0.5 s."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    candidates = [domain] if domain is not None else [90 + (os.getpid() + k) % 12 for k in range(12)]
+    for i, d in enumerate(candidates):
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=d, signal_handler_options=SignalHandlerOptions.NO)
+        if domain is not None or i == len(candidates) - 1:
+            return context, d
+        probe = rclpy.create_node("skid_monitor_demo_probe", context=context)
+        time.sleep(0.5)
+        others = [n for n in probe.get_node_names() if n != "skid_monitor_demo_probe"]
+        probe.destroy_node()
+        if not others:
+            return context, d
+        context.try_shutdown()
+    raise AssertionError("unreachable")
+
+
+def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict[str, Any]:
     """Start the node, play the sample bag at ``rate``, record the outputs; raise LiveFailedError."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
 
     from ..bag.live import Collector, Player, live_events
     from ..bag.reader import BagInput
@@ -84,16 +105,18 @@ def run_live(out: Path, rate: float, domain: int, timeout: float) -> dict[str, A
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
     cmd, how = node_command()
     cmd += ["--ros-args", "-p", "use_sim_time:=true", "--params-file", str(SAMPLE_PARAMS)]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1", ROS_LOG_DIR=str(out / "ros_log"))
+    env = dict(os.environ, PYTHONUNBUFFERED="1", ROS_LOG_DIR=str(out / "ros_log"))
     if cmd[0] == sys.executable:
         root = str(Path(__file__).resolve().parents[2])
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     log_path = out / "node.log"
     params = load_params_file(SAMPLE_PARAMS)
+    context, domain = _private_context(domain)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    print(f"demo: live over DDS: starting the node (ROS_DOMAIN_ID={domain}, LOCALHOST discovery), "
+          f"playing {SAMPLE_BAG.name} with /clock at {rate:g}× ...", flush=True)
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     stopped = ""
     try:
         node = rclpy.create_node("skid_monitor_demo", context=context)
@@ -173,13 +196,13 @@ def run(args: Any) -> int:
         except ImportError as exc:
             why = f"rclpy is not available ({exc})"
         else:
-            domain = args.domain if args.domain is not None else 90 + os.getpid() % 12
-            print(f"demo: live over DDS: starting the node (ROS_DOMAIN_ID={domain}, LOCALHOST discovery), "
-                  f"playing {SAMPLE_BAG.name} with /clock at {args.rate:g}× ...", flush=True)
             try:
-                live = run_live(out, args.rate, domain, args.timeout)
+                live = run_live(out, args.rate, args.domain, args.timeout)
             except LiveFailedError as exc:
                 why = f"the live run failed: {exc}"
+            except Exception as exc:  # DDS or rclpy trouble: say so and show the offline replay
+                first = (str(exc).strip().splitlines() or [""])[0]
+                why = f"the live run failed: {type(exc).__name__}: {first}"
     rep = replay_bag(SAMPLE_BAG, out, params, progress=False)
     t0 = rep.t0
     if live is not None:
