@@ -691,8 +691,8 @@ class Estimator:
 
     def stds(self, lever: float) -> tuple[float, float, float]:
         """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad), from P."""
-        vx, vy, r = self.kf.x.tolist()[:3]
-        P = self.kf.P.tolist()
+        vx, vy, r = self.kf.x[:3].tolist()
+        P = self.kf.P[:3, :3].tolist()
         p00, p01, p02 = P[0][0], P[0][1], P[0][2]
         p11, p12, p22 = P[1][1], P[1][2], P[2][2]
         out = [math.sqrt(p00) if p00 > 0.0 else 0.0]

@@ -37,7 +37,8 @@ singular (WARN, D ≤ 0), not_moving, not_rotating, wheel_spin (S_x clamped belo
 yaw_rate, steering_angle; acceleration only once it has been received (and
 ``imu.use_acceleration``).
 
-Counts per channel: received, used, rejected_<reason> (nonfinite, too_old, outlier), buffered —
+Counts per channel: received, used, rejected_<reason> (nonfinite, implausible — beyond the
+``MAX_*`` limits below —, too_old, outlier, reset), buffered —
 every pushed sample is in exactly one of used / rejected_* / buffered.
 """
 
@@ -63,6 +64,14 @@ from .samples import (
 
 RESET_HOLD = 0.5  # s, the filter_reset status is shown this long after a reset
 SPIN_CLAMP = 0.99  # S_x is clamped to this for eq. (23)
+GATE_KEEP = 0.5  # once up, the flag holds while the gate holds at this share of its thresholds
+# Plausibility limits: a sample beyond them is rejected as 'implausible' (sensor fault, bad scaling)
+MAX_SPEED = 150.0  # m/s, vehicle speed and wheel rim speed
+MAX_YAW_RATE = 10.0  # rad/s
+MAX_STEER = 1.2  # rad, road-wheel angle
+MAX_ACCEL = 100.0  # m/s²
+MAX_PHI = 2.0  # grip coefficient (the parameter's own range)
+REJECT_IMPLAUSIBLE = "implausible"
 RATE_TAU = 0.05  # s, low-pass time constant of the rear slip-angle rate (gate lead term)
 BRAKE_DEADBAND = 0.01  # S_x below −this is reported as braking (always clamped to 0 for eq. 23)
 REQUIRED = (Channel.WHEELS, Channel.YAW_RATE, Channel.STEERING)
@@ -128,6 +137,7 @@ class Monitor:
         self._min_on = float(p["monitor.min_on_time"])
         self._drive = str(p["drive"])
         self._rd = float(p["vehicle.wheel_radius"])
+        self._w_max = MAX_SPEED / self._rd  # rad/s, fastest plausible wheel
         self._a = float(p["vehicle.a"])
         self._b = float(p["vehicle.wheelbase"]) - self._a
         self._jump = float(p["estimator.time_jump_back"])
@@ -200,31 +210,45 @@ class Monitor:
         frl, frr = _isfinite(rl), _isfinite(rr)
         if not (_isfinite(fl) or _isfinite(fr) or frl or frr):
             return REJECT_NONFINITE
+        w_max = self._w_max
+        if abs(fl) > w_max or abs(fr) > w_max or abs(rl) > w_max or abs(rr) > w_max:  # nan compares False
+            return REJECT_IMPLAUSIBLE
         why = self.est.wheels(s.t, fl, fr, rl, rr)
         if not why and (frl or frr):
             self._w_rear = 0.5 * (rl + rr) if frl and frr else (rl if frl else rr)
         return why
 
     def _on_yaw(self, s: YawRate) -> str:
-        return self.est.yaw_rate(s.t, s.r) if _isfinite(s.r) else REJECT_NONFINITE
+        if not _isfinite(s.r):
+            return REJECT_NONFINITE
+        return self.est.yaw_rate(s.t, s.r) if abs(s.r) <= MAX_YAW_RATE else REJECT_IMPLAUSIBLE
 
     def _on_steering(self, s: Steering) -> str:
-        return self.est.steering(s.t, s.angle / self._ratio) if _isfinite(s.angle) else REJECT_NONFINITE
+        if not _isfinite(s.angle):
+            return REJECT_NONFINITE
+        delta = s.angle / self._ratio
+        return self.est.steering(s.t, delta) if abs(delta) <= MAX_STEER else REJECT_IMPLAUSIBLE
 
     def _on_accel(self, s: Acceleration) -> str:
         if not (_isfinite(s.ax) or _isfinite(s.ay)):
             return REJECT_NONFINITE
+        if abs(s.ax) > MAX_ACCEL or abs(s.ay) > MAX_ACCEL:
+            return REJECT_IMPLAUSIBLE
         return self.est.acceleration(s.t, s.ax, s.ay)
 
     def _on_friction(self, s: RoadFriction) -> str:
-        if not (_isfinite(s.phi) and s.phi > 0.0):
+        if not _isfinite(s.phi):
             return REJECT_NONFINITE
+        if not 0.0 < s.phi <= MAX_PHI:
+            return REJECT_IMPLAUSIBLE
         if s.t >= self._t_friction:
             self._friction, self._t_friction = s.phi, s.t
         return ACCEPTED
 
     def _on_speed(self, s: VehicleSpeed) -> str:
-        return self.est.vehicle_speed(s.t, s.v) if _isfinite(s.v) else REJECT_NONFINITE
+        if not _isfinite(s.v):
+            return REJECT_NONFINITE
+        return self.est.vehicle_speed(s.t, s.v) if abs(s.v) <= MAX_SPEED else REJECT_IMPLAUSIBLE
 
     # ---------------------------------------------------------------- cycle
     def cycle(self, t: float) -> CycleResult:
@@ -351,7 +375,7 @@ class Monitor:
             self._a2, self._t_a2 = a2, t
             a2 = a2 + self._lead * max(self._a2_rate, 0.0)
         sliding = a2 > g_angle or s_x > self._gate_ratio
-        sliding_loose = abs(delta2) > 0.5 * g_angle or s_x > 0.5 * self._gate_ratio
+        sliding_loose = abs(delta2) > GATE_KEEP * g_angle or s_x > GATE_KEEP * self._gate_ratio
         ungated = self._gate == "none"
         blocked = bool(stale) or not (moving and rotating)
         flag = self._flag

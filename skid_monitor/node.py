@@ -23,6 +23,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 import sys
 import threading
@@ -34,7 +35,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -285,6 +286,21 @@ class SkidMonitorNode(Node):
             self._can.stop()
 
 
+def make_executor(kind: str | None = None) -> Executor:
+    """The executor that spins the node: ``events`` (default; rclpy's EventsExecutor, no wait set
+    rebuilt per callback), ``single`` or ``multi``; env ``SKID_MONITOR_EXECUTOR`` picks one."""
+    kind = kind or os.environ.get("SKID_MONITOR_EXECUTOR", "events")
+    if kind == "single":
+        return SingleThreadedExecutor()
+    if kind == "multi":
+        return MultiThreadedExecutor(num_threads=2)
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # older rclpy
+        return SingleThreadedExecutor()
+    return EventsExecutor()
+
+
 def _fail(message: str) -> int:
     print(f"{NODE_NAME}: error: {message}", file=sys.stderr)
     return 2
@@ -305,8 +321,9 @@ def main(args: Sequence[str] | None = None) -> int:
     status = 0
     try:
         node = SkidMonitorNode()
+        executor = make_executor()
         node.start()
-        rclpy.spin(node)
+        rclpy.spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except UserError as exc:

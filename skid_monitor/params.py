@@ -161,8 +161,9 @@ PARAMS: tuple[ParamSpec, ...] = (
        "F = D·sin(C·atan(B·α)) (peak at a finite slip angle)", "", lo=1.0, hi=1.9),
     _p("estimator.slip_peak", 0.15, "drive slip at which the driven axle has no lateral grip left "
        "(friction circle of the tyre model)", "", lo=0.0, lo_open=True, hi=1.0),
-    _p("estimator.tyre_model_noise", 5.0, "tyre-model error of the lateral acceleration (1σ), weighs "
-       "a_y as a pseudo-measurement", "m/s²", lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.tyre_model_noise", 5.0, "tyre-model error of the lateral acceleration (1σ per 10 ms of "
+       "anchoring); weighs the tyre model's a_y pseudo-measurement against the integrated IMU", "m/s²",
+       lo=0.0, lo_open=True, hi=100.0),
     _p("estimator.model_speed", 3.0, "below this speed the lateral states follow the kinematic "
        "single track instead of the tyre model", "m/s", lo=0.0, lo_open=True, hi=50.0),
     # CAN (instead of the input topics, when can.interface is set)

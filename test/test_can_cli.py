@@ -88,3 +88,21 @@ def test_one_unreadable_log_among_several_is_reported_the_others_written(logs, t
     err = capsys.readouterr().err
     assert rc == 1 and "bad.log: no CAN frames could be read" in err
     assert (tmp_path / "o" / "drive.csv").exists()
+
+
+def test_timeline_draws_inf_nan_and_flag_spans_and_refuses_nothing(tmp_path):
+    from skid_monitor.errors import UserError
+    from skid_monitor.result import CycleResult
+    from skid_monitor.timeline import plot_timeline
+
+    def r(t, v, vs, flag):
+        return CycleResult(t=t, v_x=v, omega_z=0.1, slip_ratio=0.1, front_slip_angle=0.0, rear_slip_angle=0.0,
+                           sideslip_angle=0.0, phi=0.5, epsilon_z=float("nan") if vs != vs else 0.1, v_xstab=vs,
+                           raw_risk=flag, skid_risk=flag)
+
+    res = [r(i * 0.01, 10.0, float("inf") if i < 50 else (float("nan") if i < 60 else 5.0), 60 <= i < 80)
+           for i in range(100)]
+    plot_timeline(res, tmp_path / "t.png", title="x")
+    assert (tmp_path / "t.png").stat().st_size > 10_000
+    with pytest.raises(UserError):
+        plot_timeline([], tmp_path / "e.png")

@@ -98,7 +98,7 @@ def test_braking_and_wheel_spin_statuses():
     brake = run(circle(0.0, 1.0, r=0.2, s_x=-0.1))[-1]
     assert brake.status == Status.BRAKING and brake.slip_ratio < -0.05
     assert math.isfinite(brake.epsilon_z)
-    spin = run(circle(0.0, 1.0, r=0.2, s_x=0.995))[-1]
+    spin = run(circle(0.0, 1.0, v=1.2, r=0.2, s_x=0.992))[-1]  # rims at 150 m/s: the plausible limit
     assert spin.status == Status.WHEEL_SPIN and spin.slip_ratio > 0.99
 
 
@@ -255,3 +255,18 @@ def test_gate_none_publishes_the_papers_flag():
     raw = run(samples, phi=0.5, **{"monitor.gate": "none"})[-1]
     assert gated.raw_risk and raw.raw_risk
     assert not gated.skid_risk and raw.skid_risk
+
+
+def test_implausible_values_rejected_and_counted():
+    m = Monitor()
+    for s in circle(0.0, 1.0, r=0.1):
+        m.push(s)
+    m.push(WheelSpeeds(0.555, 1e308, 1e308, 1e308, 1e308))
+    m.push(YawRate(0.555, 1e6))
+    m.push(Acceleration(0.555, 0.0, -1e300))
+    res = m.cycle(1.0)
+    c = m.counts()
+    assert c["wheel_speeds"]["rejected_implausible"] == 1
+    assert c["yaw_rate"]["rejected_implausible"] == 1
+    assert c["acceleration"]["rejected_implausible"] == 1
+    assert res.v_x == pytest.approx(10.0, abs=0.05)

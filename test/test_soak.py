@@ -14,7 +14,7 @@ ROS_DOMAIN_RANGE = (80, 84)
 
 
 def test_monitor_soak_two_minutes_flat_memory():
-    r = soak.soak_monitor(drive_s=130.0, warmup_s=10.0, tracemalloc_s=5.0)
+    r = soak.soak_monitor(drive_s=120.0, warmup_s=10.0, tracemalloc_s=5.0)
     assert r.cycles == 12000
     assert r.unaccounted == 0 and r.buffered_end == 0
     assert r.rss_growth_mb <= 2.0, r  # the hour's target is 5 MB; 2 min must stay well inside

@@ -6,7 +6,7 @@
 - ``canlog pipeline``: ours, read + decode + monitor + events, and with the CSV and summaries written;
   the CAN stage (read + decode into samples) is also timed alone, the rest is the monitor.
 
-Run alone: ``python -m skid_monitor.bench.can [--quick]``.
+Run alone: ``python -m skid_monitor.bench.can [--quick] [log asc blf trc csv mf4]``.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def _frames(duration: float):
     return setup, frames
 
 
-def run(quick: bool = False) -> list[BenchRow]:
+def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
     import can
 
     from ..can.logs import read_samples
@@ -53,11 +53,12 @@ def run(quick: bool = False) -> list[BenchRow]:
     span = frames[-1].timestamp - frames[0].timestamp
     db = setup.db
     rows: list[BenchRow] = []
-    formats = ["log", "asc", "blf", "trc", "csv"]
+    wanted = list(formats) or ["log", "asc", "blf", "trc", "csv", "mf4"]
+    formats = [f for f in wanted if f != "mf4"]
     try:
         import asammdf  # noqa: F401
 
-        formats.append("mf4")
+        formats += ["mf4"] if "mf4" in wanted else []
     except ImportError:
         pass
     with tempfile.TemporaryDirectory() as tmp:
@@ -116,7 +117,8 @@ def run(quick: bool = False) -> list[BenchRow]:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     print(machine())
-    print_rows(run(quick="--quick" in argv))
+    formats = tuple(a.lstrip(".") for a in argv if not a.startswith("-"))
+    print_rows(run(quick="--quick" in argv, formats=formats))
     return 0
 
 

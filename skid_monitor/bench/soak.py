@@ -122,14 +122,15 @@ def _unaccounted(counts: dict[str, dict[str, int]]) -> int:
 
 def soak_monitor(drive_s: float = 3600.0, warmup_s: float = 60.0, tracemalloc_s: float = 120.0,
                  progress: bool = False) -> SoakResult:
-    """Run ``drive_s`` seconds of 100 Hz driving through one Monitor and measure its memory."""
+    """Run ``warmup_s`` + ``drive_s`` (measured) + ``tracemalloc_s`` s of 100 Hz driving through one Monitor."""
     from ..monitor import Monitor, run_offline
 
     lap, period, params = drive_loop()
     monitor = Monitor(params)
     statuses: Counter = Counter()
     flagged = n_samples = 0
-    t_total = drive_s + tracemalloc_s
+    t_drive_end = warmup_s + drive_s
+    t_total = t_drive_end + tracemalloc_s
 
     def counted() -> Iterator[Any]:
         nonlocal n_samples
@@ -156,9 +157,10 @@ def soak_monitor(drive_s: float = 3600.0, warmup_s: float = 60.0, tracemalloc_s:
             next_rss += 60.0
             rss_max = max(rss_max, rss_bytes())
             if progress:
-                print(f"\r  soak: {t:7.0f} / {drive_s:.0f} s drive, RSS {rss_bytes() / 2**20:7.1f} MB", end="",
+                mb = rss_bytes() / 2**20
+                print(f"\r  soak: {t - warmup_s:7.0f} / {drive_s:.0f} s drive, RSS {mb:7.1f} MB", end="",
                       file=sys.stderr, flush=True)
-        if phase == 1 and t >= drive_s:
+        if phase == 1 and t >= t_drive_end:
             wall, main_cycles = time.perf_counter() - wall0, cycles - cyc0
             gc.collect()
             rss1 = rss_bytes()
@@ -174,7 +176,7 @@ def soak_monitor(drive_s: float = 3600.0, warmup_s: float = 60.0, tracemalloc_s:
     tracemalloc.stop()
     counts = monitor.counts()
     return SoakResult(
-        drive_s=drive_s - warmup_s, wall_s=wall, cycles=main_cycles, samples=n_samples,
+        drive_s=drive_s, wall_s=wall, cycles=main_cycles, samples=n_samples,
         rss_after_warmup=rss0, rss_end=rss1, rss_max=rss_max, objects_before=objs0, objects_after=objs1,
         tracemalloc_window_s=tracemalloc_s, tracemalloc_peak=peak - base_now,
         tracemalloc_retained=now - base_now, unaccounted=_unaccounted(counts),

@@ -1,0 +1,238 @@
+"""Benchmark of the ROS 2 node over loopback DDS: latency, CPU share, and 1 kHz input.
+
+Starts ``python -m skid_monitor.node`` (gate ``none``) on its own ROS domain (env
+``SKID_BENCH_DOMAIN``, default 29) with LOCALHOST discovery, and a peer in this process that
+publishes a steady left turn (10 m/s, R = 40 m, no drive slip) with wall-clock stamps. Every
+``TOGGLE`` s the peer switches ``road_friction`` between 0.2 (V > V_Xstab: skid risk) and 0.5 (no
+risk); the latency is the time from the first publication of the new φ to the arrival of the first
+``skid_risk`` message with the new value, so it includes waiting for the next cycle (≤ 1/rate_hz).
+CPU: utime + stime of the node process (/proc/<pid>/stat) over the run, as % of one core.
+1 kHz: wheel_speeds and imu at 1 kHz; the node's own input counts (from /diagnostics) against
+what was sent, and the latency of the first vs. the second half of the run.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from . import BenchRow, machine, print_rows
+
+AREA = "node"
+TOGGLE = 0.1  # s between road_friction changes
+PHI_RISK, PHI_SAFE = 0.2, 0.5
+V, RADIUS, WHEELBASE, WHEEL_RADIUS = 10.0, 40.0, 2.5, 0.29
+
+
+def _domain() -> int:
+    return int(os.environ.get("SKID_BENCH_DOMAIN", "29"))
+
+
+def _cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@dataclass
+class _Run:
+    sent: dict[str, int] = field(default_factory=dict)
+    toggles: list[tuple[float, bool]] = field(default_factory=list)  # (monotonic send time, expected risk)
+    risk: list[tuple[float, bool]] = field(default_factory=list)  # (monotonic receive time, value)
+    diagnostics: list[Any] = field(default_factory=list)
+    cpu_percent: float = math.nan
+    wall: float = 0.0
+
+
+class _Bench:
+    """The node process and a DDS peer in this process (own context, executor thread)."""
+
+    def __init__(self, rate_hz: float) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        env = dict(os.environ, ROS_DOMAIN_ID=str(_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                   ROS_LOG_DIR=tempfile.mkdtemp(prefix="skid_bench_log_"))
+        env.pop("ROS_LOCALHOST_ONLY", None)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        launcher = os.environ.get("SKID_BENCH_NODE", f"{sys.executable} -m skid_monitor.node").split()
+        self.proc = subprocess.Popen(
+            [*launcher, "--ros-args", "-p", "monitor.gate:=none",
+             "-p", f"rate_hz:={rate_hz}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=_domain(), signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("skid_bench_peer", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # shutdown race at the end
+            pass
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.context.try_shutdown()
+        self.thread.join(timeout=5)
+
+    def drive(self, seconds: float, wheel_hz: float, imu_hz: float, other_hz: float) -> _Run:
+        """Publish for ``seconds``; return what was sent and received."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        from sensor_msgs.msg import Imu, JointState
+        from std_msgs.msg import Bool, Float64
+
+        from ..node_peer import float64, imu, joint_state
+        from ..samples import Acceleration, WheelSpeeds, YawRate
+
+        out = _Run(sent={"wheel_speeds": 0, "imu": 0, "steering_angle": 0, "road_friction": 0})
+        qos = qos_profile_sensor_data
+        pubs = {"wheel_speeds": self.node.create_publisher(JointState, "wheel_speeds", qos),
+                "imu": self.node.create_publisher(Imu, "imu", qos),
+                "steering_angle": self.node.create_publisher(Float64, "steering_angle", qos),
+                "road_friction": self.node.create_publisher(Float64, "road_friction", qos)}
+        rel = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        clock = time.monotonic
+        subs = [self.node.create_subscription(Bool, "skid_risk", lambda m: out.risk.append((clock(), m.data)), rel),
+                self.node.create_subscription(DiagnosticArray, "/diagnostics", out.diagnostics.append, rel)]
+        deadline = clock() + 20
+        while any(p.get_subscription_count() == 0 for p in pubs.values()) or subs[0].get_publisher_count() == 0:
+            if clock() > deadline or self.proc.poll() is not None:
+                raise RuntimeError("the node did not come up")
+            time.sleep(0.02)
+        time.sleep(0.5)
+
+        r = V / RADIUS
+        w = V / WHEEL_RADIUS
+        delta = math.atan(WHEELBASE / RADIUS)
+        periods = {"wheel_speeds": 1.0 / wheel_hz, "imu": 1.0 / imu_hz, "steering_angle": 1.0 / other_hz,
+                   "road_friction": 1.0 / other_hz}
+        start = clock()
+        nxt = dict.fromkeys(periods, start)
+        cpu0, wall0 = _cpu_seconds(self.proc.pid), clock()
+        phi, t_toggle, risky = PHI_SAFE, start + 1.0, False
+        while (now := clock()) < start + seconds:
+            if now >= t_toggle:
+                risky = not risky
+                phi = PHI_RISK if risky else PHI_SAFE
+                out.toggles.append((now, risky))
+                nxt["road_friction"] = now
+                t_toggle += TOGGLE
+            for topic, due in nxt.items():
+                if now < due:
+                    continue
+                stamp = time.time()
+                if topic == "wheel_speeds":
+                    pubs[topic].publish(joint_state(WheelSpeeds(stamp, w, w, w, w)))
+                elif topic == "imu":
+                    pubs[topic].publish(imu(stamp, YawRate(stamp, r), Acceleration(stamp, 0.0, V * r)))
+                elif topic == "steering_angle":
+                    pubs[topic].publish(float64(delta))
+                else:
+                    pubs[topic].publish(float64(phi))
+                out.sent[topic] += 1
+                nxt[topic] = max(due + periods[topic], now - 0.5 * periods[topic])
+            time.sleep(max(0.0, min(nxt.values()) - clock()))
+        out.wall = clock() - wall0
+        out.cpu_percent = 100.0 * (_cpu_seconds(self.proc.pid) - cpu0) / out.wall
+        n_diag = len(out.diagnostics)
+        deadline = clock() + 3.0
+        while len(out.diagnostics) <= n_diag and clock() < deadline:  # a report after the last input
+            time.sleep(0.05)
+        for p in pubs.values():
+            self.node.destroy_publisher(p)
+        for s in subs:
+            self.node.destroy_subscription(s)
+        return out
+
+
+def _latencies(run: _Run) -> list[float]:
+    """Seconds from each φ change to the first skid_risk message with the new value."""
+    out = []
+    j = 0
+    for i, (t_send, want) in enumerate(run.toggles):
+        t_next = run.toggles[i + 1][0] if i + 1 < len(run.toggles) else math.inf
+        while j < len(run.risk) and run.risk[j][0] < t_send:
+            j += 1
+        k = j
+        while k < len(run.risk) and run.risk[k][0] < t_next and run.risk[k][1] != want:
+            k += 1
+        if k < len(run.risk) and run.risk[k][0] < t_next:
+            out.append(run.risk[k][0] - t_send)
+    return out
+
+
+def _pct(xs: list[float], q: float) -> float:
+    if not xs:
+        return math.nan
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, math.ceil(q * len(xs)) - 1)]
+
+
+def _received(run: _Run, topic: str) -> float:
+    """The node's own count of messages read on ``topic`` (last /diagnostics report)."""
+    if not run.diagnostics:
+        return math.nan
+    values = {kv.key: kv.value for kv in run.diagnostics[-1].status[0].values}
+    return float(values.get(f"input {topic} received", "nan"))
+
+
+def run(quick: bool = False) -> list[BenchRow]:
+    rate = 100.0
+    seconds = 4.0 if quick else 12.0
+    rows: list[BenchRow] = []
+    bench = _Bench(rate)
+    try:
+        base = bench.drive(seconds, 100.0, 100.0, 100.0)
+        fast = bench.drive(seconds * 0.5, 1000.0, 1000.0, 100.0)
+    finally:
+        bench.close()
+    cycle_ms = 1000.0 / rate
+    lat = _latencies(base)
+    rows += [
+        BenchRow(AREA, "road_friction -> skid_risk latency, median", 1e3 * statistics.median(lat), "ms",
+                 target=f"<= {cycle_ms + 2:g} ms at p99"),
+        BenchRow(AREA, "road_friction -> skid_risk latency, p99", 1e3 * _pct(lat, 0.99), "ms",
+                 target=f"<= {cycle_ms + 2:g} ms"),
+        BenchRow(AREA, "latency samples (100 Hz inputs)", len(lat), "n"),
+        BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz", base.cpu_percent, "% core", target="<= 10 %"),
+    ]
+    lat_fast = _latencies(fast)
+    half = len(lat_fast) // 2
+    for topic in ("wheel_speeds", "imu"):
+        rows.append(BenchRow(AREA, f"1 kHz: {topic} received by node / sent", _received(fast, topic),
+                             "msgs", baseline="sent", baseline_value=float(fast.sent[topic]), target="ratio 1"))
+    rows += [
+        BenchRow(AREA, "1 kHz: latency median, first half", 1e3 * statistics.median(lat_fast[:half] or [math.nan]),
+                 "ms"),
+        BenchRow(AREA, "1 kHz: latency median, second half", 1e3 * statistics.median(lat_fast[half:] or [math.nan]),
+                 "ms", target="not growing"),
+        BenchRow(AREA, "1 kHz: latency p99", 1e3 * _pct(lat_fast, 0.99), "ms"),
+        BenchRow(AREA, "node CPU, 1 kHz wheel_speeds + imu", fast.cpu_percent, "% core"),
+    ]
+    return rows
+
+
+if __name__ == "__main__":
+    print(machine())
+    print_rows(run(quick="--quick" in sys.argv))
