@@ -92,6 +92,7 @@ GYRO_HOLD = 0.03  # s, without a gyro sample for longer, r follows the tyre mode
 ANCHOR_DT = 0.05  # s, the a_y pseudo-measurement is applied at most this often …
 NOISE_DT = 0.01  # s, … with its noise (tyre_model_noise) defined per this much time
 KIN_TAU = 0.1  # s, relaxation time to the kinematic single track at low speed
+_isfinite = math.isfinite
 
 # Reasons a measurement can be refused (the Monitor's rejected_<reason> counts).
 ACCEPTED = ""
@@ -366,12 +367,31 @@ class Estimator:
         else:
             n = math.ceil(dt / MAX_STEP - 1e-9) if dt > MAX_STEP else 1
             h = dt / n
-        deriv = self._deriv
-        for _ in range(n):
-            dvx, dvy, dr = deriv(vx, vy, r, None)
-            vx += h * dvx
-            vy += h * dvy
-            r += h * dr
+        t = self.t
+        ay_in = self.ay
+        if (self.use_acc and t is not None and t - self.t_acc <= self.acc_timeout and t - self.t_gyro <= GYRO_HOLD
+                and _isfinite(ay_in)):
+            # fresh accelerometer and gyro: _deriv's pure-kinematics branch, inlined (same arithmetic)
+            ax = self.ax if _isfinite(self.ax) else 0.0
+            k = float(x[4])
+            k = K_MAX if k > K_MAX else (-K_MAX if k < -K_MAX else k)
+            ay = ay_in / (1.0 + k)
+            ms = self.cfg.model_speed
+            for _ in range(n):
+                if vx < ms:
+                    dvx, dvy, dr = self._deriv(vx, vy, r, None)
+                    r += h * dr
+                else:  # r' = 0
+                    dvx, dvy = ax + r * vy, ay - r * vx
+                vx += h * dvx
+                vy += h * dvy
+        else:
+            deriv = self._deriv
+            for _ in range(n):
+                dvx, dvy, dr = deriv(vx, vy, r, None)
+                vx += h * dvx
+                vy += h * dvy
+                r += h * dr
         x[0], x[1], x[2] = vx, vy, r
         self._p_dt += dt
         if self._p_dt >= P_STEP:
@@ -384,15 +404,30 @@ class Estimator:
         if dt > MAX_GAP:  # a long silence: the dynamics are not trusted, only the noise grows
             P.flat[self._diag] += self._q * dt
         else:
-            x = self.kf.x
-            J = self._J
-            self._deriv(float(x[0]), float(x[1]), float(x[2]), J)
+            vx, vy, r, _b, k, _m = self.kf.x.tolist()
             n = math.ceil(dt / MAX_STEP - 1e-9) if dt > MAX_STEP else 1
             h = dt / n
             F, T, Qh = self._F, self._T, self._Qh
-            np.multiply(J, h, out=F)
-            F += self._I
-            acc = self._acc_fresh() and math.isfinite(self.ay)
+            t = self.t
+            acc = self._acc_fresh() and _isfinite(self.ay)
+            if acc and t - self.t_gyro <= GYRO_HOLD and vx >= self.cfg.model_speed:
+                # _deriv's pure-kinematics Jacobian written straight into F = I + h·J (same values;
+                # the entries outside these stay those of I in every branch)
+                k = K_MAX if k > K_MAX else (-K_MAX if k < -K_MAX else k)
+                day_dk = -(self.ay / (1.0 + k)) / (1.0 + k)
+                F[0, 1] = r * h
+                F[0, 2] = vy * h
+                F[1, 0] = -r * h
+                F[1, 1] = 1.0
+                F[1, 2] = -vx * h
+                F[1, 4] = day_dk * h
+                F[2, 0] = F[2, 1] = 0.0
+                F[2, 2] = 1.0
+            else:
+                J = self._J
+                self._deriv(vx, vy, r, J)
+                np.multiply(J, h, out=F)
+                F += self._I
             if h != self._qh_h or acc != self._qh_acc:
                 np.multiply(self._Q_acc if acc else self._Q, h, out=Qh)
                 self._qh_h, self._qh_acc = h, acc
@@ -500,7 +535,7 @@ class Estimator:
         K = self._K
         np.multiply(ph, y / S, out=K)  # K·y
         self.kf.x += K
-        np.multiply(self._phc, self._phr, out=self._T)
+        np.dot(self._phc, self._phr, out=self._T)  # outer product (dot: half the time of broadcasting)
         self._T *= 1.0 / S  # K·Hᵀ·P = ph·phᵀ / S
         P -= self._T
         return True
@@ -637,7 +672,10 @@ class Estimator:
             return self._wheel_rejected(t)
         self.wheel_reject_streak = 0.0
         self._last_wheel_t = t
-        if max(abs(w) for w in (fl, fr, rl, rr) if math.isfinite(w)) * rd < STANDSTILL:
+        lim, inf = STANDSTILL, math.inf  # standstill: every measured (finite) wheel below STANDSTILL
+        if not (lim <= abs(fl) * rd < inf or lim <= abs(fr) * rd < inf or lim <= abs(rl) * rd < inf
+                or lim <= abs(rr) * rd < inf) and (_isfinite(fl) or _isfinite(fr) or _isfinite(rl)
+                                                   or _isfinite(rr)):
             self._standstill()
         return ACCEPTED
 

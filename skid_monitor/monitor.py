@@ -23,6 +23,20 @@ paper's flag alone (``none``) raises false alarms in every brisk bend. With ``re
   scales with the road's grip, so "sliding" means "close to the top of the tyre curve" on ice and
   on dry asphalt alike, and the look-ahead catches a slip angle that is running away.
 
+Road more slippery than φ (``monitor.phi_from_sliding``): eq. (21) has the rear axle sliding at
+R_B = φ·R_z2, so while it slides the friction in use is observable from the accelerometer (roll
+leakage k removed, low-passed over ``monitor.phi_sliding_tau``): the rear axle's force over its load,
+μ_used = hypot(a_x·L, a_y·a) / (g·a + a_x·h) (all of the drive force, the share a/L of the lateral
+one, the static load plus the longitudinal load transfer; = a_y/g in a steady bend). Where the
+present rear slip angle exceeds ``max(gate_slip_angle, gate_peak_share · α_peak(μ_used))`` — the
+axle is at the top of its tyre curve on a road of grip μ_used (in the benchmark's stable bends,
+seeds 0–2, |δ2| stays below 0.8 of that threshold) — and μ_used < φ, the cycle uses
+φ = μ_used for eq. (23), for the gate's peak-share threshold and in ``CycleResult.phi``; once flagged,
+while |δ2| stays above GATE_KEEP of that threshold. Unless ``estimator.estimate_friction`` is set,
+the filter's tyre model uses it too until the next cycle decides again (its a_y pseudo-measurement
+then stops pulling v_y towards the grip of a road that is not there: β RMSE of the benchmark's
+unannounced μ drop 0.8 → 0.3 from 0.97° to 0.68° on seed 0).
+
 The defaults (share 0.7, lead 0.3 s, 0.035 rad, 0.1) were chosen on the simulated scenario
 benchmark (``skid-monitor scenarios``) over two noise seeds and checked on a third. Hysteresis:
 once up, the flag stays up while the gate holds at half its thresholds (without look-ahead) and
@@ -47,7 +61,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Iterator, Mapping
 
-from .estimator import ACCEPTED, REJECT_NONFINITE, Estimator, EstimatorConfig
+from .estimator import ACCEPTED, K_MAX, REJECT_NONFINITE, Estimator, EstimatorConfig
 from .params import Value, validate
 from .result import CycleResult, Level, Status
 from .samples import (
@@ -134,14 +148,20 @@ class Monitor:
         self._peak_phi = _NAN  # φ for which _peak (the peak-share slip-angle threshold, rad) holds
         self._peak = 0.0
         self._lead = float(p["monitor.gate_lead_time"])
+        self._phi_slide = bool(p["monitor.phi_from_sliding"])
+        self._slide_tau = float(p["monitor.phi_sliding_tau"])
         self._min_on = float(p["monitor.min_on_time"])
         self._drive = str(p["drive"])
         self._rd = float(p["vehicle.wheel_radius"])
         self._w_max = MAX_SPEED / self._rd  # rad/s, fastest plausible wheel
         self._a = float(p["vehicle.a"])
-        self._b = float(p["vehicle.wheelbase"]) - self._a
+        self._L = float(p["vehicle.wheelbase"])
+        self._b = self._L - self._a
+        self._h = float(p["vehicle.cg_height"])
+        self._ga = float(p["gravity"]) * self._a
         self._jump = float(p["estimator.time_jump_back"])
         self.solver = StabilitySolver(self.vehicle, self._equations, self._v_lo, self._v_hi)
+        self._peak_per_mu = self._gate_peak * self.est.peak_slip_angle(1.0)  # α_peak ∝ μ
 
     @property
     def params(self) -> dict[str, Value]:
@@ -159,6 +179,8 @@ class Monitor:
         self._a2 = 0.0  # |rear slip angle| at _t_a2, rad
         self._t_a2: float | None = None
         self._a2_rate = 0.0  # its low-passed rate, rad/s
+        self._mu_used = _NAN  # low-passed |a|/g (monitor.phi_from_sliding)
+        self._t_used: float | None = None
         self._t_cycle: float | None = None
         self._t_reset = -math.inf
         self._any = False
@@ -297,14 +319,15 @@ class Monitor:
             self._t_reset = t
         return self._evaluate(t)
 
-    def _phi_now(self, t: float) -> float:
-        if t - self._t_friction <= self._f_timeout:
-            return self._friction
-        return self._phi
-
     def _stale(self, t: float) -> tuple[str, ...]:
         last = self._last
         timeout = self._timeout
+        get = last.get
+        ninf = -math.inf
+        if (t - get(Channel.WHEELS, ninf) <= timeout and t - get(Channel.YAW_RATE, ninf) <= timeout
+                and t - get(Channel.STEERING, ninf) <= timeout
+                and not (self.est.use_acc and t - get(Channel.ACCEL, t) > timeout)):
+            return ()  # the common case, without building the list
         names = []
         for ch in REQUIRED:
             if t - last.get(ch, -math.inf) > timeout:
@@ -315,9 +338,12 @@ class Monitor:
 
     def _evaluate(self, t: float) -> CycleResult:
         est = self.est
-        phi = self._phi_now(t)
-        est.set_phi(phi, t - self._t_friction <= self._f_timeout)
-        phi = est.mu
+        informed = t - self._t_friction <= self._f_timeout
+        phi = self._friction if informed else self._phi
+        if phi != est.phi or informed != est.phi_informed:
+            est.set_phi(phi, informed)
+        if est.cfg.estimate_mu:
+            phi = est.mu
         stale = self._stale(t)
         if not self._any:
             return _invalid(t, phi, Status.NO_DATA, Level.STALE, "no input received yet", stale)
@@ -350,6 +376,19 @@ class Monitor:
                 mode = Status.BRAKING
         elif s_x > SPIN_CLAMP:
             s_eval, mode = SPIN_CLAMP, Status.WHEEL_SPIN
+        # rear slip angle, looked ahead along its low-passed rate (gate)
+        a2 = abs(delta2)
+        if self._lead > 0.0:  # where the rear slip angle will be in `lead` s (filtered rate)
+            if self._t_a2 is not None and t > self._t_a2:
+                dt = t - self._t_a2
+                k = dt / (dt + RATE_TAU)
+                self._a2_rate += k * ((a2 - self._a2) / dt - self._a2_rate)
+            self._a2, self._t_a2 = a2, t
+            a2 = a2 + self._lead * max(self._a2_rate, 0.0)
+        if self._phi_slide:
+            phi = self._phi_used(t, phi, abs(delta2))
+            if phi != est.phi and not est.cfg.estimate_mu:  # the filter's tyre model too, until the next cycle
+                est.set_phi(phi, informed)
         ev = self.solver.evaluate(vx, r, phi, s_eval, delta1)
         eps = ev.epsilon_z
         singular = bool(ev.singular)
@@ -366,14 +405,6 @@ class Monitor:
             if phi != self._peak_phi:
                 self._peak_phi, self._peak = phi, self._gate_peak * est.peak_slip_angle(phi)
             g_angle = max(g_angle, self._peak)
-        a2 = abs(delta2)
-        if self._lead > 0.0:  # where the rear slip angle will be in `lead` s (filtered rate)
-            if self._t_a2 is not None and t > self._t_a2:
-                dt = t - self._t_a2
-                k = dt / (dt + RATE_TAU)
-                self._a2_rate += k * ((a2 - self._a2) / dt - self._a2_rate)
-            self._a2, self._t_a2 = a2, t
-            a2 = a2 + self._lead * max(self._a2_rate, 0.0)
         sliding = a2 > g_angle or s_x > self._gate_ratio
         sliding_loose = abs(delta2) > GATE_KEEP * g_angle or s_x > GATE_KEEP * self._gate_ratio
         ungated = self._gate == "none"
@@ -419,6 +450,43 @@ class Monitor:
              "gate_sliding": float(sliding),
              "v_circ": v_circ if _isfinite(v_circ) else _NAN},
         )
+
+    def _phi_used(self, t: float, phi: float, a2: float) -> float:
+        """φ for eq. (23) and the gate with ``monitor.phi_from_sliding``: the friction the rear axle
+        uses, μ_used (module docstring; accelerometer, low-passed), where the present rear slip angle
+        |δ2| = ``a2`` (once flagged: GATE_KEEP of the threshold) is beyond ``gate_peak_share`` of the
+        tyre model's peak slip angle *at μ_used*: the axle is then at the top of its curve on a road
+        of grip μ_used, the sliding eq. (21) assumes, whatever φ says. Else, or when μ_used ≥ φ, φ.
+        (Not the looked-ahead angle: in a brisk but stable turn-in the slip angle's rate runs ahead
+        of the lateral force, and the look-ahead alone raised false alarms on the benchmark.)"""
+        est = self.est
+        u = _NAN
+        if est._acc_fresh() and _isfinite(est.ay):
+            kk = est.accel_scale
+            kk = K_MAX if kk > K_MAX else (-K_MAX if kk < -K_MAX else kk)  # as the filter clamps it
+            ax = est.ax if _isfinite(est.ax) else 0.0
+            # the rear axle's force over its load (eq. 21): it carries all the drive force m·a_x and
+            # the share a/L of m·a_y, on the load m·(g·a + a_x·h)/L (static share + load transfer)
+            load = self._ga + ax * self._h
+            if load > 0.1 * self._ga:
+                u = math.hypot(ax * self._L, est.ay / (1.0 + kk) * self._a) / load
+        if u != u:  # no fresh accelerometer, or hard braking (not the traction mode of eq. 21)
+            self._mu_used, self._t_used = _NAN, None
+            return phi
+        if self._t_used is None or not t > self._t_used:
+            self._mu_used = mu = u
+        else:
+            dt = t - self._t_used
+            self._mu_used = mu = self._mu_used + dt / (dt + self._slide_tau) * (u - self._mu_used)
+        self._t_used = t
+        if not mu < phi:  # not more slippery than φ
+            return phi
+        limit = self._peak_per_mu * mu
+        if limit < self._gate_angle:
+            limit = self._gate_angle
+        if a2 > limit or (self._flag and a2 > GATE_KEEP * limit):
+            return mu
+        return phi
 
     def _result_standstill(self, t, vx, r, phi, stale) -> CycleResult:
         status, level, msg = ((Status.STALE, Level.STALE, "stale input: " + ", ".join(stale)) if stale

@@ -4,11 +4,13 @@
 ``python -m skid_monitor.node``. Topics, types and parameters: shared/docs/INTERFACE.md.
 
 - Inputs (relative names, ``qos.inputs``: SensorDataQoS by default): ``wheel_speeds`` (JointState),
-  ``imu`` (Imu), ``steering_angle`` and ``road_friction`` (Float64). A sample carries its header
-  stamp; a message without one (Float64, or a zero stamp) gets the node-clock receive time.
+  ``imu`` (Imu), ``steering_angle`` and ``road_friction`` (Float64); SensorDataQoS policies with a
+  history of 100, since the readers are read once per cycle (no executor wake-up per message). A
+  sample carries its header stamp; a message without one (Float64, or a zero stamp) is stamped with
+  the time of the cycle that reads it (node clock), so it is used by that cycle.
 - A timer at ``rate_hz`` on the node clock runs ``Monitor.cycle(now)``, so with ``use_sim_time``
   the node runs in /clock time. No cycle while the clock reads 0 (no /clock yet) or has not
-  advanced since the last cycle; a clock that jumps back resets the monitor (bag loop).
+  advanced since the last cycle; when it jumps back (bag loop) the monitor restarts its filter.
 - Outputs (reliable, depth 10), every cycle: ``skid_risk`` (Bool, always published; false while
   an input is stale or the result is invalid); ``epsilon_z``, ``v_xstab``, ``slip_ratio``,
   ``front_slip_angle``, ``sideslip_angle`` (Float64) are published only when the value exists:
@@ -38,7 +40,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Float64
 
@@ -46,6 +48,7 @@ from . import ros_io
 from .errors import ParameterError, UserError
 from .monitor import Monitor
 from .node_params import check_params_files, coerce, declare_all, is_ros_own, monitor_overrides
+from .node_polled import INPUT_DEPTH, PolledSubscription, no_pub_event_callbacks, no_sub_event_callbacks
 from .params import NODE_NAME, SPECS, Value, validate
 from .result import CycleResult, Level
 from .samples import Sample
@@ -74,13 +77,16 @@ class SkidMonitorNode(Node):
         self._joints = self._joint_index()
         self._use_accel = bool(self._values["imu.use_acceleration"])
 
-        self._pub = {name: self.create_publisher(Bool if name == "skid_risk" else Float64, name, 10)
+        self._pub = {name: self.create_publisher(Bool if name == "skid_risk" else Float64, name, 10,
+                                                 event_callbacks=no_pub_event_callbacks())
                      for name in ros_io.OUTPUT_TOPICS}
         self._pub_float = [(name, self._pub[name], Float64()) for name in FLOAT_OUTPUTS]
         self._risk_msg = Bool()
         self._diag_pub = self.create_publisher(DiagnosticArray, ros_io.DIAGNOSTICS_TOPIC, 10)
 
         self._can: Any = None
+        self._polled: list[PolledSubscription] = []
+        self._t_read = 0.0
         if self._values["can.interface"]:
             self._can = self._make_can_input()
         else:
@@ -97,14 +103,21 @@ class SkidMonitorNode(Node):
 
     # ---- inputs -------------------------------------------------------------------------------
     def _subscribe(self) -> None:
-        if self._values["qos.inputs"] == "reliable":
-            qos: QoSProfile = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        else:
-            qos = qos_profile_sensor_data
-        self.create_subscription(JointState, "wheel_speeds", self._on_wheels, qos)
-        self.create_subscription(Imu, "imu", self._on_imu, qos)
-        self.create_subscription(Float64, "steering_angle", self._on_steering, qos)
-        self.create_subscription(Float64, "road_friction", self._on_friction, qos)
+        """Input subscriptions. They are read once per cycle (``PolledSubscription``): no executor
+        wake-up per message, which keeps 1 kHz inputs cheap; plain callbacks if that is unavailable."""
+        base = qos_profile_sensor_data if self._values["qos.inputs"] == "sensor_data" else QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
+                         history=HistoryPolicy.KEEP_LAST)
+        inputs = [(JointState, "wheel_speeds", self._on_wheels), (Imu, "imu", self._on_imu),
+                  (Float64, "steering_angle", self._on_steering), (Float64, "road_friction", self._on_friction)]
+        try:
+            self._polled = [PolledSubscription(self, t, name, qos, cb) for t, name, cb in inputs]
+        except Exception as exc:  # a future rclpy without this internal API: callbacks
+            self.get_logger().warning(f"polled subscriptions unavailable ({exc!r}); using callbacks")
+            self._polled = []
+            for t, name, cb in inputs:
+                self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks())
 
     def _make_can_input(self) -> Any:
         try:
@@ -114,7 +127,8 @@ class SkidMonitorNode(Node):
         return CanInput(dict(self._values), sink=self._enqueue, log=self._can_log)
 
     def _can_log(self, message: str, *_: Any) -> None:
-        self.get_logger().info(f"CAN: {message}")
+        if self.context.ok():  # not after shutdown (rosout is gone then)
+            self.get_logger().info(message)
 
     def _joint_index(self) -> ros_io.WheelJointIndex:
         v = self._values
@@ -123,9 +137,13 @@ class SkidMonitorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _receive_time(self) -> float:
+        """Stamp of a message without one: the cycle that reads it (polled) or the callback's time."""
+        return self._t_read if self._polled else self._now()
+
     def _stamp(self, header: Any) -> float:
         t = ros_io.stamp_seconds(header)
-        return self._now() if t is None else t
+        return self._receive_time() if t is None else t
 
     def _enqueue(self, sample: Sample, topic: str = "can") -> None:
         """Hand one sample to the next cycle; thread-safe (deque.append), callable from the CAN thread."""
@@ -152,11 +170,11 @@ class SkidMonitorNode(Node):
 
     def _on_steering(self, msg: Float64) -> None:
         self._in_counts.add("steering_angle", "received")
-        self._enqueue(ros_io.steering(msg, self._now()), "steering_angle")
+        self._enqueue(ros_io.steering(msg, self._receive_time()), "steering_angle")
 
     def _on_friction(self, msg: Float64) -> None:
         self._in_counts.add("road_friction", "received")
-        self._enqueue(ros_io.road_friction(msg, self._now()), "road_friction")
+        self._enqueue(ros_io.road_friction(msg, self._receive_time()), "road_friction")
 
     # ---- cycle ----------------------------------------------------------------------------------
     def _on_cycle(self) -> None:
@@ -171,6 +189,9 @@ class SkidMonitorNode(Node):
                 # the monitor restarts its filter itself when the jump exceeds estimator.time_jump_back
                 self.get_logger().warning(f"time jumped back from {self._last_t:.3f} s to {t:.3f} s")
             self._last_t = t
+            self._t_read = t
+            for sub in self._polled:
+                sub.drain()
             queue, push = self._queue, self.monitor.push
             while queue:
                 push(queue.popleft())
@@ -217,7 +238,7 @@ class SkidMonitorNode(Node):
             can_level, can_message, can_counts = self._can.status()
             if int(can_level) > int(level):
                 level = Level(can_level)
-            message = f"{message}; CAN: {can_message}"
+            message = f"{message}; {can_message}" if can_message else message
             values.extend((f"CAN {k}", str(v)) for k, v in dict(can_counts).items())
         with self._lock:
             counts = self.monitor.counts()
@@ -284,21 +305,22 @@ class SkidMonitorNode(Node):
     def stop(self) -> None:
         if self._can is not None:
             self._can.stop()
+        for sub in self._polled:
+            sub.destroy()
+        self._polled = []
 
 
 def make_executor(kind: str | None = None) -> Executor:
-    """The executor that spins the node: ``events`` (default; rclpy's EventsExecutor, no wait set
-    rebuilt per callback), ``single`` or ``multi``; env ``SKID_MONITOR_EXECUTOR`` picks one."""
-    kind = kind or os.environ.get("SKID_MONITOR_EXECUTOR", "events")
-    if kind == "single":
-        return SingleThreadedExecutor()
+    """The executor that spins the node: ``single`` (default) or ``multi`` (env SKID_MONITOR_EXECUTOR).
+
+    The inputs are polled once per cycle, so the executor only wakes for the cycle timer, the 1 Hz
+    diagnostics and parameter services; a multi-threaded executor brings nothing (bench/node.py).
+    rclpy's experimental EventsExecutor is not offered: it does not return on SIGINT/SIGTERM.
+    """
+    kind = kind or os.environ.get("SKID_MONITOR_EXECUTOR", "single")
     if kind == "multi":
         return MultiThreadedExecutor(num_threads=2)
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:  # older rclpy
-        return SingleThreadedExecutor()
-    return EventsExecutor()
+    return SingleThreadedExecutor()
 
 
 def _fail(message: str) -> int:
@@ -322,8 +344,9 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         node = SkidMonitorNode()
         executor = make_executor()
+        executor.add_node(node)
         node.start()
-        rclpy.spin(node, executor)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except UserError as exc:

@@ -120,6 +120,12 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("monitor.gate_slip_ratio", 0.1, "drive slip above which the rear axle counts as sliding", "",
        lo=0.0, hi=1.0),
     _p("monitor.min_on_time", 0.0, "the flag stays up at least this long once raised", "s", lo=0.0, hi=10.0),
+    _p("monitor.phi_from_sliding", True, "while the rear slip angle says the rear axle is at the top of its "
+       "tyre curve on the friction it actually uses (its force over its load, from the accelerometer), "
+       "eq. (23), the gate and the filter's tyre model use min(phi, that friction): a road more slippery "
+       "than phi says (eq. 21, R_B = phi·R_z2)"),
+    _p("monitor.phi_sliding_tau", 0.1, "low-pass time constant of the used friction "
+       "(monitor.phi_from_sliding)", "s", lo=0.0, hi=5.0),
     # Inputs
     _p("steering_ratio", 1.0, "steering-wheel to road-wheel ratio (1: the input is the road-wheel angle)",
        lo=0.0, lo_open=True, hi=50.0),

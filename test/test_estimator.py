@@ -118,3 +118,28 @@ def test_long_gap_stays_finite():
     est.yaw_rate(30.0, 0.1)
     assert all(math.isfinite(v) for v in est.kf.x)
     assert np.isfinite(est.kf.P).all()
+
+
+def test_kinematic_fast_path_matches_the_process_model():
+    """predict/_propagate_cov inline _deriv's pure-kinematics branch (fresh IMU and gyro): same numbers."""
+    import copy
+
+    est = make()
+    est.kf.x[:] = (12.0, 0.3, 0.25, 0.001, 0.05, 0.8)
+    est.initialised = True
+    est.t = est.t_acc = est.t_gyro = 1.0
+    est.ax, est.ay = 0.4, 3.0
+    ref = copy.deepcopy(est)
+    est.predict(0.007)  # > P_STEP: the covariance is propagated too
+    x = ref.kf.x
+    vx, vy, r = float(x[0]), float(x[1]), float(x[2])
+    d = ref._deriv(vx, vy, r, None)
+    x[0], x[1], x[2] = vx + 0.007 * d[0], vy + 0.007 * d[1], r + 0.007 * d[2]
+    J = np.zeros((6, 6))
+    ref._deriv(float(x[0]), float(x[1]), float(x[2]), J)
+    F = np.eye(6) + 0.007 * J
+    P = F @ ref.kf.P @ F.T + np.diag(ref._q) * 0.007
+    P[0, 0] = P[0, 0] - ref._q[0] * 0.007 + ref.cfg.accel_noise**2 * 0.007  # IMU as process input
+    P[1, 1] = P[1, 1] - ref._q[1] * 0.007 + ref.cfg.accel_noise**2 * 0.007
+    np.testing.assert_allclose(est.kf.x, x, rtol=0.0, atol=0.0)
+    np.testing.assert_allclose(est.kf.P, P, rtol=1e-12, atol=1e-15)

@@ -184,3 +184,27 @@ def test_out_of_order_and_duplicate_samples():
     assert max(abs(res[t].v_x - ref[t].v_x) for t in late) < 0.05
     c = m.counts()
     assert sum(x["received"] for x in c.values()) == len(shuffled)
+
+
+@pytest.mark.parametrize(("channel", "field", "value"), [
+    (Channel.ACCEL, "ay", 1000.0), (Channel.ACCEL, "ax", 1e6), (Channel.ACCEL, "ay", 1e308),
+    (Channel.STEERING, "angle", 100.0), (Channel.STEERING, "angle", -1e6),
+    (Channel.WHEELS, "rl", 1e6), (Channel.WHEELS, "fl", 1e308), (Channel.YAW_RATE, "r", 1e3),
+])
+def test_one_absurd_sample_is_rejected_and_leaves_the_flag_alone(channel, field, value):
+    """A single corrupted sample (bad scaling, bit error) beyond any physical range, in the middle of
+    the flagged part of a power-oversteer drive: rejected and counted; flag and status unchanged."""
+    samples, params = drive("oversteer")
+    clean = results(samples, params)
+    t_on, _ = flagged_window(clean)
+    i = next(i for i, s in enumerate(samples) if s.channel == channel and s.t >= t_on + 0.3)
+    bad = list(samples)
+    bad[i] = replace(bad[i], **{field: value})
+    m = Monitor(params)
+    res = results(bad, None, m)
+    c = m.counts()[CHANNEL_NAMES[channel]]
+    assert c["used"] == m.counts()[CHANNEL_NAMES[channel]]["received"] - 1, c
+    assert sum(v for k, v in c.items() if k.startswith("rejected")) == 1, c
+    flips = [t for t in clean if res[t].skid_risk != clean[t].skid_risk]
+    assert not flips, flips
+    assert all(res[t].status == clean[t].status for t in clean)

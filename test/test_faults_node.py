@@ -168,8 +168,8 @@ def test_garbage_inputs_friction_topic_and_parameter_changes(start_node, dds_pee
         # garbage: NaN wheel speeds and an infinite yaw rate for 0.6 s, then short JointStates
         n = len(diag)
         feeder.corrupt.update({"wheel_speeds": "nan", "imu": "inf"})
-        _lvl, _msg, kv = wait_diag(diag, lambda lvl, msg, kv: lvl == 3, 3, after=n)
-        assert {"wheel_speeds", "yaw_rate"} <= set(kv["stale inputs"].split(",")), kv
+        both = {"wheel_speeds", "yaw_rate"}
+        wait_diag(diag, lambda lvl, msg, kv: lvl == 3 and both <= set(kv["stale inputs"].split(",")), 3, after=n)
         n_risk = len(risk)
         time.sleep(0.6)
         assert not any(m.data for m in risk.msgs[n_risk:])

@@ -75,7 +75,9 @@ def check_result(r, t: float) -> None:
     if r.skid_risk:
         assert not r.stale and r.status not in (Status.NOT_MOVING, Status.NOT_ROTATING), r
         assert not math.isnan(r.v_xstab), r
-        assert not math.isnan(r.epsilon_z) or r.status == Status.SINGULAR, r
+        # ε_z is nan only where D ≤ 0 (singular; the status may show a more important WARN instead)
+        assert not math.isnan(r.epsilon_z) or r.status in (Status.SINGULAR, Status.FILTER_RESET,
+                                                           Status.OUTSIDE_MODEL), r
     if r.stale:
         assert not r.skid_risk and r.level == Level.STALE, r
     if r.status in (Status.OK, Status.BRAKING, Status.WHEEL_SPIN):

@@ -270,3 +270,27 @@ def test_implausible_values_rejected_and_counted():
     assert c["yaw_rate"]["rejected_implausible"] == 1
     assert c["acceleration"]["rejected_implausible"] == 1
     assert res.v_x == pytest.approx(10.0, abs=0.05)
+
+
+@lru_cache(maxsize=1)
+def ice_patch_run():
+    from skid_monitor.scenarios import mu_drop
+
+    return sim.simulate(mu_drop(0.6, 0.2), seed=1)  # φ = 0.6 says nothing of the drop to 0.2 at 3.5 s
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_phi_from_sliding_flags_a_road_more_slippery_than_phi(on):
+    """eq. (21): once the rear axle is at the top of its tyre curve on the friction the car uses
+    (|a|/g), that friction replaces a φ that is too high (monitor.phi_from_sliding)."""
+    r = ice_patch_run()
+    res = run(r.samples, **params_of(r), **{"monitor.phi_from_sliding": on})
+    flagged = [x for x in res if x.skid_risk]
+    assert r.t_beta5 is not None
+    if on:
+        assert flagged and r.scenario.t_event < flagged[0].t < r.t_beta5 - 0.3
+        assert flagged[0].phi < 0.3  # the friction used, not φ = 0.6
+        assert all(x.phi == pytest.approx(0.6) for x in res if x.t < r.scenario.t_event)
+    else:  # φ alone: late (after |β| = 5°) if at all
+        assert not flagged or flagged[0].t > r.t_beta5
+        assert all(x.phi == pytest.approx(0.6) for x in res)

@@ -3,11 +3,11 @@
 Lock-step runs use ``use_sim_time``: the test publishes /clock one cycle at a time and waits for the
 node's output, so the node's cycles land on the offline grid k / rate_hz and its outputs can be
 compared with ``run_offline`` on the same samples. Stamped inputs (JointState, Imu) are sent two
-cycles ahead. Steering (Float64, no stamp) is stamped by the node with its clock on receipt: the
-test sends it right after a cycle's output and waits 15 ms before it advances the clock, so the node
-stamps it t_j and uses it in cycle j+1; the offline list carries it at t_j + 1 ns (consumed by the
-same cycle; the 1 ns is the only difference, hence the 1e-6 relative tolerance).
-Steering goes at 10 Hz to keep these waits short.
+cycles ahead. Steering (Float64, no stamp) is stamped by the node with the time of the cycle that
+reads it: the test sends it right after the output of cycle j and waits 15 ms before it advances the
+clock, so cycle j+1 reads it, stamped t_{j+1}; the offline list carries it at t_{j+1}. The only
+difference left is the rounding of t through nanoseconds (k·10⁷ ns · 1e-9 vs k / 100, ≤ 1 ulp),
+hence the 1e-6 relative tolerance. Steering goes at 10 Hz to keep these waits short.
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ def lockstep(peer, samples, params: dict):
             offline_samples.append(YawRate(node_peer.ros_seconds(s.t), s.r))
         elif isinstance(s, Acceleration):
             offline_samples.append(Acceleration(node_peer.ros_seconds(s.t), s.ax, s.ay))
-    offline_samples += [Steering(k * 10_000_000 * 1e-9 + 1e-9, a) for k, a in plan.items()]
+    offline_samples += [Steering(min((k + 1) * 10_000_000 * 1e-9, (k + 1) / RATE), a) for k, a in plan.items()]
     offline_samples.sort(key=lambda s: s.t)
     offline = list(run_offline(offline_samples, params))
     grid = [round(r.t * RATE) for r in offline]
@@ -171,6 +171,10 @@ def _level(diag_msg) -> int:
     return diag_msg.status[0].level[0] if isinstance(diag_msg.status[0].level, bytes) else diag_msg.status[0].level
 
 
+def _values(diag_msg) -> dict[str, str]:
+    return {kv.key: kv.value for kv in diag_msg.status[0].values}
+
+
 class LivePublisher(threading.Thread):
     """Straight drive at 10 m/s published at 50 Hz with wall-clock stamps; channels can be paused."""
 
@@ -221,6 +225,11 @@ def test_diagnostics_stale_names_input_and_recovers(start_node, dds_peer, ros_do
         n_stale = len(diag)
         live.paused.clear()
         assert diag.wait_for(lambda ms: len(ms) > n_stale and _level(ms[-1]) == 0, timeout=5), "never OK again"
+        # road_friction overrides the parameter phi (0.8) while fresh
+        for _ in range(5):
+            pubs["road_friction"].publish(node_peer.float64(0.35))
+            time.sleep(0.05)
+        assert diag.wait_for(lambda ms: _values(ms[-1]).get("phi") == "0.35", timeout=3), _values(diag.msgs[-1])
     finally:
         live.stop_event.set()
         live.join()
@@ -242,6 +251,7 @@ def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
     outs = output_recorders(peer)
     assert peer.wait_matched([pubs["wheel_speeds"], pubs["imu"], pubs["steering_angle"], outs["skid_risk"]])
     msgs = list(node_peer.messages(run.samples))
+    m0 = time.monotonic()
     t0 = time.time() + 0.2
     for topic, msg, t in msgs:
         wall = t0 + t
@@ -251,13 +261,35 @@ def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
         if delay > 0:
             time.sleep(delay)
         pubs[topic].publish(msg)
+    m1 = time.monotonic()
     time.sleep(0.3)
     risk = [m.data for m in outs["skid_risk"].msgs]
     assert any(risk), "skid_risk never rose"
-    assert abs(len(risk) - (run.samples[-1].t + 0.5) * RATE) < 0.25 * len(risk)  # ~100 Hz cycles
+    n_cycles = sum(1 for t in outs["skid_risk"].times if m0 <= t <= m1)
+    assert abs(n_cycles - (m1 - m0) * RATE) < 0.2 * (m1 - m0) * RATE, n_cycles  # one output per 10 ms cycle
     diag_levels = {_level(m) for m in outs["/diagnostics"].msgs}
     assert diag_levels, "no /diagnostics"
     assert node.stop() == 0
     err = node.stderr()
     assert "Traceback" not in err
     assert not re.search(r"\[(ERROR|FATAL)\]", err), err
+
+
+def test_can_mode_reads_no_topics(start_node, dds_peer, ros_domain):
+    """can.interface set: no input subscriptions, and the CAN reader's state is in /diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node = start_node(ros_domain, ["-p", "can.interface:=virtual", "-p", f"can.channel:=skid_test_{ros_domain}",
+                                   "-p", "can.profile:=toyota", "-p", "steering_ratio:=13.5"])
+    peer = dds_peer(ros_domain)
+    diag = peer.subscribe(DiagnosticArray, "/diagnostics", reliable())
+    assert diag.wait_for(lambda ms: any("no frames" in m.status[0].message for m in ms), timeout=15), \
+        [m.status[0].message for m in diag.msgs] or node.stderr()
+    st = next(m for m in diag.msgs if "no frames" in m.status[0].message).status[0]
+    keys = {kv.key for kv in st.values}
+    assert "CAN frames_read" in keys and _level(diag.msgs[-1]) >= 1
+    for topic in ("/wheel_speeds", "/imu", "/steering_angle", "/road_friction"):
+        assert peer.node.get_subscriptions_info_by_topic(topic) == [], topic
+    assert peer.node.get_publishers_info_by_topic("/skid_risk")
+    assert node.stop() == 0
+    assert "Traceback" not in node.stderr()

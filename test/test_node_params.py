@@ -80,11 +80,13 @@ def test_descriptors_visible(start_node, dds_peer, ros_domain):
 
 
 def test_runtime_refusal_keeps_old_value(start_node, dds_peer, ros_domain):
+    from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Bool
 
     node = start_node(ros_domain)
     peer = dds_peer(ros_domain)
     risk = peer.subscribe(Bool, "skid_risk", 10)
+    diag = peer.subscribe(DiagnosticArray, "/diagnostics", 100)
     cases = [("phi", 5.0, "phi"), ("phi", 0.0, "phi: must be > 0"), ("vehicle.a", 3.0, "vehicle.wheelbase"),
              ("drive", "middle", "rear, front, all"), ("qos.inputs", "reliable", "read-only"),
              ("phi", "high", "")]
@@ -96,6 +98,9 @@ def test_runtime_refusal_keeps_old_value(start_node, dds_peer, ros_domain):
     assert set_param(peer, "phi", 0.5).successful
     assert set_param(peer, "phi", 1).successful  # an integer for a double is taken as 1.0
     assert get_params(peer, ["phi"]) == {"phi": 1.0}
+    # the accepted value reaches the monitor: /diagnostics reports the φ it used
+    assert diag.wait_for(lambda ms: ms and {kv.key: kv.value for kv in ms[-1].status[0].values}.get("phi") == "1",
+                         timeout=5), [kv for kv in diag.msgs[-1].status[0].values if kv.key == "phi"]
     assert set_param(peer, "rate_hz", 50.0).successful
     n = len(risk)
     assert risk.wait_count(n + 20, timeout=5), "the node stopped publishing after the parameter changes"
@@ -176,3 +181,31 @@ def test_python_dash_m_runs(colcon_install, ros_domain, tmp_path):
             proc.kill()
             proc.wait()
     assert proc.returncode == 2 and err.strip().startswith("skid_monitor: error: phi"), err
+
+
+def test_namespace_moves_all_topics(start_node, dds_peer, ros_domain):
+    node = start_node(ros_domain, ["-r", "__ns:=/car1", "-r", "imu:=imu/data"])
+    peer = dds_peer(ros_domain)
+    wait_started(node)
+    deadline = time.monotonic() + 10
+    want_subs = ["/car1/wheel_speeds", "/car1/imu/data", "/car1/steering_angle", "/car1/road_friction"]
+    want_pubs = ["/car1/skid_risk", "/car1/epsilon_z", "/car1/v_xstab", "/car1/slip_ratio",
+                 "/car1/front_slip_angle", "/car1/sideslip_angle", "/diagnostics"]
+    while time.monotonic() < deadline:
+        subs = [t for t in want_subs if any(i.node_name == "skid_monitor" and i.node_namespace == "/car1"
+                                            for i in peer.node.get_subscriptions_info_by_topic(t))]
+        pubs = [t for t in want_pubs if peer.node.get_publishers_info_by_topic(t)]
+        if subs == want_subs and pubs == want_pubs:
+            break
+        time.sleep(0.1)
+    assert subs == want_subs and pubs == want_pubs, (subs, pubs)
+    assert node.stop() == 0
+
+
+def test_colcon_install_layout(colcon_install):
+    """What `ros2 run skid_monitor node` and `--params-file` rely on after `colcon build`."""
+    prefix = colcon_install.package_prefix()
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "skid_monitor").is_file()
+    assert (prefix / "share" / "skid_monitor" / "package.xml").is_file()
+    assert (prefix / "share" / "skid_monitor" / "config" / "skid_monitor.yaml").is_file()
+    assert colcon_install.executable("node").name == "node"

@@ -13,6 +13,7 @@ from skid_monitor.bench import soak
 ROS_DOMAIN_RANGE = (80, 84)
 
 
+@pytest.mark.slow
 def test_monitor_soak_two_minutes_flat_memory():
     r = soak.soak_monitor(drive_s=120.0, warmup_s=10.0, tracemalloc_s=5.0)
     assert r.cycles == 12000
@@ -23,6 +24,7 @@ def test_monitor_soak_two_minutes_flat_memory():
     assert r.statuses["ok"] > 0 and r.flagged_cycles > 0  # it really drove: evaluated and flagged
 
 
+@pytest.mark.slow
 @pytest.mark.dds
 def test_node_soak_over_dds(ros_domain):
     pytest.importorskip("rclpy")

@@ -1,8 +1,8 @@
 """Benchmark of the ROS 2 node over loopback DDS: latency, CPU share, and 1 kHz input.
 
-Starts ``python -m skid_monitor.node`` (gate ``none``) on its own ROS domain (env
-``SKID_BENCH_DOMAIN``, default 29) with LOCALHOST discovery, and a peer in this process that
-publishes a steady left turn (10 m/s, R = 40 m, no drive slip) with wall-clock stamps. Every
+Starts ``python -m skid_monitor.node`` (gate ``none``, no hysteresis: ``FLAG_FOLLOWS_PHI``) on its own ROS domain (env
+``SKID_BENCH_DOMAIN``, else the first of 29…25 without other nodes) with LOCALHOST discovery, and
+a peer in this process that publishes a steady left turn (10 m/s, R = 40 m, no drive slip) with wall-clock stamps. Every
 ``TOGGLE`` s the peer switches ``road_friction`` between 0.2 (V > V_Xstab: skid risk) and 0.5 (no
 risk); the latency is the time from the first publication of the new φ to the arrival of the first
 ``skid_risk`` message with the new value, so it includes waiting for the next cycle (≤ 1/rate_hz).
@@ -13,8 +13,10 @@ what was sent, and the latency of the first vs. the second half of the run.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
+import random
 import signal
 import statistics
 import subprocess
@@ -31,10 +33,32 @@ AREA = "node"
 TOGGLE = 0.1  # s between road_friction changes
 PHI_RISK, PHI_SAFE = 0.2, 0.5
 V, RADIUS, WHEELBASE, WHEEL_RADIUS = 10.0, 40.0, 2.5, 0.29
+# The flag must follow φ at once, so that the latency measures the node and not the monitor's logic.
+FLAG_FOLLOWS_PHI = {"monitor.gate": "none", "monitor.hysteresis": 0.0, "monitor.min_on_time": 0.0,
+                    "monitor.phi_from_sliding": "false"}
 
 
-def _domain() -> int:
-    return int(os.environ.get("SKID_BENCH_DOMAIN", "29"))
+BENCH_DOMAINS = (29, 28, 27, 26, 25)  # tried in turn until one has no other participants
+
+
+def _quiet_domain(make_node: Any) -> tuple[int, Any, Any]:
+    """(domain, context, node) of the first domain where no other node shows up within 1 s."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    wanted = os.environ.get("SKID_BENCH_DOMAIN")
+    domains = (int(wanted),) if wanted else BENCH_DOMAINS
+    for i, domain in enumerate(domains):
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        node = make_node(context)
+        time.sleep(1.0)
+        others = [n for n, _ in node.get_node_names_and_namespaces() if n != node.get_name()]
+        if not others or i == len(domains) - 1:
+            return domain, context, node
+        node.destroy_node()
+        context.try_shutdown()
+    raise AssertionError("unreachable")
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -59,19 +83,16 @@ class _Bench:
     def __init__(self, rate_hz: float) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
 
-        env = dict(os.environ, ROS_DOMAIN_ID=str(_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                   ROS_LOG_DIR=tempfile.mkdtemp(prefix="skid_bench_log_"))
-        env.pop("ROS_LOCALHOST_ONLY", None)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        os.environ.pop("ROS_LOCALHOST_ONLY", None)
+        self.domain, self.context, self.node = _quiet_domain(
+            lambda ctx: rclpy.create_node("skid_bench_peer", context=ctx))
+        env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain), ROS_LOG_DIR=tempfile.mkdtemp(prefix="skid_bench_log_"))
         launcher = os.environ.get("SKID_BENCH_NODE", f"{sys.executable} -m skid_monitor.node").split()
         self.proc = subprocess.Popen(
-            [*launcher, "--ros-args", "-p", "monitor.gate:=none",
+            [*launcher, "--ros-args", *[a for k, v in FLAG_FOLLOWS_PHI.items() for a in ("-p", f"{k}:={v}")],
              "-p", f"rate_hz:={rate_hz}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=_domain(), signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("skid_bench_peer", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -131,13 +152,14 @@ class _Bench:
         nxt = dict.fromkeys(periods, start)
         cpu0, wall0 = _cpu_seconds(self.proc.pid), clock()
         phi, t_toggle, risky = PHI_SAFE, start + 1.0, False
+        rng = random.Random(1)
         while (now := clock()) < start + seconds:
             if now >= t_toggle:
                 risky = not risky
                 phi = PHI_RISK if risky else PHI_SAFE
                 out.toggles.append((now, risky))
                 nxt["road_friction"] = now
-                t_toggle += TOGGLE
+                t_toggle += TOGGLE * rng.uniform(0.8, 1.2)  # no phase lock with the node's cycle
             for topic, due in nxt.items():
                 if now < due:
                     continue
@@ -152,7 +174,7 @@ class _Bench:
                     pubs[topic].publish(float64(phi))
                 out.sent[topic] += 1
                 nxt[topic] = max(due + periods[topic], now - 0.5 * periods[topic])
-            time.sleep(max(0.0, min(nxt.values()) - clock()))
+            time.sleep(max(0.0, min(*nxt.values(), t_toggle) - clock()))
         out.wall = clock() - wall0
         out.cpu_percent = 100.0 * (_cpu_seconds(self.proc.pid) - cpu0) / out.wall
         n_diag = len(out.diagnostics)
@@ -166,9 +188,10 @@ class _Bench:
         return out
 
 
-def _latencies(run: _Run) -> list[float]:
-    """Seconds from each φ change to the first skid_risk message with the new value."""
-    out = []
+def _latencies(run: _Run) -> tuple[list[float], int]:
+    """Seconds from each φ change to the first skid_risk message with the new value, and how many
+    changes got no such message before the next change (0.08–0.12 s later)."""
+    out, missed = [], 0
     j = 0
     for i, (t_send, want) in enumerate(run.toggles):
         t_next = run.toggles[i + 1][0] if i + 1 < len(run.toggles) else math.inf
@@ -179,7 +202,15 @@ def _latencies(run: _Run) -> list[float]:
             k += 1
         if k < len(run.risk) and run.risk[k][0] < t_next:
             out.append(run.risk[k][0] - t_send)
-    return out
+        elif t_next != math.inf:
+            missed += 1
+    return out, missed
+
+
+def _max_gap(run: _Run) -> float:
+    """Longest time between two skid_risk messages (s): a stall of the node, the peer or the machine."""
+    ts = [t for t, _ in run.risk]
+    return max((b - a for a, b in itertools.pairwise(ts)), default=math.nan)
 
 
 def _pct(xs: list[float], q: float) -> float:
@@ -208,19 +239,23 @@ def run(quick: bool = False) -> list[BenchRow]:
     finally:
         bench.close()
     cycle_ms = 1000.0 / rate
-    lat = _latencies(base)
+    lat, missed = _latencies(base)
     rows += [
         BenchRow(AREA, "road_friction -> skid_risk latency, median", 1e3 * statistics.median(lat), "ms",
                  target=f"<= {cycle_ms + 2:g} ms at p99"),
         BenchRow(AREA, "road_friction -> skid_risk latency, p99", 1e3 * _pct(lat, 0.99), "ms",
                  target=f"<= {cycle_ms + 2:g} ms"),
         BenchRow(AREA, "latency samples (100 Hz inputs)", len(lat), "n"),
+        BenchRow(AREA, "phi changes without an answer before the next", missed, "n", target="0"),
+        BenchRow(AREA, "longest gap between skid_risk messages", 1e3 * _max_gap(base), "ms",
+                 target=f"{cycle_ms:g} ms"),
         BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz", base.cpu_percent, "% core", target="<= 10 %"),
     ]
-    lat_fast = _latencies(fast)
+    lat_fast, missed_fast = _latencies(fast)
     half = len(lat_fast) // 2
     for topic in ("wheel_speeds", "imu"):
-        rows.append(BenchRow(AREA, f"1 kHz: {topic} received by node / sent", _received(fast, topic),
+        got = _received(fast, topic) - _received(base, topic)  # the node's counts are cumulative
+        rows.append(BenchRow(AREA, f"1 kHz: {topic} received by node / sent", got,
                              "msgs", baseline="sent", baseline_value=float(fast.sent[topic]), target="ratio 1"))
     rows += [
         BenchRow(AREA, "1 kHz: latency median, first half", 1e3 * statistics.median(lat_fast[:half] or [math.nan]),
@@ -228,6 +263,8 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow(AREA, "1 kHz: latency median, second half", 1e3 * statistics.median(lat_fast[half:] or [math.nan]),
                  "ms", target="not growing"),
         BenchRow(AREA, "1 kHz: latency p99", 1e3 * _pct(lat_fast, 0.99), "ms"),
+        BenchRow(AREA, "1 kHz: phi changes without an answer", missed_fast, "n", target="0"),
+        BenchRow(AREA, "1 kHz: longest gap between skid_risk messages", 1e3 * _max_gap(fast), "ms"),
         BenchRow(AREA, "node CPU, 1 kHz wheel_speeds + imu", fast.cpu_percent, "% core"),
     ]
     return rows

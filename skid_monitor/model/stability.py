@@ -38,6 +38,16 @@ def _qmin(c0: float, c1: float, c2: float, lo: float, hi: float) -> float:
     return m
 
 
+def _numerator_pos(k: Constants, v: float, w: float, phi: float, p: float, one_s: float, t1: float) -> float:
+    """``equations.numerator`` inlined for V > 0 (the same arithmetic, so the same bits): the
+    fast path's bracket ends."""
+    qv = one_s * (t1 * v + k.L * w)
+    h = math.hypot(p * v, qv)
+    c = abs(qv) / h if h > 0.0 else 1.0
+    g = k.ag + k.sgn * k.K * (k.a * w * w + w * v * t1 + k.kfm * v * v)
+    return k.a * w * v + k.wc * v * v - phi * c * g
+
+
 def _check_range(v_lo: float, v_hi: float) -> None:
     if not (math.isfinite(v_lo) and math.isfinite(v_hi) and 0.0 <= v_lo < v_hi):
         raise ParameterError(f"V_Xstab search range must satisfy 0 ≤ v_lo < v_hi < inf, got [{v_lo}, {v_hi}]")
@@ -104,10 +114,10 @@ class StabilitySolver:
             g2 = sk * k.kfm
             if (_qmin(g0, g1, g2, lo, seg) > 0.0
                     and _qmin(aw * g0, 2.0 * k.wc * g0, k.wc * g1 - aw * g2, lo, seg) >= 0.0):
-                f_lo = numerator(k, lo, w, phi, s, t1)
+                f_lo = _numerator_pos(k, lo, w, phi, p, one_s, t1) if lo > 0.0 else numerator(k, lo, w, phi, s, t1)
                 if f_lo > 0.0:
                     return lo
-                f_hi = numerator(k, seg, w, phi, s, t1)
+                f_hi = _numerator_pos(k, seg, w, phi, p, one_s, t1)
                 if f_hi > 0.0:
                     return self._illinois(lo, seg, f_lo, f_hi, w, phi, s, t1, p, one_s, aw, g0, g1, g2)
                 if seg >= hi:
