@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -20,10 +21,7 @@ COLUMNS: tuple[str, ...] = (
 
 
 def _num(x: float) -> str:
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
+    # repr of a float is the shortest text that reads back as the same value; 'nan', 'inf', '-inf'
     return repr(float(x))
 
 
@@ -38,15 +36,41 @@ def row(r: CycleResult) -> list[str]:
 
 
 class CsvWriter:
-    """Writes cycle results as the INTERFACE.md table, one row per cycle, flushed as it goes."""
+    """Writes cycle results as the INTERFACE.md table, one row per cycle, as it goes.
+
+    The text is what ``csv.writer(stream, lineterminator="\n").writerow(row(r))`` writes; the
+    lines are put together here (floats with repr, the text fields quoted by the csv module once
+    per distinct text), which is about twice as fast.
+    """
+
+    _QUOTED_MAX = 4096  # distinct texts remembered
 
     def __init__(self, stream: IO[str]) -> None:
         self._w = csv.writer(stream, lineterminator="\n")
         self._stream = stream
+        self._write = stream.write
+        self._quoted: dict[str, str] = {}
         self._w.writerow(COLUMNS)
 
+    def _q(self, text: str) -> str:
+        """``text`` as the csv module writes a field (quoted when it has to be)."""
+        q = self._quoted.get(text)
+        if q is None:
+            buf = io.StringIO()
+            csv.writer(buf, lineterminator="\n").writerow(("", text))  # not the only field, as in a row
+            q = buf.getvalue()[1:-1]
+            if len(self._quoted) >= self._QUOTED_MAX:
+                self._quoted.clear()
+            self._quoted[text] = q
+        return q
+
     def write(self, r: CycleResult) -> None:
-        self._w.writerow(row(r))
+        q = self._q
+        self._write(",".join(map(repr, map(float, (
+            r.t, r.v_x, r.omega_z, r.slip_ratio, r.front_slip_angle, r.sideslip_angle, r.phi, r.epsilon_z,
+            r.v_xstab))))
+            + (",1," if r.skid_risk else ",0,") + q(r.status) + (",1," if r.raw_risk else ",0,")
+            + repr(float(r.rear_slip_angle)) + "," + q(r.level.name) + "," + q(r.message) + "\n")
 
 
 def write_csv(path: str | Path, results: Iterable[CycleResult]) -> int:

@@ -26,9 +26,12 @@ both axles see the same μ (a μ change is in time, no per-axle μ-split); senso
 Driver: the road-wheel angle follows the scenario's reference with a feed-forward + proportional
 steering-rate controller; the longitudinal input is a PI speed controller until ``hold_until``, then
 the scenario's acceleration command (the model turns positive acceleration into rear drive torque
-m·R_w·a, so a large command on low μ spins the rear wheels).
+m·R_w·a, so a large command on low μ spins the rear wheels). Optionally (``Scenario.recovery``, a
+``Recovery``; off by default, so the scenario benchmark's manoeuvres are unchanged) the driver
+catches a slide: once |β| > 4° it lifts and counter-steers on β and yaw rate after a 0.1 s reaction,
+then blends back to the reference and holds the speed it has.
 
-API: ``simulate(scenario, seed=0, sensors=SensorSpec()) -> SimRun``; ``standard_power_oversteer()``,
+API: ``simulate(scenario, seed=0, sensors=SensorSpec()) -> SimRun``; ``Recovery``; ``standard_power_oversteer()``,
 ``standard_steady_bend()``; ``SimRun.samples`` (time-ordered monitor samples), ``SimRun.truth``
 (``Truth``, 100 Hz arrays), ``SimRun.t_beta5``, ``SimRun.params()``.
 """
@@ -131,6 +134,31 @@ def _interp(knots: Knots, t: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class Recovery:
+    """An optional driver that catches a slide (``Scenario.recovery``; off by default).
+
+    Once the true |β| exceeds ``beta_on`` the driver reacts after ``reaction`` s: it lifts (the
+    acceleration command is at most ``accel``, 0 = no drive torque) and adds a counter-steer to the
+    reference, δ_cmd = δ_ref + k_beta·β − k_r·(r − r_ref) with r_ref = v_x·tan(δ_ref) / L (the path's
+    yaw rate), saturated at the steering limit (REP-103 signs: a tail out to the right in a left bend
+    has β < 0 and an excess r > 0, both steer right, δ < 0, toward the velocity vector). When
+    |β| < ``beta_off`` and |r − r_ref| < ``r_off`` the counter-steer blends out linearly over ``blend``
+    s, and the PI speed controller takes over and holds the speed the car had at that moment (the
+    driver drives on; the scenario's ``accel`` profile is no longer used). One catch per slide: a new
+    |β| > ``beta_on`` engages it again.
+    """
+
+    beta_on: float = math.radians(4.0)  # rad, |β| that the driver notices
+    reaction: float = 0.1  # s, from noticing to acting (an attentive driver)
+    k_beta: float = 1.0  # rad/rad, counter-steer per sideslip
+    k_r: float = 0.3  # rad per rad/s, counter-steer per excess yaw rate
+    accel: float = 0.0  # m/s², the lifted throttle (at most this while catching)
+    beta_off: float = math.radians(1.0)  # rad, caught below this ...
+    r_off: float = 0.1  # rad/s, ... and this excess yaw rate
+    blend: float = 1.0  # s, counter-steer blended out over this, back to the reference
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One manoeuvre. Profiles are piecewise-linear knots (t s, value); outside them the end values hold.
 
@@ -140,7 +168,8 @@ class Scenario:
     manoeuvre itself starts (throttle, steer step, μ drop), s. ``friction_topic``: also emit the
     true μ as RoadFriction samples at 10 Hz (a friction estimator); else the monitor's ``phi``
     parameter is μ at t = 0. ``a_drive_max``: the engaged gear's drive force limit / mass (the model's
-    own limit is its power-shaped a_max·v_switch / v).
+    own limit is its power-shaped a_max·v_switch / v). ``recovery``: a driver that counter-steers and
+    lifts when the car slides (``Recovery``); None (default) keeps to the reference and the command.
     """
 
     name: str
@@ -156,6 +185,7 @@ class Scenario:
     friction_topic: bool = False
     a_drive_max: float = math.inf  # m/s², drive force limit of the engaged gear (/ mass)
     description: str = ""
+    recovery: Recovery | None = None  # a driver that catches a slide (None: keeps to the reference)
 
     def mirrored(self, suffix: str = "_right") -> Scenario:
         """The same manoeuvre to the other side (steering negated)."""
@@ -317,6 +347,27 @@ def _rk4_step(f, x: list[float], u: list[float], p, h: float) -> tuple[list[floa
     return xn, k1
 
 
+def _recovery_steer(rec: Recovery, t: float, x: list[float], d_ref: float, dd_ref: float, w: float,
+                    t_notice: float | None, L: float, k_steer: float, d_lim: float):
+    """One step of the recovery driver: (steering-rate input, counter-steer share w, t_notice, released)."""
+    beta, r, v_x = x[6], x[5], x[3] * math.cos(x[6])
+    r_ref = v_x * math.tan(d_ref) / L
+    released = False
+    if t_notice is None:
+        if abs(beta) > rec.beta_on:
+            t_notice = t
+    elif t >= t_notice + rec.reaction and abs(beta) < rec.beta_off and abs(r - r_ref) < rec.r_off:
+        t_notice, released = None, True
+    if t_notice is not None:
+        if t >= t_notice + rec.reaction:
+            w = 1.0
+    else:
+        w = max(0.0, w - STEP / rec.blend) if rec.blend > 0 else 0.0
+    d_cmd = d_ref + w * (rec.k_beta * beta - rec.k_r * (r - r_ref))
+    d_cmd = min(max(d_cmd, -d_lim), d_lim)
+    return dd_ref * (1.0 - w) + k_steer * (d_cmd - x[2]), w, t_notice, released
+
+
 def check_scenario(sc: Scenario) -> None:
     """Raise UserError when the scenario cannot be simulated (one line, with the reason)."""
     if not (0.0 < sc.duration <= 600.0):
@@ -368,18 +419,32 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
     integ = 0.0
     mu_now = float(mu_t[0])
     k_steer, kp, ki = 25.0, 1.5, 0.5
+    rec = sc.recovery
+    t_notice = None  # recovery driver: when |β| > beta_on was noticed (None: not catching)
+    w = 0.0  # recovery driver: share of the counter-steer, 0..1
+    hold_after = math.inf  # recovery driver: from this time on, hold v_tgt again (set at the release)
+    d_lim = float(p.steering.max)
     for i in range(n + 1):
         X[i] = x
         if mu_t[i] != mu_now:
             mu_now = float(mu_t[i])
             _set_mu(p, mu_now)
-        u_s = float(dd_ref[i]) + k_steer * (float(d_ref[i]) - x[2])
-        if tt[i] < sc.hold_until:
+        if rec is None:
+            u_s = float(dd_ref[i]) + k_steer * (float(d_ref[i]) - x[2])
+        else:
+            u_s, w, t_notice, released = _recovery_steer(rec, float(tt[i]), x, float(d_ref[i]), float(dd_ref[i]),
+                                                         w, t_notice, L, k_steer, d_lim)
+            if released:  # drive on at the speed the car has now
+                hold_after, v_tgt = float(tt[i]), x[3] * math.cos(x[6])
+                integ = 0.0
+        if tt[i] < sc.hold_until or tt[i] >= hold_after:
             err = v_tgt - x[3] * math.cos(x[6])
             integ = min(max(integ + ki * err * STEP, -3.0), 3.0)
             u_a = kp * err + integ
         else:
             u_a = float(a_cmd[i])
+        if t_notice is not None and tt[i] >= t_notice + rec.reaction:
+            u_a = min(u_a, rec.accel)  # lift
         if u_a > 0.0:  # engine power at the rear wheels: T·ω ≤ P_MAX
             u_a = min(u_a, sc.a_drive_max, P_MAX / (m * R * max(x[8], 1.0)))
         U[i] = u_a

@@ -12,6 +12,7 @@ from skid_monitor.errors import UserError
 from skid_monitor.params import validate
 from skid_monitor.samples import Acceleration, Steering, WheelSpeeds, YawRate
 from skid_monitor.sim import (
+    Recovery,
     SensorSpec,
     SimRun,
     simulate,
@@ -161,3 +162,37 @@ def test_impossible_scenarios_are_refused_with_a_reason() -> None:
         simulate(replace(sc, v0=0.5))
     with pytest.raises(UserError, match="time order"):
         simulate(replace(sc, steer=((1.0, 0.0), (0.5, 0.1))))
+
+
+@pytest.fixture(scope="module")
+def caught() -> SimRun:
+    sc = standard_power_oversteer()
+    return simulate(replace(sc, duration=10.0, recovery=Recovery()), seed=2)
+
+
+def test_recovery_driver_catches_the_power_oversteer(oversteer: SimRun, caught: SimRun) -> None:
+    T, beta = caught.truth, np.abs(caught.truth.beta)
+    assert caught.skid and caught.t_beta5 == pytest.approx(oversteer.t_beta5, abs=1e-9)  # a real skid first
+    assert caught.max_beta > math.radians(5.0)
+    k_peak = int(np.argmax(beta))
+    below = np.flatnonzero(beta[k_peak:] < math.radians(2.0))
+    assert below.size, "the car never recovers"
+    t_back = T.t[k_peak + below[0]]
+    assert t_back < caught.t_beta5 + 6.0
+    assert np.all(beta[T.t >= t_back] < math.radians(2.0))  # recovered and stays so
+    late = T.t >= T.t[-1] - 1.0
+    assert np.all(T.v_x[late] > 5.0) and np.all(T.r[late] > 0.0)  # drives on, still turning left in the bend
+    # the driver counter-steered: the road-wheel angle went right (δ < 0) of the left bend's reference
+    assert np.min(T.delta) < -math.radians(5.0)
+    # until the driver notices the slide, the run is the uncaught one
+    pre = T.t < caught.t_beta5 - 0.2
+    assert np.array_equal(T.beta[pre], oversteer.truth.beta[pre[: len(oversteer.truth.t)]])
+
+
+def test_recovery_is_off_by_default_and_idle_without_a_slide(bend: SimRun, oversteer: SimRun) -> None:
+    assert bend.scenario.recovery is None and oversteer.scenario.recovery is None
+    assert oversteer.max_beta > math.radians(30.0)  # without the driver the slide is not caught
+    # a driver that never sees a slide changes nothing, bit for bit
+    on = simulate(replace(bend.scenario, recovery=Recovery()), seed=1)
+    assert on.samples == bend.samples
+    assert np.array_equal(on.truth.beta, bend.truth.beta) and np.array_equal(on.truth.delta, bend.truth.delta)

@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """Regenerate the bundled sample drive (skid_monitor/data/sample_drive.mcap and sample_drive.yaml).
 
-The drive comes from the truth simulator (skid_monitor.sim, seed ``SEED``): 4 s straight at 12 m/s
-on a dry road (μ 0.9), then a left bend of R ≈ 40 m (steered in over 4–5 s, held, stable) until a low-grip patch
-(μ 0.3 for 1 s) under a throttle step: the rear axle slides out (power oversteer). The simulated
-car does not catch the slide, so the recording stops ``TAIL`` s after the patch. Topics: wheel_speeds
+The drive comes from the truth simulator (skid_monitor.sim, seed ``SEED``): a bend, a power-oversteer
+skid, the recovery. 4 s straight at 12 m/s on a dry road (μ 0.9), then a left bend of R ≈ 40 m (steered
+in over 4–5 s, held, stable); at ``T_PATCH`` − ``LEAD`` a low-grip patch (μ ``MU_PATCH`` for ``PATCH`` s)
+that the bend alone does not slide on, and at ``T_PATCH`` a throttle step (``THROTTLE`` m/s²): the rear
+wheels spin up and the rear axle slides out (power oversteer, truth |β| > 5°). The simulated driver
+catches it (``sim.Recovery``: lift, counter-steer on β and yaw rate, blend back to the bend, then hold
+the speed), drives the bend on and straightens the wheel ``T_PATCH`` + 5–6 s; calm driving until
+``DURATION``. Topics: wheel_speeds
 (JointState, 50 Hz), imu (Imu, 100 Hz), steering_angle (Float64, 100 Hz) and road_friction (Float64,
 10 Hz, the true μ as a friction estimator would report it); zstd-compressed mcap, stamps from
 ``T0`` (2026-01-01 00:00:00 UTC). Deterministic: the same command writes the same messages.
@@ -24,9 +28,12 @@ from pathlib import Path
 
 SEED = 7
 T0 = 1_767_225_600.0  # s, bag time of the simulation's t = 0
-T_PATCH = 18.0  # s, the low-grip patch starts (throttle step)
-PATCH = 1.0  # s on the patch
-TAIL = 2.0  # s recorded after the patch
+T_PATCH = 14.0  # s, the throttle step on the low-grip patch
+LEAD = 0.5  # s, the patch starts this long before the throttle
+PATCH = 4.0  # s on the patch
+MU_PATCH = 0.45  # the patch's friction
+THROTTLE = 2.5  # m/s², the throttle step (until the driver lifts)
+DURATION = 28.0  # s, the whole drive
 RADIUS = 40.0  # m, the bend
 V0 = 12.0  # m/s
 
@@ -36,14 +43,15 @@ def scenario():
 
     base = sim._base_params()
     d = math.atan((base.a + base.b) / RADIUS)
-    t1, t2 = T_PATCH, T_PATCH + PATCH
+    t1, p0, p1 = T_PATCH, T_PATCH - LEAD, T_PATCH - LEAD + PATCH
     return sim.Scenario(
-        name="sample_drive", kind="sample_drive", duration=t2 + TAIL, v0=V0,
-        steer=((0.0, 0.0), (4.0, 0.0), (5.0, d), (t2, d), (t2 + 0.3, -0.5 * d), (t2 + 1.5, 0.0)),
-        mu=((0.0, 0.9), (t1, 0.9), (t1 + 0.05, 0.3), (t2, 0.3), (t2 + 0.05, 0.9)),
-        accel=((t1, 0.0), (t1 + 0.2, 3.0), (t2, 3.0), (t2 + 0.3, -4.0)), hold_until=t1, t_event=t1,
-        friction_topic=True,
-        description=f"{V0 * 3.6:.0f} km/h, bend R≈{RADIUS:g} m on μ 0.9, μ 0.3 patch with throttle at {t1:g} s",
+        name="sample_drive", kind="sample_drive", duration=DURATION, v0=V0,
+        steer=((0.0, 0.0), (4.0, 0.0), (5.0, d), (t1 + 5.0, d), (t1 + 6.0, 0.0)),
+        mu=((0.0, 0.9), (p0, 0.9), (p0 + 0.05, MU_PATCH), (p1, MU_PATCH), (p1 + 0.05, 0.9)),
+        accel=((t1, 0.0), (t1 + 0.2, THROTTLE), (t1 + 3.0, THROTTLE), (t1 + 3.2, 0.0)), hold_until=t1, t_event=t1,
+        friction_topic=True, recovery=sim.Recovery(),
+        description=f"{V0 * 3.6:.0f} km/h, bend R≈{RADIUS:g} m on μ 0.9, μ {MU_PATCH:g} patch, throttle at {t1:g} s, "
+                    "caught by the driver",
     )
 
 
@@ -67,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-dir", default=str(Path(__file__).resolve().parents[1] / "skid_monitor" / "data"))
     args = ap.parse_args(argv)
+    import numpy as np
+
     from skid_monitor import sim
     from skid_monitor.bag.inputbag import write_input_bag
 
@@ -81,8 +91,12 @@ def main(argv: list[str] | None = None) -> int:
     overrides = run.params()
     (out / "sample_drive.yaml").write_text(params_yaml(overrides), encoding="utf-8")
     size = (out / "sample_drive.mcap").stat().st_size
+    T = run.truth
+    late = np.flatnonzero(np.abs(T.beta) > math.radians(2.0))
     print(f"wrote {out / 'sample_drive.mcap'} ({size / 1024:.0f} KiB, {len(samples)} samples, "
-          f"{run.scenario.duration:g} s, first |β| > 5° at t = {run.t_beta5} s) and {out / 'sample_drive.yaml'}")
+          f"{run.scenario.duration:g} s, first |β| > 5° at t = {run.t_beta5} s, max |β| "
+          f"{math.degrees(run.max_beta):.1f}° at t = {T.t[np.argmax(np.abs(T.beta))]:.2f} s, last |β| > 2° at "
+          f"t = {T.t[late[-1]]:.2f} s) and {out / 'sample_drive.yaml'}")
     return 0
 
 

@@ -6,7 +6,8 @@ Drive: the bundled sample drive (21 s; wheel speeds 50 Hz, imu and steering 100 
 - reader: the same bag → monitor samples (skid_monitor.bag.reader: read, decode, convert), with
   the direct CDR decoder (fastcdr) and, for comparison, with rosbags' deserializer;
 - monitor: ``run_offline`` on the samples already in memory (the pipeline, no I/O);
-- replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot).
+- replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot), and the same
+  without the output bag (``--no-bag``).
 ``python -m skid_monitor.bench.replay [--quick]``
 """
 
@@ -75,12 +76,16 @@ def run(quick: bool = False) -> list[BenchRow]:
     def replay() -> None:
         replay_bag(bag, Path(tmp.name) / "out", params, plot=False, progress=False)
 
+    def replay_no_bag() -> None:  # `skid-monitor replay --no-bag --no-plot`
+        replay_bag(bag, Path(tmp.name) / "out_nb", params, write_bag=False, plot=False, progress=False)
+
     baseline()  # warm-up: typestores, imports
     t_base = _best(baseline, repeat)
     t_read = _best(reader, repeat)
     t_read_rb = _best(reader_rosbags, repeat)
     t_mon = _best(monitor, repeat)
     t_rep = _best(replay, repeat)
+    t_rep_nb = _best(replay_no_bag, repeat)
     tmp.cleanup()
     base = "rosbags read+deserialize"
     return [
@@ -93,6 +98,8 @@ def run(quick: bool = False) -> list[BenchRow]:
                  "≤ 2× baseline"),
         BenchRow("replay", f"replay speed ({drive_s:.0f} s drive)", drive_s / t_rep, "× real time",
                  target="≥ 200×"),
+        BenchRow("replay", "replay without output bag (--no-bag)", t_rep_nb * 1e3, "ms", base, t_base * 1e3),
+        BenchRow("replay", "replay speed without output bag", drive_s / t_rep_nb, "× real time"),
         BenchRow("replay", "reader speed", drive_s / t_read, "× real time", target="≥ 200×"),
         BenchRow("replay", "rosbags alone speed", drive_s / t_base, "× real time"),
     ]
