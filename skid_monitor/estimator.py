@@ -63,8 +63,9 @@ per call (measured in the benchmark).
 
 Time: the filter predicts to each sample's own stamp. A sample older than the filter time by at
 most ``estimator.max_sample_age`` is applied at the filter time without predicting backwards; an
-older one is rejected (``too_old``) unless it is older by more than ``estimator.time_jump_back``
-(a bag loop or clock reset): then the filter resets and starts again from that sample.
+older one is rejected (``too_old``). A clock that jumps back by more than
+``estimator.time_jump_back`` (a bag loop) is detected by the monitor from its cycle times and
+resets the filter; a single stray old stamp does not.
 """
 
 from __future__ import annotations
@@ -258,10 +259,8 @@ class Estimator:
             return ACCEPTED
         if -dt <= self.cfg.max_sample_age:
             return ACCEPTED  # late: applied at the filter time, no prediction backwards
-        if -dt > self.cfg.time_jump_back:
-            self._diverged(t)
-            self.t = t
-            return ACCEPTED
+        # Older still: rejected. A clock that really jumped back (bag loop) is seen by the monitor
+        # as a cycle time going back, which resets the filter; one stray old stamp must not.
         return REJECT_TOO_OLD
 
     def _diverged(self, t: float | None = None) -> None:

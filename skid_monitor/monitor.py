@@ -42,7 +42,9 @@ benchmark (``skid-monitor scenarios``) over two noise seeds and checked on a thi
 once up, the flag stays up while the gate holds at half its thresholds (without look-ahead) and
 ``V ≥ V_Xstab − monitor.hysteresis``, and for at least ``monitor.min_on_time``.
 The flag is forced false while a required input is stale, the state is invalid, the car is not
-moving (V < model.v_min) or not rotating (|ω_z| < model.omega_min).
+moving (V < model.v_min) or not rotating (|ω_z| < model.omega_min), and for ``drive`` front or all:
+eq. (23) assumes a rear-drive car, so there the status says outside_model and only ``raw_risk``,
+ε_z and V_Xstab report what the paper's formula would say.
 
 Statuses (one per cycle, the first that applies wins): no_data, invalid (ERROR), stale (STALE),
 filter_reset (WARN, for ``RESET_HOLD`` s after a reset), outside_model (WARN, drive ≠ rear),
@@ -408,7 +410,7 @@ class Monitor:
         sliding = a2 > g_angle or s_x > self._gate_ratio
         sliding_loose = abs(delta2) > GATE_KEEP * g_angle or s_x > GATE_KEEP * self._gate_ratio
         ungated = self._gate == "none"
-        blocked = bool(stale) or not (moving and rotating)
+        blocked = bool(stale) or not (moving and rotating) or self._drive != "rear"
         flag = self._flag
         if blocked:
             flag = False
@@ -509,14 +511,24 @@ def _invalid(t: float, phi: float, status: str, level: Level, msg: str, stale: t
                        stale=stale, valid=False)
 
 
+OFFLINE_MAX_GAP = 10.0  # s, the longest silence run_offline cycles through (then it skips ahead)
+
+
 def run_offline(samples: Iterable[Sample], params: Mapping[str, Value] | None = None,
                 monitor: Monitor | None = None) -> Iterator[CycleResult]:
     """Run time-ordered samples through a Monitor, one cycle per tick of the grid k / rate_hz.
 
     The first tick is the first grid point ≥ the first sample's stamp; ticks go on until the
     last sample has been consumed. ``params`` applies to a new Monitor, or (if given) is set on
-    ``monitor`` first. Samples whose stamps go backwards by more than ``estimator.time_jump_back``
-    (a looped bag) keep the grid going from the new time.
+    ``monitor`` first.
+
+    - Stamps going back by more than ``estimator.time_jump_back`` (a looped or concatenated
+      recording) restart the grid from the new time, and the monitor resets its filter as the
+      node does when its clock jumps back — but only when the next sample confirms the new
+      timeline; a single stray old stamp is passed on and rejected as ``too_old``.
+    - A silence longer than ``OFFLINE_MAX_GAP`` is cycled through for that long (the inputs go
+      STALE, as in the node), then the grid skips to the next sample: an absurd stamp hours or
+      years ahead costs at most ``OFFLINE_MAX_GAP · rate_hz`` cycles, never a hang.
     """
     if monitor is None:
         monitor = Monitor(params)
@@ -525,18 +537,28 @@ def run_offline(samples: Iterable[Sample], params: Mapping[str, Value] | None = 
     rate = float(monitor.params["rate_hz"])
     jump = float(monitor.params["estimator.time_jump_back"])
     k: int | None = None
-    for s in samples:
+    it = iter(samples)
+    nxt = next(it, None)
+    while nxt is not None:
+        s, nxt = nxt, next(it, None)
         st = s.t
         if not _isfinite(st):
             monitor.push(s)
             continue
-        if k is None or st < k / rate - jump:
-            if k is not None:
-                yield monitor.cycle(k / rate)  # flush what is due before the jump
+        if k is None:
             k = math.ceil(st * rate - 1e-9)
-        while k / rate < st:
+        elif st < k / rate - jump:
+            if nxt is None or not (_isfinite(nxt.t) and nxt.t < k / rate - jump):
+                monitor.push(s)  # a stray old stamp, not a new timeline: rejected as too_old
+                continue
+            yield monitor.cycle(k / rate)  # flush what is due before the jump
+            k = math.ceil(st * rate - 1e-9)
+        k_end = k + int(OFFLINE_MAX_GAP * rate)
+        while k / rate < st and k < k_end:
             yield monitor.cycle(k / rate)
             k += 1
+        if k / rate < st:
+            k = math.ceil(st * rate - 1e-9)  # skip the rest of a long silence
         monitor.push(s)
     if k is not None:
         while monitor._buf:

@@ -83,12 +83,14 @@ def test_late_sample_applied_without_going_back_and_too_old_rejected():
     assert est.yaw_rate(t_f - 0.5, 0.0) == REJECT_TOO_OLD
 
 
-def test_time_jump_back_resets():
+def test_stray_old_sample_is_rejected_without_reset():
+    # a clock jump back is the monitor's to detect (cycle times); one old stamp must not reset
     est = make()
     drive_straight(est, 10.0, 100.0, 101.0)
-    assert est.wheels(5.0, 3 / RD, 3 / RD, 3 / RD, 3 / RD) == ""
-    assert est.reset_pending and est.resets == 1
-    assert est.t == 5.0 and est.v_x == pytest.approx(3.0)
+    t_f = est.t
+    assert est.wheels(5.0, 3 / RD, 3 / RD, 3 / RD, 3 / RD) == REJECT_TOO_OLD
+    assert not est.reset_pending and est.resets == 0
+    assert est.t == t_f and est.v_x == pytest.approx(10.0, abs=0.05)
 
 
 def test_wheel_outlier_rejected_by_innovation_gate():

@@ -208,3 +208,33 @@ def test_one_absurd_sample_is_rejected_and_leaves_the_flag_alone(channel, field,
     flips = [t for t in clean if res[t].skid_risk != clean[t].skid_risk]
     assert not flips, flips
     assert all(res[t].status == clean[t].status for t in clean)
+
+
+def test_one_stray_old_stamp_is_rejected_and_changes_nothing():
+    samples, params = drive("oversteer")
+    clean = results(samples, params)
+    i = len(samples) // 2
+    stray = replace(samples[i], t=samples[i].t - 5.0)  # older than estimator.time_jump_back
+    res = results((*samples[:i], stray, *samples[i:]), params)
+    assert res.keys() == clean.keys()
+    assert all(res[t].skid_risk == clean[t].skid_risk and res[t].status == clean[t].status for t in clean)
+    m = Monitor(params)
+    list(run_offline((*samples[:i], stray, *samples[i:]), None, m))
+    assert m.counts()[CHANNEL_NAMES[stray.channel]].get("rejected_too_old") == 1
+
+
+def test_absurd_forward_stamp_is_bounded_not_a_hang():
+    samples, params = drive("bend")
+    absurd = replace(samples[-1], t=samples[-1].t + 1e8)  # a corrupt log line, ~3 years ahead
+    m = Monitor(params)
+    out = list(run_offline((*samples, absurd), None, m))
+    clean = list(run_offline(samples, params))
+    rate = float(m.params["rate_hz"])
+    from skid_monitor.monitor import OFFLINE_MAX_GAP
+
+    assert len(out) <= len(clean) + OFFLINE_MAX_GAP * rate + 2
+    silent = [r for r in out if clean[-1].t + 1.0 < r.t < clean[-1].t + OFFLINE_MAX_GAP]
+    assert silent and all(r.status == Status.STALE and not r.skid_risk for r in silent)
+    c = m.counts()
+    assert sum(v for ch in c.values() for key, v in ch.items() if key != "received") == sum(
+        ch["received"] for ch in c.values())

@@ -294,3 +294,15 @@ def test_phi_from_sliding_flags_a_road_more_slippery_than_phi(on):
     else:  # φ alone: late (after |β| = 5°) if at all
         assert not flagged or flagged[0].t > r.t_beta5
         assert all(x.phi == pytest.approx(0.6) for x in res)
+
+
+def test_flag_is_never_raised_outside_the_model():
+    sim = pytest.importorskip("skid_monitor.sim")
+    run_ = sim.simulate(sim.standard_power_oversteer())
+    rear = list(run_offline(run_.samples, run_.params()))
+    assert any(r.skid_risk for r in rear)  # the skid is flagged with the paper's rear drive
+    for drive in ("front", "all"):
+        out = list(run_offline(run_.samples, {**run_.params(), "drive": drive}))
+        assert any(r.raw_risk for r in out)  # the paper's formula still says V > V_Xstab
+        assert not any(r.skid_risk for r in out)
+        assert all(r.status == Status.OUTSIDE_MODEL and r.level == Level.WARN for r in out if r.raw_risk)

@@ -190,19 +190,21 @@ class OutputBag:
             st.message_start_time = min(t_ns, st.message_start_time)
             st.message_end_time = max(t_ns, st.message_end_time)
         # (channel id, mcap Message record) in the order Writer.write would get them
-        recs = [(self._risk.id, _MSG_HEAD.pack(5, _MSG_HEAD_LEN + 5, self._risk.id, 0, t_ns, t_ns)
-                 + BOOL_CDR[bool(r.skid_risk)])]
+        risk = self._risk.id
+        recs = [(risk, _MSG_HEAD.pack(5, _MSG_HEAD_LEN + 5, risk, 0, t_ns, t_ns) + BOOL_CDR[bool(r.skid_risk)])]
         for name, cid in self._float_ids:
             x = getattr(r, name)
-            if not math.isnan(x):
+            if x == x:  # not nan
                 recs.append((cid, _MSG_F64.pack(5, _MSG_HEAD_LEN + 12, cid, 0, t_ns, t_ns, CDR_LE, x)))
         if diag:
             data = diagnostic_array_cdr(r, t_ns)
             cid = self._diag.id
             recs.append((cid, _MSG_HEAD.pack(5, _MSG_HEAD_LEN + len(data), cid, 0, t_ns, t_ns) + data))
         chunk = st.chunk
-        pos = chunk.bio.tell()
-        if pos + sum(len(rec) for _, rec in recs) <= _MCAP_CHUNK_LIMIT:  # the usual case: one chunk
+        bio = chunk.bio
+        pos = bio.tell()
+        block = b"".join([rec for _, rec in recs])
+        if pos + len(block) <= _MCAP_CHUNK_LIMIT:  # the usual case: all in the pending chunk
             if t_ns < chunk.message_start_time:
                 chunk.message_start_time = t_ns
             if t_ns > chunk.message_end_time:
@@ -213,7 +215,7 @@ class OutputBag:
                 pos += len(rec)
                 counts[cid] += 1
                 stats[cid] += 1
-            chunk.bio.write(b"".join(rec for _, rec in recs))
+            bio.write(block)
         else:  # the chunk fills up within this cycle: message by message, as McapWriter.write
             for cid, rec in recs:
                 chunk = st.chunk
