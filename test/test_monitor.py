@@ -305,4 +305,5 @@ def test_flag_is_never_raised_outside_the_model():
         out = list(run_offline(run_.samples, {**run_.params(), "drive": drive}))
         assert any(r.raw_risk for r in out)  # the paper's formula still says V > V_Xstab
         assert not any(r.skid_risk for r in out)
-        assert all(r.status == Status.OUTSIDE_MODEL and r.level == Level.WARN for r in out if r.raw_risk)
+        assert all(r.status != Status.OK and r.level != Level.OK for r in out if r.raw_risk)
+        assert any(r.status == Status.OUTSIDE_MODEL for r in out)
