@@ -1,0 +1,7 @@
+"""``python -m skid_monitor …`` is the ``skid-monitor`` command line."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
