@@ -1,5 +1,6 @@
-"""The output bag's fast path (records packed straight into rosbags' pending mcap chunk, CDR packed
-by hand) writes the same files, byte for byte, as every message through rosbags."""
+"""The fast output bag (records packed straight into rosbags' pending mcap chunk, CDR packed
+by hand) writes the same files, byte for byte, as every message through rosbags; the fast CSV
+writer the same text as csv.writer; the replay's read-ahead keeps the items before an error."""
 
 from __future__ import annotations
 
@@ -86,3 +87,18 @@ def test_csv_is_what_csv_writer_writes_for_the_rows():
                                           "sideslip_angle", "phi", "epsilon_z", "v_xstab")]
         assert row(r)[:9] == [_old_num(x) for x in floats] and row(r)[12] == _old_num(r.rear_slip_angle)
     assert fast.getvalue() == ref.getvalue()
+
+
+def test_read_ahead_keeps_the_items_before_an_error():
+    from skid_monitor.bag.replay import _batched, _read_ahead
+
+    def items():
+        yield from range(5)
+        raise ValueError("truncated")
+
+    got = []
+    with pytest.raises(ValueError, match="truncated"):
+        for x in _read_ahead(items(), 3):
+            got.append(x)
+    assert got == [0, 1, 2, 3, 4]
+    assert list(_batched(range(7), 3)) == [[0, 1, 2], [3, 4, 5], [6]] and list(_batched([], 3)) == []

@@ -54,9 +54,10 @@ class ReplayReport:
 
 READ_BATCH = 256  # samples read ahead of the monitor at a time
 WRITE_BATCH = 256  # cycles computed before they are written
-# Running each stage over a batch rather than one item at a time through all of them is ~15 %
-# faster end to end (the interpreter stays longer in one stage's code and data); the results and
-# their order are the same.
+# Reading ahead and computing a batch of cycles before writing them keeps the interpreter longer
+# in one stage's code and data: on the bundled sample drive (2801 cycles) replay_bag went from
+# 333 to 288 ms (best of 5). The results, their order and what on_result sees are the same; a
+# Ctrl-C loses at most the batch computed but not yet written.
 
 
 def _batched(items: Iterable, n: int) -> Iterator[list]:

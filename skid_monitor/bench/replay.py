@@ -6,6 +6,7 @@ Drive: the bundled sample drive (21 s; wheel speeds 50 Hz, imu and steering 100 
 - reader: the same bag → monitor samples (skid_monitor.bag.reader: read, decode, convert), with
   the direct CDR decoder (fastcdr) and, for comparison, with rosbags' deserializer;
 - monitor: ``run_offline`` on the samples already in memory (the pipeline, no I/O);
+- CSV + events, output bag: each alone on the monitor's results already in memory;
 - replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot), and the same
   without the output bag (``--no-bag``).
 ``python -m skid_monitor.bench.replay [--quick]``
@@ -39,8 +40,10 @@ def run(quick: bool = False) -> list[BenchRow]:
 
     from ..bag.reader import BagInput
     from ..bag.replay import replay_bag
+    from ..bag.writer import OutputBag
     from ..monitor import run_offline
     from ..params import load_params_file
+    from ..results import CsvWriter, EventTracker
 
     bag = DATA / "sample_drive.mcap"
     params = load_params_file(DATA / "sample_drive.yaml")
@@ -71,7 +74,21 @@ def run(quick: bool = False) -> list[BenchRow]:
     def monitor() -> int:
         return sum(1 for _ in run_offline(samples, params))
 
+    results = list(run_offline(samples, params))
     tmp = tempfile.TemporaryDirectory()
+
+    def csv_events() -> None:
+        with open(Path(tmp.name) / "result.csv", "w", newline="", encoding="utf-8") as f:
+            w = CsvWriter(f)
+            tracker = EventTracker()
+            for r in results:
+                w.write(r)
+                tracker.add(r)
+
+    def output_bag() -> None:
+        with OutputBag(Path(tmp.name) / "output_bag") as out:
+            for r in results:
+                out.write(r)
 
     def replay() -> None:
         replay_bag(bag, Path(tmp.name) / "out", params, plot=False, progress=False)
@@ -84,6 +101,8 @@ def run(quick: bool = False) -> list[BenchRow]:
     t_read = _best(reader, repeat)
     t_read_rb = _best(reader_rosbags, repeat)
     t_mon = _best(monitor, repeat)
+    t_csv = _best(csv_events, repeat)
+    t_out = _best(output_bag, repeat)
     t_rep = _best(replay, repeat)
     t_rep_nb = _best(replay_no_bag, repeat)
     tmp.cleanup()
@@ -94,6 +113,8 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow("replay", "bag → samples, rosbags deserializer (no fastcdr)", t_read_rb * 1e3, "ms", base,
                  t_base * 1e3),
         BenchRow("replay", "monitor alone (run_offline, samples in memory)", t_mon * 1e3, "ms"),
+        BenchRow("replay", f"CSV + events alone ({len(results)} cycles in memory)", t_csv * 1e3, "ms"),
+        BenchRow("replay", "output bag alone (cycles in memory, open to close)", t_out * 1e3, "ms"),
         BenchRow("replay", "replay end to end (CSV + output bag)", t_rep * 1e3, "ms", base, t_base * 1e3,
                  "≤ 2× baseline"),
         BenchRow("replay", f"replay speed ({drive_s:.0f} s drive)", drive_s / t_rep, "× real time",
