@@ -264,8 +264,8 @@ def parse_params_yaml(text: str, source: str = "parameter file", node_name: str 
     return found
 
 
-def load_params_file(path: str | Path, base: Mapping[str, Value] | None = None) -> dict[str, Value]:
-    """Read and validate a ROS 2 parameter file; every problem is one UserError line."""
+def read_params_file(path: str | Path) -> dict[str, Any]:
+    """The unchecked overrides of a ROS 2 parameter file; a missing or unreadable file is one UserError."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -275,6 +275,12 @@ def load_params_file(path: str | Path, base: Mapping[str, Value] | None = None) 
         raise UserError(f"cannot read parameter file {path}: {exc}") from None
     overrides = parse_params_yaml(text, source=str(path))
     overrides.pop("use_sim_time", None)  # a ROS parameter, not ours
+    return overrides
+
+
+def load_params_file(path: str | Path, base: Mapping[str, Value] | None = None) -> dict[str, Value]:
+    """Read and validate a ROS 2 parameter file; every problem is one UserError line."""
+    overrides = read_params_file(path)
     try:
         return validate(overrides, base)
     except ParameterError as exc:

@@ -10,12 +10,11 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import signal
-from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
 import pytest
+from bounded import bounded
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -33,18 +32,6 @@ FORMATS = ("mcap", "sqlite3", "ros1")
 pytest.importorskip("skid_monitor.bag.reader")
 
 
-@contextmanager
-def bounded(seconds: float = 10.0):
-    """Fail (TimeoutError) instead of hanging when one example runs longer than ``seconds``."""
-    def _alarm(signum, frame):
-        raise TimeoutError(f"example ran longer than {seconds} s")
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @cache

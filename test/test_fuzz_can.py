@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-from contextlib import contextmanager
 from functools import cache
 
 import can
 import pytest
 import yaml
+from bounded import bounded
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -33,18 +32,6 @@ PROFILE = settings.get_profile("skid_long_can" if os.environ.get("SKID_LONG") el
 PROFILES = ("bmw_e9x", "toyota")
 
 
-@contextmanager
-def bounded(seconds: float = 10.0):
-    """Fail (TimeoutError) instead of hanging when one example runs longer than ``seconds``."""
-    def _alarm(signum, frame):
-        raise TimeoutError(f"example ran longer than {seconds} s")
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @cache

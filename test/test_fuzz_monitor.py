@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 from collections import Counter
-from contextlib import contextmanager
 from dataclasses import replace
 from functools import lru_cache
 
 import pytest
+from bounded import bounded
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -44,18 +43,6 @@ settings.register_profile("skid_long", max_examples=1500, deadline=None,
 PROFILE = settings.get_profile("skid_long" if os.environ.get("SKID_LONG") else "skid_fuzz")
 
 
-@contextmanager
-def bounded(seconds: float = 10.0):
-    """Fail (TimeoutError) instead of hanging when one example runs longer than ``seconds``."""
-    def _alarm(signum, frame):
-        raise TimeoutError(f"example ran longer than {seconds} s")
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 STATE = ("v_x", "omega_z", "slip_ratio", "front_slip_angle", "rear_slip_angle", "sideslip_angle", "phi")

@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 import yaml
+from bounded import bounded
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -27,18 +26,6 @@ settings.register_profile("skid_long", max_examples=3000, deadline=None,
 PROFILE = settings.get_profile("skid_long" if os.environ.get("SKID_LONG") else "skid_fuzz")
 
 
-@contextmanager
-def bounded(seconds: float = 5.0):
-    """Fail (TimeoutError) instead of hanging when one example runs longer than ``seconds``."""
-    def _alarm(signum, frame):
-        raise TimeoutError(f"example ran longer than {seconds} s")
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 odd_floats = st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0, 1e308, -1e308, 5e-324, 1e-12])
@@ -69,7 +56,7 @@ def assert_in_range(values_out: dict) -> None:
 @PROFILE
 @given(st.dictionaries(names, values, max_size=6))
 def test_validate_accepts_only_values_in_range(overrides):
-    with bounded():
+    with bounded(5.0):
         try:
             out = pm.validate(overrides)
         except ParameterError as exc:
@@ -81,7 +68,7 @@ def test_validate_accepts_only_values_in_range(overrides):
 @PROFILE
 @given(st.sampled_from(sorted(pm.SPECS)), values)
 def test_every_parameter_refuses_with_its_name(name, value):
-    with bounded():
+    with bounded(5.0):
         try:
             pm.SPECS[name].check(value)
         except ParameterError as exc:
@@ -103,7 +90,7 @@ yaml_docs = st.one_of(
 @given(yaml_docs)
 def test_parameter_file_documents_only_user_errors(doc):
     text = yaml.safe_dump(doc, allow_unicode=True)
-    with bounded():
+    with bounded(5.0):
         try:
             pm.validate({k: v for k, v in pm.parse_params_yaml(text).items() if k != "use_sim_time"})
         except UserError as exc:
@@ -137,7 +124,7 @@ def test_mutated_parameter_file_only_user_errors(data):
                 i = data.draw(st.integers(0, len(lines) - 1))
                 lines[i] = lines[i].split(":")[0] + ": " + data.draw(yaml_noise)
             text = "\n".join(lines)
-    with bounded():
+    with bounded(5.0):
         try:
             pm.validate({k: v for k, v in pm.parse_params_yaml(text).items() if k != "use_sim_time"})
         except UserError as exc:

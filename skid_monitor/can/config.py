@@ -60,14 +60,7 @@ def resolve(profile: str = "", dbc: str = "", signals: str = "", params_file: st
     user: dict[str, Any] = {}
     if params_file:
         path = Path(params_file)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise UserError(f"parameter file not found: {path}") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"cannot read parameter file {path}: {exc}") from None
-        user = P.parse_params_yaml(text, source=str(path))
-        user.pop("use_sim_time", None)
+        user = P.read_params_file(path)
         for name, value in user.items():  # the user's own mistakes, reported against their file
             spec = P.SPECS.get(name)
             try:
