@@ -354,7 +354,9 @@ def main(args: Sequence[str] | None = None) -> int:
     except Exception as exc:
         if type(exc).__name__ != "RCLError":
             raise
-        status = _fail(f"cannot start: {_first_line(exc)}")
+        if node is None or rclpy.ok():
+            status = _fail(f"cannot start: {_first_line(exc)}")
+        # else: SIGINT/SIGTERM shut the context down while a callback was publishing: a clean stop
     finally:
         if node is not None:
             node.stop()
