@@ -228,6 +228,43 @@ def _received(run: _Run, topic: str) -> float:
     return float(values.get(f"input {topic} received", "nan"))
 
 
+# The floor of any rclpy node on this machine: a timer at the node's rate publishing one Bool.
+_BARE_NODE = """
+import sys, rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Bool
+rclpy.init()
+node = Node("skid_bench_bare")
+pub = node.create_publisher(Bool, "bare_skid_risk", 10)
+node.create_timer(1.0 / float(sys.argv[1]), lambda: pub.publish(Bool(data=False)))
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+"""
+
+
+def bare_rclpy_cpu(rate_hz: float, seconds: float) -> float:
+    """CPU share (% of one core) of a bare rclpy node with one timer at ``rate_hz`` and one publisher."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="99",
+               ROS_LOG_DIR=tempfile.mkdtemp(prefix="skid_bench_log_"))
+    proc = subprocess.Popen([sys.executable, "-c", _BARE_NODE, str(rate_hz)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(2.0)  # start-up and discovery are not the steady state
+        cpu0, wall0 = _cpu_seconds(proc.pid), time.monotonic()
+        time.sleep(seconds)
+        return 100.0 * (_cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - wall0)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def run(quick: bool = False) -> list[BenchRow]:
     rate = 100.0
     seconds = 4.0 if quick else 12.0
@@ -238,6 +275,7 @@ def run(quick: bool = False) -> list[BenchRow]:
         fast = bench.drive(seconds * 0.5, 1000.0, 1000.0, 100.0)
     finally:
         bench.close()
+    bare = bare_rclpy_cpu(rate, seconds)
     cycle_ms = 1000.0 / rate
     lat, missed = _latencies(base)
     rows += [
@@ -249,7 +287,8 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow(AREA, "phi changes without an answer before the next", missed, "n", target="0"),
         BenchRow(AREA, "longest gap between skid_risk messages", 1e3 * _max_gap(base), "ms",
                  target=f"{cycle_ms:g} ms"),
-        BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz", base.cpu_percent, "% core", target="<= 10 %"),
+        BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz", base.cpu_percent, "% core",
+                 baseline="bare rclpy node: 100 Hz timer + 1 Bool", baseline_value=bare, target="<= 10 %"),
     ]
     lat_fast, missed_fast = _latencies(fast)
     half = len(lat_fast) // 2
