@@ -38,6 +38,7 @@ EXTRAS = {
     "mf4": ["asammdf>=7"],
     "test": [
         "pytest>=7",
+        "pytest-rerunfailures>=12",
         "hypothesis>=6",
         "ruff>=0.4",
         "psutil>=5",

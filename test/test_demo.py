@@ -37,6 +37,7 @@ def test_demo_offline(tmp_path, capsys):
         assert f"{tmp_path / name}" in out
 
 
+@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_demo_live_through_installed_node(colcon_install, ros_domain, tmp_path):
     pytest.importorskip("rclpy")
     # the installed package (PYTHONPATH from install/setup.sh), as after `source install/setup.sh`

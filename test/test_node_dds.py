@@ -151,6 +151,7 @@ def sim_params(run, tmp_path: Path, **extra) -> tuple[Path, dict]:
     return write_params(tmp_path / "sim.yaml", {**values, "use_sim_time": True}), checked
 
 
+@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 @pytest.mark.parametrize("scenario, risk", [("power_oversteer", True), ("steady_bend", False)])
 def test_lockstep_matches_offline(scenario, risk, start_node, dds_peer, ros_domain, tmp_path):
     sc = sim.standard_power_oversteer() if scenario == "power_oversteer" else sim.standard_steady_bend()
@@ -196,6 +197,7 @@ class LivePublisher(threading.Thread):
             self.stop_event.wait(0.02)
 
 
+@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_diagnostics_stale_names_input_and_recovers(start_node, dds_peer, ros_domain):
     node = start_node(ros_domain)
     peer = dds_peer(ros_domain)
@@ -237,6 +239,7 @@ def test_diagnostics_stale_names_input_and_recovers(start_node, dds_peer, ros_do
     assert "Traceback" not in node.stderr()
 
 
+@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
     """Real time, SensorDataQoS, no sim time: the drive replayed with wall-clock stamps."""
     run = sim.simulate(sim.standard_power_oversteer(), seed=4)

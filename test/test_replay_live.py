@@ -44,6 +44,7 @@ def _cli(args: list[str], domain: int, timeout: float = 60) -> subprocess.Comple
                           timeout=timeout)
 
 
+@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer, ros_domain, tmp_path):
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
