@@ -48,6 +48,16 @@ def time_call(fn: Callable[[], object], repeat: int = 2000, warmup: int = 50) ->
     return out
 
 
+def best_of(fn: Callable[[], object], repeat: int) -> float:
+    """The shortest of ``repeat`` wall-clock runs of ``fn``, s (the least disturbed by other load)."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def median_us(samples: list[float]) -> float:
     return statistics.median(samples) * 1e6
 

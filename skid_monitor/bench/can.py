@@ -14,22 +14,14 @@ from __future__ import annotations
 import dataclasses
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-from . import BenchRow, machine, print_rows
+from . import BenchRow, best_of, machine, print_rows
 
 AREA = "can"
 TRAFFIC_HZ = 2500.0
 
 
-def _best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def _frames(duration: float):
@@ -93,11 +85,11 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
             def ours_files(path=path, fmt=fmt):
                 write_outputs(process_log(path, setup), Path(tmp) / "out", f"o_{fmt}", setup, plot=False)
 
-            t_bare = _best(bare, repeat)
-            t_naive = _best(naive, repeat)
-            t_ours = _best(ours, repeat)
-            t_can = _best(can_stage, repeat)
-            t_files = _best(ours_files, repeat)
+            t_bare = best_of(bare, repeat)
+            t_naive = best_of(naive, repeat)
+            t_ours = best_of(ours, repeat)
+            t_can = best_of(can_stage, repeat)
+            t_files = best_of(ours_files, repeat)
             n = len(frames)
             name = f".{fmt} {n} frames, {span:.0f} s"
             rows.append(BenchRow(AREA, f"{name}: canlog pipeline", t_ours, "s", "python-can LogReader bare loop",

@@ -16,22 +16,13 @@ from __future__ import annotations
 
 import sys
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
-from . import BenchRow, machine, print_rows
+from . import BenchRow, best_of, machine, print_rows
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
 
-def _best(fn: Callable[[], object], repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def run(quick: bool = False) -> list[BenchRow]:
@@ -97,14 +88,14 @@ def run(quick: bool = False) -> list[BenchRow]:
         replay_bag(bag, Path(tmp.name) / "out_nb", params, write_bag=False, plot=False, progress=False)
 
     baseline()  # warm-up: typestores, imports
-    t_base = _best(baseline, repeat)
-    t_read = _best(reader, repeat)
-    t_read_rb = _best(reader_rosbags, repeat)
-    t_mon = _best(monitor, repeat)
-    t_csv = _best(csv_events, repeat)
-    t_out = _best(output_bag, repeat)
-    t_rep = _best(replay, repeat)
-    t_rep_nb = _best(replay_no_bag, repeat)
+    t_base = best_of(baseline, repeat)
+    t_read = best_of(reader, repeat)
+    t_read_rb = best_of(reader_rosbags, repeat)
+    t_mon = best_of(monitor, repeat)
+    t_csv = best_of(csv_events, repeat)
+    t_out = best_of(output_bag, repeat)
+    t_rep = best_of(replay, repeat)
+    t_rep_nb = best_of(replay_no_bag, repeat)
     tmp.cleanup()
     base = "rosbags read+deserialize"
     return [
