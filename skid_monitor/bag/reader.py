@@ -240,32 +240,27 @@ class BagInput:
     def raw_messages(self) -> Iterator[tuple[Resolved, Any, int, bytes]]:
         """(input, connection, record time ns, raw data) in record order; stops at a truncation."""
         by_conn = {id(c): r for r in self.resolved.values() for c in r.connections}
-        conns = [c for r in self.resolved.values() for c in r.connections]
-        it = self.reader.messages(connections=conns)
+        for conn, t_ns, raw in self._records():
+            yield by_conn[id(conn)], conn, t_ns, raw
+
+    def _records(self) -> Iterator[tuple[Any, int, bytes]]:
+        """(connection, record time ns, raw data) of the input topics; stops at a truncation."""
+        it = self.reader.messages(connections=[c for r in self.resolved.values() for c in r.connections])
         while True:
             try:
-                conn, t_ns, raw = next(it)
+                yield next(it)
             except StopIteration:
                 return
             except Exception as exc:  # a truncated or corrupt file: keep what was read
                 self.truncated = _one_line(exc)
                 return
-            yield by_conn[id(conn)], conn, t_ns, raw
 
     def samples(self) -> Iterator[Sample]:
         """The bag's input messages as samples, in record order (the order the node receives them)."""
         reader = self.reader
         deserialize = reader.typestore.deserialize_cdr if reader.is2 else reader.typestore.deserialize_ros1
         conns = self._conns
-        it = self.reader.messages(connections=[c for r in self.resolved.values() for c in r.connections])
-        while True:
-            try:
-                conn, t_ns, raw = next(it)
-            except StopIteration:
-                return
-            except Exception as exc:  # a truncated or corrupt file: keep what was read
-                self.truncated = _one_line(exc)
-                return
+        for conn, t_ns, raw in self._records():
             c = conns[id(conn)]
             c.read += 1
             try:
@@ -279,16 +274,10 @@ class BagInput:
                     c.rejected["not_deserializable"] = c.rejected.get("not_deserializable", 0) + 1
                     continue
             header = getattr(msg, "header", None)
-            if header is not None:
-                st = header.stamp
-                sec, nsec = st.sec, st.nanosec
-                if sec or nsec:
-                    t = sec + nsec * 1e-9
-                else:
-                    t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
-                    c.record_time += 1
-            else:
+            t = ros_io.stamp_seconds(header) if header is not None else None  # the node's rule (ros_io)
+            if t is None:  # no header or a zero stamp: the record time, as the node's receive time
                 t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
+                c.record_time += header is not None
             if t < c.last_t:
                 c.backwards += 1
             c.last_t = t
