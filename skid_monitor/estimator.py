@@ -11,7 +11,7 @@ starting at φ and is observed through the a_y pseudo-measurement where the tyre
 (∂F/∂μ is zero in its linear range).
 
 Process model (single track, explicit Euler in sub-steps of at most ``MAX_STEP`` s; the state is
-predicted to every sample's stamp, the covariance in steps of at least ``P_STEP`` = 5 ms, so that
+predicted to every measurement's stamp, the covariance in steps of at least ``P_STEP`` = 5 ms, so that
 the 1–3 ms phase offsets between sensors cost one covariance propagation per cycle, not four):
 
 - ``v_x' = a_x + r·v_y`` with ``a_x`` the accelerometer when it is fresh, else 0 (random walk
@@ -61,8 +61,9 @@ filterpy's ``ExtendedKalmanFilter`` is the filter object (x, P, Q, R live in it,
 the same equations on preallocated arrays, because filterpy's generic methods allocate and invert
 per call (measured in the benchmark).
 
-Time: the filter predicts to each sample's own stamp. A sample older than the filter time by at
-most ``estimator.max_sample_age`` is applied at the filter time without predicting backwards; an
+Time: the filter predicts to each measurement's own stamp (the steering angle, a held process
+input, is applied at the filter time without a prediction of its own). A sample older than the
+filter time by at most ``estimator.max_sample_age`` is applied at the filter time without predicting backwards; an
 older one is rejected (``too_old``). A clock that jumps back by more than
 ``estimator.time_jump_back`` (a bag loop) is detected by the monitor from its cycle times and
 resets the filter; a single stray old stamp does not.
@@ -94,6 +95,7 @@ ANCHOR_DT = 0.05  # s, the a_y pseudo-measurement is applied at most this often 
 NOISE_DT = 0.01  # s, … with its noise (tyre_model_noise) defined per this much time
 KIN_TAU = 0.1  # s, relaxation time to the kinematic single track at low speed
 _isfinite = math.isfinite
+_H_GYRO = np.array([0.0, 0.0, 1.0, 1.0, 0.0, 0.0])  # measurement row of the gyro: z = r + b_g
 
 # Reasons a measurement can be refused (the Monitor's rejected_<reason> counts).
 ACCEPTED = ""
@@ -179,6 +181,7 @@ class Estimator:
         self.kf = ExtendedKalmanFilter(dim_x=self.N, dim_z=1)
         self.kf.x = np.zeros(self.N)
         self._F = np.eye(self.N)
+        self._F_kinematic = False  # _F holds the pure-kinematics pattern (rows 1–2 as written there)
         self._FT = self._F.T  # a view: follows _F
         self._T = np.zeros((self.N, self.N))
         self._h = np.zeros(self.N)
@@ -417,16 +420,19 @@ class Estimator:
                 F[0, 1] = r * h
                 F[0, 2] = vy * h
                 F[1, 0] = -r * h
-                F[1, 1] = 1.0
                 F[1, 2] = -vx * h
                 F[1, 4] = day_dk * h
-                F[2, 0] = F[2, 1] = 0.0
-                F[2, 2] = 1.0
+                if not self._F_kinematic:  # the model branch filled these; in this one they are those of I
+                    F[1, 1] = 1.0
+                    F[2, 0] = F[2, 1] = 0.0
+                    F[2, 2] = 1.0
+                    self._F_kinematic = True
             else:
                 J = self._J
                 self._deriv(vx, vy, r, J)
                 np.multiply(J, h, out=F)
                 F += self._I
+                self._F_kinematic = False
             if h != self._qh_h or acc != self._qh_acc:
                 np.multiply(self._Q_acc if acc else self._Q, h, out=Qh)
                 self._qh_h, self._qh_acc = h, acc
@@ -434,7 +440,8 @@ class Estimator:
                 np.dot(F, P, out=T)
                 np.dot(T, self._FT, out=P)
                 P += Qh
-        if not (P[0, 0] < 1e6 and math.isfinite(P[0, 0] + P[1, 1] + P[2, 2])):
+        p00 = P[0, 0]
+        if not (p00 < 1e6 and _isfinite(p00 + P[1, 1] + P[2, 2])):
             self._diverged(self.t)
 
     def _deriv(self, vx: float, vy: float, r: float, J: np.ndarray | None) -> tuple[float, float, float]:
@@ -547,10 +554,17 @@ class Estimator:
 
     # ---------------------------------------------------------------- samples
     def steering(self, t: float, delta: float) -> str:
-        """Road-wheel steering angle δ (rad), held until the next one."""
-        why = self._time(t)
-        if why:
-            return why
+        """Road-wheel steering angle δ (rad), held until the next one.
+
+        A process input, not a measurement: it does not move the filter time (no prediction to
+        its stamp), so the next prediction uses it from the filter time on — at most one sample
+        period (≈ 10 ms) early, far below the steering's own bandwidth. Older than the filter time
+        by more than ``max_sample_age``: rejected (``too_old``) like any sample.
+        """
+        if self.t is None:
+            self.t = t
+        elif t < self.t - self.cfg.max_sample_age:
+            return REJECT_TOO_OLD
         if t >= self.t_delta:
             self.delta = delta
             self.t_delta = t
@@ -605,11 +619,12 @@ class Estimator:
             x[2] = r - x[3]
         if t > self.t_gyro:
             self.t_gyro = t
-        P = self.kf.P
         ph = self._ph
-        np.add(P[:, 2], P[:, 3], out=ph)  # P·h for h = (0, 0, 1, 1)
-        self._hph = ph[2] + ph[3]
-        ok = self._update(r, x[2] + x[3], self._yaw_var, True)
+        np.dot(self.kf.P, _H_GYRO, out=ph)
+        _, _, p2, p3, _, _ = ph.tolist()
+        self._hph = p2 + p3
+        _, _, x2, x3, _, _ = x.tolist()
+        ok = self._update(r, x2 + x3, self._yaw_var, True)
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def vehicle_speed(self, t: float, v: float, var: float = 0.3**2) -> str:
@@ -729,21 +744,25 @@ class Estimator:
     def stds(self, lever: float) -> tuple[float, float, float]:
         """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad), from P."""
         vx, vy, r = self.kf.x[:3].tolist()
-        P = self.kf.P[:3, :3].tolist()
-        p00, p01, p02 = P[0][0], P[0][1], P[0][2]
-        p11, p12, p22 = P[1][1], P[1][2], P[2][2]
-        out = [math.sqrt(p00) if p00 > 0.0 else 0.0]
-        for lv in (0.0, lever):
-            u = vy + lv * r
-            n = vx * vx + u * u
-            if n <= 0.0:
-                out.append(math.nan)
-                continue
-            g0, g1, g2 = -u / n, vx / n, lv * vx / n
+        P = self.kf.P.ravel().tolist()  # row-major 6×6: one conversion, then plain floats
+        p00, p01, p02, p11, p12, p22 = P[0], P[1], P[2], P[7], P[8], P[14]
+        n = vx * vx + vy * vy
+        if n > 0.0:  # β: gradient (−v_y, v_x, 0)/n
+            g0, g1 = -vy / n, vx / n
+            var = g0 * g0 * p00 + g1 * g1 * p11 + 2.0 * g0 * g1 * p01
+            beta = math.sqrt(var) if var > 0.0 else 0.0
+        else:
+            beta = math.nan
+        u = vy + lever * r
+        n = vx * vx + u * u
+        if n > 0.0:
+            g0, g1, g2 = -u / n, vx / n, lever * vx / n
             var = (g0 * g0 * p00 + g1 * g1 * p11 + g2 * g2 * p22
                    + 2.0 * (g0 * g1 * p01 + g0 * g2 * p02 + g1 * g2 * p12))
-            out.append(math.sqrt(var) if var > 0.0 else 0.0)
-        return out[0], out[1], out[2]
+            ang = math.sqrt(var) if var > 0.0 else 0.0
+        else:
+            ang = math.nan
+        return (math.sqrt(p00) if p00 > 0.0 else 0.0), beta, ang
 
     def angle_std(self, lever: float) -> float:
         """σ of atan((v_y + lever·r)/v_x), rad, by first-order propagation of P."""
