@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import Counter
 from pathlib import Path
 
 import can
 import pytest
 
+from skid_monitor.can import logs
 from skid_monitor.can.encode import Encoder, simulated_drive
 from skid_monitor.can.logs import read_samples
 from skid_monitor.can.offline import process_log
@@ -205,6 +207,77 @@ def test_malformed_candump_lines_are_counted_and_reading_goes_on(drive, tmp_path
     acc = dec.acc
     assert acc.rejected["unreadable"] == 3 and acc.balanced()
     assert acc.read == len(frames) + 3 and n > 1000  # the frames after the damage were read too
+
+
+def _line_by_line(path, dec):
+    """Reference for the fast candump reader: ``_candump_line`` on every line of the file."""
+    remote: Counter = Counter()
+    out = []
+    with open(path, encoding="ascii", errors="replace") as f:
+        for line in f:
+            out.extend(logs._candump_line(line, dec, remote) or [])
+    logs._fold(dec, dec.str_cache, remote)
+    return out, dec.finish().as_dict()
+
+
+def _edge_lines(key: int, t: float, data: str) -> list[str]:
+    """candump lines of a mapped standard id ``key`` that the fast reader must read as one reads a line."""
+    k3, k2 = f"{key:03X}", f"{key:02X}"
+    other = f"{(key + 1) % 0x800:03X}"
+    return [
+        f"({t}) can0 {k3.lower()}#{data.lower()}",  # lower case: the same id
+        f"({t}) can0 {k2}#{data}", f"({t}) can0 {k2}0#{data}",  # a prefix of an id, and an id it is a prefix of
+        f"({t}) can0 0{k3}#{data}", f"({t}) can0 {key:08X}#{data}",  # 4 or 8 digits: extended ids
+        f"({t}) can0 {key:09X}#{data}", f"({t}) can0 0x{key:08X}#{data}",  # 9/10 characters (not packed)
+        f"({t}) can0 0x{k2}#{data}", f"({t}) can0 +{k2}#{data}", f"({t}) can0 {k3[:2]}_{k3[2:]}#{data}",
+        f"({t})  can0 {k3}#{data}", f"({t}) can0  {k3}#{data}", f" ({t}) can0 {k3}#{data}",  # extra spaces
+        f"({t})\tcan0\t{k3}#{data}", f"({t}) can0 {k3}#{data}\t R", f"({t}) can0 {k3}#{data} R x y",
+        f"({t})  can0 {other}#{data}", f" ({t}) can0 {other}#{data}", f"({t}) can0 {other}#{data}  ",
+        f"({t})  {other}#{data}", f" can0 {other}#{data}", f"({t})  {k3}#{data}", f" can0 {k3}#{data}",  # 2 tokens
+        f"({t}) can0 {k3}#R", f"({t}) can0 {k3}#r8", f"({t}) can0 {k3}#{data[:2]}R", f"({t}) can0 {other}#0R",
+        f"({t}) can0 {other}#r", f"({t}) can0 {k3}##1{data}", f"({t}) can0 {other}##1{data}", f"({t}) can0 {k3}###1",
+        f"({t}) can0 20000080#0000000000000000", f"({t}) can0 20000080#R", f"({t}) can0 G{k3}#{data}",
+        f"({t}) can0 #{data}", f"({t}) can0", "", "   ", f"({t}) can0 {k3} #{data}", f"({t}) can0 {k3}#{data}#",
+        f"({t}) can0 {k3}\x00#{data}", f"({t}) can0 {k3}#{data}\x1c1", f"({t}) c!n0 {k3}#{data}",
+        f"({t}) can0 {k3}#{data}\r", f"({t}) can0 {k3}#{data}\r\n({t}) can0 {other}#00",
+    ]
+
+
+def test_fast_candump_reader_equals_reading_line_by_line(drive, tmp_path):
+    """Mapped ids in other spellings, separators, remote/FD/error frames, CR LF, non-ASCII bytes, lines
+    across the reader's 1 MB chunks, a line longer than a chunk, a truncated last line."""
+    _, setup, _, frames = drive
+    path = tmp_path / "drive.log"
+    _write(frames, path)
+    base = path.read_text().splitlines()
+    key = min(k for k in setup.decoder().plans if k < 0x800)
+    mapped = next(line for line in base if f" {key:03X}#" in line)
+    t, data = mapped.split()[0][1:-1], mapped.split()[2].partition("#")[2]
+    edges = _edge_lines(key, float(t) + 1e-4, data)
+    lines = []
+    while len("\n".join(lines)) < 2_600_000:  # several chunks; the edge lines again in each
+        lines += base[: len(base) // 3] + edges
+    lines.insert(len(lines) // 2, "x" * 1_200_000)
+    raw = ("\n".join(lines)).encode("latin-1")
+    raw = raw.replace(b"c!n0", b"c\xffn0") + b"\r\n" + mapped[:-3].encode()  # CR LF, then no line end
+    path.write_bytes(raw)
+    calls = []
+    one_line = logs._candump_line
+
+    def counted(line, dec, remote):
+        calls.append(line)
+        return one_line(line, dec, remote)
+
+    ref, ref_acc = _line_by_line(path, setup.decoder())
+    dec = setup.decoder()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(logs, "_candump_line", counted)
+        fast = list(logs._candump(path, dec, None))
+    assert fast == ref and len(fast) > 1000
+    assert dec.finish().as_dict() == ref_acc
+    assert ref_acc["decoded"] > 1000 and ref_acc["remote_frames"] > 10 and ref_acc["error_frames"] > 10
+    assert ref_acc["rejected"]["unreadable"] > 10 and ref_acc["per_id"][f"0x{key:08X}x"]
+    assert len(calls) < 0.5 * ref_acc["frames_read"]  # the plain lines of unmapped ids were counted in bulk
 
 
 @pytest.mark.parametrize("fmt", FORMATS)

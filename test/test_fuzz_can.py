@@ -191,6 +191,77 @@ def test_mutated_candump_log(profile, data, tmp_path_factory):
     check_samples(out, ranges_of(dec))
 
 
+def line_by_line(path, dec):
+    """The candump reader's reference: ``_candump_line`` on every line (what the fast reader must equal)."""
+    from collections import Counter
+
+    from skid_monitor.can.logs import _candump_line, _fold
+
+    remote: Counter = Counter()
+    out = []
+    with open(path, encoding="ascii", errors="replace") as f:
+        for line in f:
+            out.extend(_candump_line(line, dec, remote) or [])
+    _fold(dec, dec.str_cache, remote)
+    return out, dec.finish().as_dict()
+
+
+def fast_candump(path, dec):
+    from pathlib import Path
+
+    from skid_monitor.can.logs import _candump
+
+    return list(_candump(Path(path), dec, None)), dec.finish().as_dict()
+
+
+def id_variants(key: int) -> list[str]:
+    """Other texts of a standard id: case, width (8 digits: extended), 0x, sign, underscore, 2 digits."""
+    return [f"{key:03x}", f"{key:08X}", f"{key:X}", f"0x{key:X}", f"+{key:02X}", f"{key:03X}"[:2] + "_" +
+            f"{key:03X}"[2:], f"0{key:03X}", f"{key:09X}", f"0x{key:08X}"]
+
+
+tricky = st.sampled_from([
+    "\t", "  ", " ", "\r", "\r\n", "#R", "#r", "R", "##", "#", "\x00", "\xff", "\x1c", "20000080", "0x", "_", "+",
+])
+
+
+@PROFILE
+@given(profile=st.sampled_from(PROFILES), data=st.data())
+def test_fast_candump_reader_equals_line_by_line(profile, data, tmp_path_factory):
+    """Mapped ids in other spellings, separators, remote/FD/error frames, CR LF, bytes that are not
+    ASCII, truncation: the fast reader gives the samples and counts of reading line by line."""
+    setup, _ = drive(profile)
+    keys = sorted(k for k in setup.decoder().plans if k < 0x800)
+    lines = list(candump_lines(profile))
+    for _ in range(data.draw(st.integers(1, 30))):
+        i = data.draw(st.integers(0, len(lines) - 1))
+        op = data.draw(st.sampled_from(["respell", "insert", "splice", "dup", "delete"]))
+        if op == "respell" and "#" in lines[i]:
+            head, _, rest = lines[i].rpartition(" ")
+            ident, _, payload = rest.partition("#")
+            new = data.draw(st.sampled_from([*id_variants(data.draw(st.sampled_from(keys))), ident.lower()]))
+            lines[i] = f"{head} {new}#{payload}"
+        elif op == "insert":
+            lines.insert(i, data.draw(noise))
+        elif op == "splice":
+            at = data.draw(st.integers(0, len(lines[i])))
+            lines[i] = lines[i][:at] + data.draw(tricky) + lines[i][at:]
+        elif op == "dup":
+            lines.insert(i, lines[i])
+        elif op == "delete" and len(lines) > 1:
+            del lines[i]
+    eol = data.draw(st.sampled_from(["\n", "\r\n"]))
+    raw = (eol.join(lines) + eol).encode("latin-1", errors="replace")
+    if data.draw(st.booleans()):
+        raw = raw[: data.draw(st.integers(0, len(raw)))]
+    path = tmp_path_factory.mktemp("candump") / "drive.log"
+    path.write_bytes(raw)
+    fast, fast_acc = fast_candump(path, setup.decoder())
+    ref, ref_acc = line_by_line(path, setup.decoder())
+    assert fast == ref
+    assert fast_acc == ref_acc
+
+
 @cache
 def asc_text(profile: str) -> str:
     import tempfile

@@ -4,9 +4,10 @@
 ``decoder.acc``. A damaged record (malformed line, truncated file) is counted as
 ``rejected['unreadable']`` and, where the format allows, reading goes on; a log of which nothing at
 all can be read raises UserError. The fast readers (candump .log, Vector .asc, python-can .csv)
-skip unmapped ids before converting anything (one dict lookup per frame) and are checked against
-python-can's ``LogReader`` in the tests (identical samples and accounting); ``fast=False`` uses
-python-can's readers for every format.
+skip unmapped ids before converting anything (.asc/.csv: one dict lookup per frame; .log: the
+lines of unmapped ids are found and counted per id with numpy, see ``_candump``) and are checked
+against python-can's ``LogReader`` in the tests (identical samples and accounting), the .log one
+also against reading line by line; ``fast=False`` uses python-can's readers for every format.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..errors import UserError
 from ..samples import Sample
@@ -108,56 +111,142 @@ def _classify(ids: str, dec: Decoder) -> list:
     return [dec.plans.get(key), key, "data", 0]
 
 
+def _entry(dec: Decoder, ids: str) -> list:
+    ent = dec.str_cache.get(ids)
+    if ent is None:
+        ent = dec.str_cache[ids] = _classify(ids, dec)
+    return ent
+
+
 def _candump(path: Path, dec: Decoder, progress: Progress | None) -> Iterator[Sample]:
-    """candump -l/-L lines ``(timestamp) channel id#data`` (python-can's CanutilsLogWriter too)."""
-    acc = dec.acc
-    cache = dec.str_cache
-    decode = dec._decode
+    """candump -l/-L lines ``(timestamp) channel id#data`` (python-can's CanutilsLogWriter too).
+
+    Per chunk of whole lines, ``_plain_lines`` finds with numpy the lines of the plain form and
+    their id texts; those of unmapped ids are counted per id text in bulk, and only the other lines
+    (mapped ids, and anything not plain) go through ``_candump_line``, in file order.
+    """
     remote_ids: Counter = Counter()
-    for lines in _lines(path, progress):
-        for line in lines:
-            parts = line.split()
-            if len(parts) < 3:
-                if parts:
-                    acc.reject(None, "unreadable")
-                continue
-            frame = parts[2]
-            h = frame.find("#")
-            ent = cache.get(frame[:h]) if h > 0 else None
-            if ent is None:
-                if h <= 0:
-                    acc.reject(None, "unreadable")
-                    continue
-                ent = cache[frame[:h]] = _classify(frame[:h], dec)
-            plan = ent[0]
-            if plan is None:
-                kind = ent[2]
-                if kind == "data":
-                    if "R" in frame or "r" in frame:
-                        remote_ids[ent[1]] += 1
-                    else:
-                        ent[3] += 1
-                elif kind == "error":
-                    ent[3] += 1
-                else:
-                    acc.reject(None, "unreadable")
-                continue
-            data_s = frame[h + 1:]
-            if data_s[:1] in ("R", "r"):
-                remote_ids[ent[1]] += 1
-                continue
-            if data_s[:1] == "#":  # CAN FD: '##<flags><data>'
-                data_s = data_s[2:]
-            try:
-                t = float(parts[0][1:-1])
-                data = bytes.fromhex(data_s)
-            except ValueError:
-                acc.reject(ent[1], "unreadable")
-                continue
-            out = decode(plan, t, data)
+    for text in _text_chunks(path, progress):
+        for line in _python_lines(text, dec):
+            out = _candump_line(line, dec, remote_ids)
             if out:
                 yield from out
-    _fold(dec, cache, remote_ids)
+    _fold(dec, dec.str_cache, remote_ids)
+
+
+def _candump_line(line: str, dec: Decoder, remote_ids: Counter) -> list[Sample] | None:
+    """One candump line, counted in ``dec.acc`` (or in the cache entry of its id): its samples or None."""
+    acc = dec.acc
+    parts = line.split()
+    if len(parts) < 3:
+        if parts:
+            acc.reject(None, "unreadable")
+        return None
+    frame = parts[2]
+    h = frame.find("#")
+    if h <= 0:
+        acc.reject(None, "unreadable")
+        return None
+    ent = _entry(dec, frame[:h])
+    plan = ent[0]
+    if plan is None:
+        kind = ent[2]
+        if kind == "data":
+            if "R" in frame or "r" in frame:
+                remote_ids[ent[1]] += 1
+            else:
+                ent[3] += 1
+        elif kind == "error":
+            ent[3] += 1
+        else:
+            acc.reject(None, "unreadable")
+        return None
+    data_s = frame[h + 1:]
+    if data_s[:1] in ("R", "r"):
+        remote_ids[ent[1]] += 1
+        return None
+    if data_s[:1] == "#":  # CAN FD: '##<flags><data>'
+        data_s = data_s[2:]
+    try:
+        t = float(parts[0][1:-1])
+        data = bytes.fromhex(data_s)
+    except ValueError:
+        acc.reject(ent[1], "unreadable")
+        return None
+    return dec._decode(plan, t, data)
+
+
+def _python_lines(text: str, dec: Decoder) -> list[str]:
+    """The lines of ``text`` (whole lines, each ending in a newline) that need ``_candump_line``, in
+    file order; the plain lines of unmapped ids (or of id texts that are not hex) are counted here."""
+    b = _ascii(text)
+    start, end, plain, ids_at, ids_len = _plain_lines(b)
+    acc = dec.acc
+    codes = _pack8(b, ids_at[plain], ids_len[plain])
+    values, counts = np.unique(codes, return_counts=True)
+    mapped = []
+    for value, n in zip(values.tolist(), counts.tolist(), strict=True):
+        ent = _entry(dec, value.to_bytes(8, "little").rstrip(b"\0").decode("ascii"))
+        if ent[0] is not None:
+            mapped.append(value)
+        elif ent[2] == "bad":  # as acc.reject(None, "unreadable"), n times
+            acc.read += n
+            acc.rejected["unreadable"] += n
+        else:  # unmapped data frames (no 'R' in the frame) and error frames
+            ent[3] += n
+    slow = ~plain
+    if mapped:
+        slow[np.flatnonzero(plain)[np.isin(codes, mapped)]] = True
+    rows = np.flatnonzero(slow)
+    return [text[i:j] for i, j in zip(start[rows].tolist(), end[rows].tolist(), strict=True)]
+
+
+_MASKS = np.array([(1 << 8 * n) - 1 for n in range(9)], dtype=np.uint64)
+_PAD = b"\0" * 8
+
+
+def _ascii(text: str) -> bytes:
+    """``text`` as bytes of the same length; a replaced (non-ASCII) byte becomes NUL, a control character."""
+    return (text if text.isascii() else text.replace("\ufffd", "\0")).encode("ascii")
+
+
+def _plain_lines(b: bytes) -> tuple[np.ndarray, ...]:
+    """Per line of ``b`` (whole lines, each ending in a newline): start and end offsets, whether it is
+    plain, and where its id text starts and how long it is (meaningful for plain lines only).
+
+    A line is plain when, looking only at its special characters (whitespace, control characters,
+    ``! " # R r``), it starts ``<tok> <tok> <id>#`` with one space between non-empty tokens, the id
+    has 1 to 8 characters and the frame's next special character after the ``#`` (or after one more
+    ``#``, CAN FD) is a space or the line end. Then ``line.split()[2]`` is that frame, its text
+    before the first ``#`` is the id, and it holds no ``R``/``r``: ``_candump_line`` would only add
+    one to the id's count (or reject the line as unreadable, for an id that is not hex), which is
+    what ``_python_lines`` does in bulk. Anything else is not plain and is read line by line.
+    """
+    n = len(b)
+    v = np.frombuffer(b, np.uint8)
+    pos = np.flatnonzero((v <= 35) | ((v | 32) == 114))  # offsets of the special characters
+    sym = v[pos]
+    eol = np.flatnonzero(sym == 10)  # index in pos of each line's newline
+    first = np.zeros(len(eol), np.intp)  # index in pos of each line's first special character
+    first[1:] = eol[:-1] + 1
+    end = pos[eol]
+    start = np.zeros(len(eol), np.intp)
+    start[1:] = end[:-1] + 1
+    pos = np.concatenate((pos, np.full(4, n)))  # so that first + 4 is an index for every line
+    sym = np.concatenate((sym, np.full(4, 10, np.uint8)))
+    sp1, sp2, hash_at = pos[first], pos[first + 1], pos[first + 2]
+    after, after2 = sym[first + 3], sym[first + 4]
+    ids_len = hash_at - sp2 - 1
+    frame_end = (after == 32) | (after == 10) | ((after == 35) & ((after2 == 32) | (after2 == 10)))
+    plain = ((sym[first] == 32) & (sym[first + 1] == 32) & (sym[first + 2] == 35) & frame_end
+             & (sp1 > start) & (sp2 > sp1 + 1) & (ids_len >= 1) & (ids_len <= 8))
+    return start, end, plain, sp2 + 1, ids_len
+
+
+def _pack8(b: bytes, at: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """The texts ``b[at:at + length]`` (1 to 8 bytes, none NUL) as little-endian uint64 values."""
+    windows = np.lib.stride_tricks.sliding_window_view(np.frombuffer(b + _PAD, np.uint8), 8)
+    return windows[at].view("<u8")[:, 0] & _MASKS[length]
 
 
 def _fold(dec: Decoder, cache: dict, remote_ids: Counter) -> None:
@@ -180,12 +269,42 @@ def _fold(dec: Decoder, cache: dict, remote_ids: Counter) -> None:
         acc.per_id.setdefault(key, Counter())["remote"] += n
 
 
-def _lines(path: Path, progress: Progress | None) -> Iterator[list[str]]:
-    """The file's lines in chunks of about 1 MB, reporting bytes read to ``progress``."""
+def _text_chunks(path: Path, progress: Progress | None) -> Iterator[str]:
+    """The file's text in chunks of about 1 MB of whole lines, each ending in a newline (one is added
+    to a truncated last line), reporting bytes read to ``progress``; newlines as ``_lines`` reads them."""
+    f = _open_text(path)
+    last = 0
+    rest: list[str] = []
+    with f:
+        while True:
+            block = f.read(1 << 20)
+            if progress is not None:
+                pos = f.buffer.tell()
+                progress(pos - last)
+                last = pos
+            if not block:
+                if rest:
+                    yield "".join(rest) + "\n"
+                return
+            cut = block.rfind("\n") + 1
+            if cut == 0:  # no line end in this block (a very long line)
+                rest.append(block)
+                continue
+            rest.append(block[:cut])
+            yield "".join(rest)
+            rest = [block[cut:]] if cut < len(block) else []
+
+
+def _open_text(path: Path) -> Any:
     try:
-        f = open(path, encoding="ascii", errors="replace")  # noqa: SIM115 (closed by the with below)
+        return open(path, encoding="ascii", errors="replace")
     except OSError as exc:
         raise UserError(f"cannot read {path}: {exc}") from None
+
+
+def _lines(path: Path, progress: Progress | None) -> Iterator[list[str]]:
+    """The file's lines in chunks of about 1 MB, reporting bytes read to ``progress``."""
+    f = _open_text(path)
     last = 0
     with f:
         while True:
