@@ -28,6 +28,10 @@ from .signal_map import ACCEPTS, INPUTS, UNITS, SignalMap
 EXT_FLAG = 0x80000000  # added to the key of an extended (29-bit) frame id
 NAN = math.nan
 _WHEEL_INDEX = {"wheel_fl": 0, "wheel_fr": 1, "wheel_rl": 2, "wheel_rr": 3}
+_ACCEL_INDEX = {"accel_x": 0, "accel_y": 1}
+_OWN_SAMPLE = {"yaw_rate": YawRate, "steering_angle": Steering, "steering_wheel_angle": Steering,
+               "speed": VehicleSpeed}
+_TO_WHEEL, _TO_ACCEL, _TO_SAMPLE = 0, 1, 2  # where a decoded input goes (_Plan.routes)
 
 
 def frame_key(arbitration_id: int, is_extended: bool) -> int:
@@ -109,8 +113,8 @@ class _Field:
 class _Plan:
     """A precompiled mapped message."""
 
-    __slots__ = ("accel", "bias", "counts", "fallback", "fields", "inputs", "key", "length", "message", "name",
-                 "need_b", "need_l", "ranges", "wheel")
+    __slots__ = ("accel", "bias", "counts", "extract", "fallback", "fields", "inputs", "key", "length", "limits",
+                 "message", "name", "need_b", "need_l", "ranges", "routes", "sample_names", "wheel")
 
     def __init__(self, key: int, message: Any) -> None:
         self.key = key
@@ -126,6 +130,35 @@ class _Plan:
         self.counts: Counter = Counter()
         self.wheel = False
         self.accel = False
+        # filled by compile() once all fields are known: the per-frame work as flat tuples
+        self.extract: list[tuple] = []
+        self.limits: list[tuple[str, float, float]] = []
+        self.routes: list[tuple[str, int, Any]] = []
+        self.sample_names: tuple[str, ...] = ()
+
+    def compile(self) -> None:
+        """The per-frame work as flat tuples (no attribute lookups per frame): the fields' extraction
+        constants, the range checks, and where each input goes (a wheel slot, an accelerometer slot,
+        or a sample of its own), with the names of the samples one frame produces."""
+        self.extract = [(f.big, f.shift, f.mask, f.signbit, f.full, f.scale, f.offset, f.k, f.input)
+                        for f in self.fields]
+        self.limits = [(inp, lo, hi) for inp, (lo, hi) in self.ranges.items()]
+        routes: list[tuple[str, int, Any]] = []
+        names: list[str] = []
+        for inp in self.inputs:
+            if inp in _WHEEL_INDEX:
+                routes.append((inp, _TO_WHEEL, _WHEEL_INDEX[inp]))
+            elif inp in _ACCEL_INDEX:
+                routes.append((inp, _TO_ACCEL, _ACCEL_INDEX[inp]))
+            elif inp in _OWN_SAMPLE:
+                routes.append((inp, _TO_SAMPLE, _OWN_SAMPLE[inp]))
+                names.append(_OWN_SAMPLE[inp].__name__)
+        if any(kind == _TO_WHEEL for _, kind, _ in routes):
+            names.append(WheelSpeeds.__name__)
+        if any(kind == _TO_ACCEL for _, kind, _ in routes):
+            names.append(Acceleration.__name__)
+        self.routes = routes
+        self.sample_names = tuple(names)
 
 
 def _field(sig: Any, length: int, k: float, inp: str) -> tuple[_Field, bool]:
@@ -199,6 +232,8 @@ class Decoder:
             plan.accel |= kind == "accel"
             if e.assumed:
                 self.warnings.append(f"{msg.name}.{sig.name} → {e.input}: {e.assumed}")
+        for plan in self.plans.values():
+            plan.compile()
         self._wheels = [NAN, NAN, NAN, NAN]
         self._accel = [NAN, NAN]
         self.str_cache: dict[str, _Plan | None] = {}  # candump id text → plan (fast log path)
@@ -251,12 +286,12 @@ class Decoder:
         else:
             xl = int.from_bytes(data, "little") if plan.need_l else 0
             xb = int.from_bytes(data, "big") if plan.need_b else 0
-            for f in plan.fields:
-                raw = ((xb if f.big else xl) >> f.shift) & f.mask
-                if raw & f.signbit:
-                    raw -= f.full
-                values[f.input] += (raw * f.scale + f.offset) * f.k
-        for inp, (lo, hi) in plan.ranges.items():
+            for big, shift, mask, signbit, full, scale, offset, k, inp in plan.extract:
+                raw = ((xb if big else xl) >> shift) & mask
+                if raw & signbit:
+                    raw -= full
+                values[inp] += (raw * scale + offset) * k
+        for inp, lo, hi in plan.limits:
             v = values[inp]
             if not lo <= v <= hi:
                 acc.reject(plan.key, "range" if math.isfinite(v) and math.isfinite(t) else "nonfinite")
@@ -271,30 +306,20 @@ class Decoder:
 
     def _samples(self, plan: _Plan, t: float, values: dict[str, float]) -> list[Sample]:
         out: list[Sample] = []
-        done_w = done_a = False
-        for inp in plan.inputs:
-            v = values[inp]
-            if inp in _WHEEL_INDEX:
-                self._wheels[_WHEEL_INDEX[inp]] = v
-                done_w = True
-            elif inp == "yaw_rate":
-                out.append(YawRate(t, v))
-            elif inp in ("steering_angle", "steering_wheel_angle"):
-                out.append(Steering(t, v))
-            elif inp == "accel_x":
-                self._accel[0] = v
-                done_a = True
-            elif inp == "accel_y":
-                self._accel[1] = v
-                done_a = True
-            elif inp == "speed":
-                out.append(VehicleSpeed(t, v))
-        if done_w:
+        for inp, kind, arg in plan.routes:
+            if kind == _TO_WHEEL:
+                self._wheels[arg] = values[inp]
+            elif kind == _TO_ACCEL:
+                self._accel[arg] = values[inp]
+            else:
+                out.append(arg(t, values[inp]))
+        if plan.wheel:
             out.append(WheelSpeeds(t, *self._wheels))
-        if done_a:
+        if plan.accel:
             out.append(Acceleration(t, *self._accel))
-        for s in out:
-            self.acc.samples[type(s).__name__] += 1
+        samples = self.acc.samples
+        for name in plan.sample_names:
+            samples[name] += 1
         return out
 
     def message(self, msg: Any) -> list[Sample] | None:
