@@ -20,6 +20,9 @@
 - Parameters: every entry of ``params.PARAMS`` with a descriptor; a bad value is refused with the
   reason, at start-up (one line, exit 2) and at ``ros2 param set`` (the old value stays).
 - ``can.interface`` set: the input topics are not subscribed; ``can.live.CanInput`` feeds samples.
+- Executor (env ``SKID_MONITOR_EXECUTOR``): rclpy's EventsExecutor by default, spun in a thread by
+  ``spin`` so that SIGINT/SIGTERM stop it; ``single`` and ``multi`` for rclpy's Python executors.
+  See ``make_executor``.
 """
 
 from __future__ import annotations
@@ -45,10 +48,11 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Float64
 
 from . import ros_io
+from .bag.fastcdr import decode_imu, decode_joint_state
 from .errors import ParameterError, UserError
 from .monitor import Monitor
 from .node_params import check_params_files, coerce, declare_all, is_ros_own, monitor_overrides
-from .node_polled import INPUT_DEPTH, PolledSubscription, no_pub_event_callbacks, no_sub_event_callbacks
+from .node_polled import INPUT_DEPTH, PolledSubscription, no_pub_event_callbacks, no_sub_event_callbacks, timer_callback
 from .params import NODE_NAME, SPECS, Value, validate
 from .result import CycleResult, Level
 from .samples import Sample
@@ -92,8 +96,9 @@ class SkidMonitorNode(Node):
         else:
             self._subscribe()
 
-        self._cycle_timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_cycle)
-        self._diag_timer = self.create_timer(DIAG_PERIOD, self._publish_diagnostics,
+        self._cycle_timer = self.create_timer(1.0 / float(self._values["rate_hz"]),
+                                              timer_callback(self._on_cycle, self))
+        self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_pre_set_parameters_callback(self._coerce_params)
         self.add_on_set_parameters_callback(self._check_params)
@@ -109,14 +114,18 @@ class SkidMonitorNode(Node):
             depth=10, reliability=ReliabilityPolicy.RELIABLE)
         qos = QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
                          history=HistoryPolicy.KEEP_LAST)
-        inputs = [(JointState, "wheel_speeds", self._on_wheels), (Imu, "imu", self._on_imu),
-                  (Float64, "steering_angle", self._on_steering), (Float64, "road_friction", self._on_friction)]
+        # JointState and Imu are taken serialized and decoded by bag.fastcdr (the fields ros_io reads);
+        # Float64 gains nothing from it.
+        inputs = [(JointState, "wheel_speeds", self._on_wheels, decode_joint_state),
+                  (Imu, "imu", self._on_imu, decode_imu),
+                  (Float64, "steering_angle", self._on_steering, None),
+                  (Float64, "road_friction", self._on_friction, None)]
         try:
-            self._polled = [PolledSubscription(self, t, name, qos, cb) for t, name, cb in inputs]
+            self._polled = [PolledSubscription(self, t, name, qos, cb, decode) for t, name, cb, decode in inputs]
         except Exception as exc:  # a future rclpy without this internal API: callbacks
             self.get_logger().warning(f"polled subscriptions unavailable ({exc!r}); using callbacks")
             self._polled = []
-            for t, name, cb in inputs:
+            for t, name, cb, _ in inputs:
                 self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks())
 
     def _make_can_input(self) -> Any:
@@ -290,10 +299,9 @@ class SkidMonitorNode(Node):
             self.monitor.set_params(self._values)
             self._joints = self._joint_index()
             self._use_accel = bool(self._values["imu.use_acceleration"])
-        if self._values["rate_hz"] != old_rate:
-            self._cycle_timer.cancel()
-            self.destroy_timer(self._cycle_timer)
-            self._cycle_timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_cycle)
+        if self._values["rate_hz"] != old_rate:  # same timer, new period (from now)
+            self._cycle_timer.timer_period_ns = round(1e9 / float(self._values["rate_hz"]))
+            self._cycle_timer.reset()
         self.get_logger().info("parameters set: " + ", ".join(f"{k}={v}" for k, v in changes.items()))
 
     # ---- life cycle -----------------------------------------------------------------------------
@@ -310,17 +318,74 @@ class SkidMonitorNode(Node):
         self._polled = []
 
 
-def make_executor(kind: str | None = None) -> Executor:
-    """The executor that spins the node: ``single`` (default) or ``multi`` (env SKID_MONITOR_EXECUTOR).
+EXECUTORS = ("events", "single", "multi")  # SKID_MONITOR_EXECUTOR; the first is the default
 
-    The inputs are polled once per cycle, so the executor only wakes for the cycle timer, the 1 Hz
-    diagnostics and parameter services; a multi-threaded executor brings nothing (bench/node.py).
-    rclpy's experimental EventsExecutor is not offered: it does not return on SIGINT/SIGTERM.
+
+def make_executor(kind: str | None = None) -> Any:
+    """The executor that spins the node: ``kind``, else env SKID_MONITOR_EXECUTOR, else ``events``.
+
+    - ``events``: rclpy's EventsExecutor (``rclpy.experimental``, C++). Timers, services and
+      /clock are dispatched from C++, with no wait set rebuilt in Python per wake-up: half the CPU
+      of ``single`` at 100 Hz (bench/node.py). Spin it with ``spin`` below. Where rclpy has no
+      EventsExecutor, ``single`` (with a warning).
+    - ``single`` (and any other value): SingleThreadedExecutor, the reference.
+    - ``multi``: MultiThreadedExecutor(2); the inputs are polled once per cycle, so the executor only
+      wakes for the cycle timer, the 1 Hz diagnostics and parameter services: it brings nothing.
     """
-    kind = kind or os.environ.get("SKID_MONITOR_EXECUTOR", "single")
+    kind = kind or os.environ.get("SKID_MONITOR_EXECUTOR") or EXECUTORS[0]
     if kind == "multi":
         return MultiThreadedExecutor(num_threads=2)
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError as exc:
+            print(f"{NODE_NAME}: warning: EventsExecutor unavailable ({exc}); using single", file=sys.stderr)
+        else:
+            return EventsExecutor()
     return SingleThreadedExecutor()
+
+
+def spin(executor: Any) -> None:
+    """Spin ``executor`` until the context is shut down (SIGINT, SIGTERM).
+
+    A Python executor: its ``spin()``. The EventsExecutor: its own ``spin()`` does not return on
+    SIGINT/SIGTERM (it keeps spinning on the dead context), and a KeyboardInterrupt raised inside a
+    callback it runs would be logged as a fatal callback error. So it spins in a thread, in steps of
+    at most 1 s until its context is shut down, while this thread — the one Python runs signal
+    handlers in — waits: SIGINT raises KeyboardInterrupt here, as ``rclpy.spin`` does; SIGTERM
+    returns. rclpy's signal handlers shut the context down, which wakes the executor at once.
+    """
+    if isinstance(executor, Executor):
+        executor.spin()
+        return
+    failed: list[BaseException] = []
+    done = threading.Event()
+
+    def run() -> None:
+        never = executor.create_future()
+        try:
+            while executor.context.ok():
+                executor.spin_until_future_complete(never, timeout_sec=1.0)
+        except ExternalShutdownException:
+            pass
+        except BaseException as exc:  # handed to the caller, below
+            failed.append(exc)
+        finally:
+            done.set()
+
+    thread = threading.Thread(target=run, name="executor")
+    thread.start()
+    # Wait on an Event, not thread.join(): in Python 3.11 a KeyboardInterrupt that interrupts join()
+    # marks the still running thread as stopped, and the process would exit under its feet.
+    try:
+        done.wait()
+    finally:
+        if not done.is_set():  # KeyboardInterrupt (SIGINT): the thread ends with the context
+            executor.context.try_shutdown()  # already done by rclpy's signal handler, if installed
+            done.wait()
+        thread.join()
+    if failed:
+        raise failed[0]
 
 
 def _fail(message: str) -> int:
@@ -340,13 +405,14 @@ def main(args: Sequence[str] | None = None) -> int:
     except Exception as exc:  # RCLError: unparsable arguments or parameter file
         return _fail(f"cannot start: {_first_line(exc)}")
     node: SkidMonitorNode | None = None
+    executor: Any = None
     status = 0
     try:
         node = SkidMonitorNode()
         executor = make_executor()
         executor.add_node(node)
         node.start()
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except UserError as exc:
@@ -358,6 +424,8 @@ def main(args: Sequence[str] | None = None) -> int:
             status = _fail(f"cannot start: {_first_line(exc)}")
         # else: SIGINT/SIGTERM shut the context down while a callback was publishing: a clean stop
     finally:
+        if executor is not None:
+            executor.shutdown()  # stop the executor before the node it runs goes
         if node is not None:
             node.stop()
             node.destroy_node()

@@ -3,18 +3,28 @@
 rclpy's executor rebuilds its wait set and runs Python for every message; at 1 kHz wheel speeds and
 IMU that alone costs most of a core (bench/node.py). A ``PolledSubscription`` is a real subscription
 of the node (rcl expands and remaps its name; it shows in the graph) that is not registered with the
-executor: messages wait in the reader's history and the cycle timer takes them all.
+executor: messages wait in the reader's history and the cycle timer takes them all. Given a
+decoder (``bag.fastcdr``), it takes the serialized message and decodes only the fields the node
+reads, a third of the cost of rclpy building the full message; anything the decoder refuses is
+deserialized by rclpy.
+
+``timer_callback`` makes the cheapest timer callback for rclpy's executors (see there).
 """
 
 from __future__ import annotations
 
+import inspect
+import struct
+from collections.abc import Callable
 from typing import Any
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 
 INPUT_DEPTH = 100  # history of each input reader: read once per cycle, so ≥ input rate / rate_hz
+CDR_LE = b"\x00\x01"  # encapsulation of plain little-endian CDR, what bag.fastcdr decodes
 
 
 def no_sub_event_callbacks() -> SubscriptionEventCallbacks:
@@ -28,6 +38,28 @@ def no_pub_event_callbacks() -> PublisherEventCallbacks:
     return PublisherEventCallbacks(use_default_callbacks=False)
 
 
+def timer_callback(fn: Callable[[], None], node: Node) -> Callable[[], None]:
+    """``fn`` as a timer callback that is cheap for rclpy to call and quiet at shutdown.
+
+    rclpy's executors (the EventsExecutor too) take ``inspect.signature`` of a timer callback on
+    every fire, to decide whether to pass a ``TimerInfo``; for a bound method that costs ~30 µs
+    on the benchmark machine, 0.3 % of a core at 100 Hz. A plain function with ``__signature__``
+    set answers at once. An exception raised because SIGINT/SIGTERM shut the context down while
+    ``fn`` ran (a publish on a dead context) ends the callback quietly: the executor then stops;
+    the EventsExecutor would otherwise log it as a fatal callback error.
+    """
+
+    def callback() -> None:
+        try:
+            fn()
+        except Exception:
+            if node.context.ok():
+                raise
+
+    callback.__signature__ = inspect.Signature()  # type: ignore[attr-defined]
+    return callback
+
+
 class PolledSubscription:
     """A subscription of ``node`` that the executor never waits on; ``drain()`` takes what arrived.
 
@@ -36,26 +68,37 @@ class PolledSubscription:
     (``qos.depth``) until the next cycle reads them.
     """
 
-    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Any) -> None:
+    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Any,
+                 decode: Callable[[bytes], Any] | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from rclpy.type_support import check_is_valid_msg_type
 
         check_is_valid_msg_type(msg_type)  # also loads the type support
         with node.handle:
             self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile(), None)
-        self.msg_type, self.handler, self.topic = msg_type, handler, topic
+        self.msg_type, self.handler, self.topic, self.decode = msg_type, handler, topic, decode
         self.limit = 10 * qos.depth
 
     def drain(self) -> int:
-        take, msg_type, handler = self.handle.take_message, self.msg_type, self.handler
+        """Take and handle every message waiting (at most ``limit``); returns how many."""
+        take, msg_type, handler, decode = self.handle.take_message, self.msg_type, self.handler, self.decode
+        raw = decode is not None
         n = 0
         while n < self.limit:
-            got = take(msg_type, False)
+            got = take(msg_type, raw)
             if got is None:
                 break
-            handler(got[0])
+            handler(self._decoded(got[0]) if raw else got[0])
             n += 1
         return n
+
+    def _decoded(self, data: bytes) -> Any:
+        if data[:2] == CDR_LE:
+            try:
+                return self.decode(data)  # type: ignore[misc]
+            except (ValueError, IndexError, UnicodeDecodeError, struct.error):
+                pass
+        return deserialize_message(data, self.msg_type)  # another encoding (big-endian, XCDR2)
 
     def destroy(self) -> None:
         self.handle.destroy_when_not_in_use()

@@ -1,4 +1,5 @@
-"""Direct little-endian CDR decoding of the three input types, for the replay's hot path.
+"""Direct little-endian CDR decoding of the three input types, for the hot paths: the replay's
+reader and the node's polled JointState / Imu inputs (``node_polled.PolledSubscription``).
 
 Only the fields the conversions in ``skid_monitor.ros_io`` read are decoded, into small view
 objects with the same attribute names, so the conversion rules stay in one place. Anything else
