@@ -1,8 +1,9 @@
 """Benchmark of the ROS 2 node over loopback DDS: latency, CPU share, and 1 kHz input.
 
 Starts ``python -m skid_monitor.node`` (gate ``none``, no hysteresis: ``FLAG_FOLLOWS_PHI``) on its own ROS domain (env
-``SKID_BENCH_DOMAIN``, else the first of 29…25 without other nodes) with LOCALHOST discovery, and
-a peer in this process that publishes a steady left turn (10 m/s, R = 40 m, no drive slip) with wall-clock stamps. Every
+``SKID_BENCH_DOMAIN``, else the first of 98…94 without other nodes; the bare baseline node uses 99)
+with LOCALHOST discovery, and a peer in this process that publishes a steady left turn (10 m/s,
+R = 40 m, no drive slip) with wall-clock stamps. Every
 ``TOGGLE`` s the peer switches ``road_friction`` between 0.2 (V > V_Xstab: skid risk) and 0.5 (no
 risk); the latency is the time from the first publication of the new φ to the arrival of the first
 ``skid_risk`` message with the new value, so it includes waiting for the next cycle (≤ 1/rate_hz).
@@ -38,7 +39,7 @@ FLAG_FOLLOWS_PHI = {"monitor.gate": "none", "monitor.hysteresis": 0.0, "monitor.
                     "monitor.phi_from_sliding": "false"}
 
 
-BENCH_DOMAINS = (29, 28, 27, 26, 25)  # tried in turn until one has no other participants
+BENCH_DOMAINS = (98, 97, 96, 95, 94)  # tried in turn until one has no other participants (tests use 10–89)
 
 
 def _quiet_domain(make_node: Any) -> tuple[int, Any, Any]:
