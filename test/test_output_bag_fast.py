@@ -90,7 +90,7 @@ def test_csv_is_what_csv_writer_writes_for_the_rows():
 
 
 def test_read_ahead_keeps_the_items_before_an_error():
-    from skid_monitor.bag.replay import _batched, _read_ahead
+    from skid_monitor.batches import batched, read_ahead
 
     def items():
         yield from range(5)
@@ -98,7 +98,7 @@ def test_read_ahead_keeps_the_items_before_an_error():
 
     got = []
     with pytest.raises(ValueError, match="truncated"):
-        for x in _read_ahead(items(), 3):
+        for x in read_ahead(items(), 3):
             got.append(x)
     assert got == [0, 1, 2, 3, 4]
-    assert list(_batched(range(7), 3)) == [[0, 1, 2], [3, 4, 5], [6]] and list(_batched([], 3)) == []
+    assert list(batched(range(7), 3)) == [[0, 1, 2], [3, 4, 5], [6]] and list(batched([], 3)) == []

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
 from ..params import Value
 from ..result import CycleResult
 from ..results import CsvWriter, Event, EventTracker, format_events
@@ -50,38 +51,6 @@ class ReplayReport:
         for what, path in self.files.items():
             out.append(f"wrote {what}: {path}")
         return out
-
-
-READ_BATCH = 256  # samples read ahead of the monitor at a time
-WRITE_BATCH = 256  # cycles computed before they are written
-# Reading ahead and computing a batch of cycles before writing them keeps the interpreter longer
-# in one stage's code and data: on the bundled sample drive (2801 cycles) replay_bag went from
-# 333 to 288 ms (best of 5). The results, their order and what on_result sees are the same; a
-# Ctrl-C loses at most the batch computed but not yet written.
-
-
-def _batched(items: Iterable, n: int) -> Iterator[list]:
-    """Lists of up to ``n`` items; when ``items`` raises, the items before come first, then the error."""
-    it = iter(items)
-    while True:
-        batch = []
-        try:
-            for _ in range(n):
-                batch.append(next(it))
-        except StopIteration:
-            if batch:
-                yield batch
-            return
-        except BaseException:
-            if batch:
-                yield batch
-            raise
-        yield batch
-
-
-def _read_ahead(items: Iterable, n: int) -> Iterator:
-    for batch in _batched(items, n):
-        yield from batch
 
 
 def _plot(results: list[CycleResult], path: Path, title: str) -> str | None:
@@ -134,8 +103,8 @@ def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value]
         try:
             with open(csv_path, "w", newline="", encoding="utf-8") as f:
                 csv_w = CsvWriter(f)
-                cycles = run_offline(_read_ahead(source.samples(), READ_BATCH), params, monitor=monitor)
-                for batch in _batched(cycles, WRITE_BATCH):
+                cycles = run_offline(read_ahead(source.samples(), READ_BATCH), params, monitor=monitor)
+                for batch in batched(cycles, WRITE_BATCH):
                     for r in batch:
                         csv_w.write(r)
                         if bag_out is not None:

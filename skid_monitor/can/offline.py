@@ -11,6 +11,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from ..batches import read_ahead
 from ..result import CycleResult, Status
 from ..results import Event, events, format_events, write_csv
 from .config import CanSetup
@@ -90,7 +91,7 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
             n += 1
             yield s
 
-    results = list(run_offline(counted(), monitor=monitor))
+    results = list(run_offline(read_ahead(counted()), monitor=monitor))  # batches: see skid_monitor.batches
     statuses: dict[str, int] = {}
     for r in results:
         statuses[r.status] = statuses.get(r.status, 0) + 1
