@@ -301,19 +301,30 @@ class DdsPeer:
             time.sleep(0.02)
         return False
 
-    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
-        """Call a service and return the response (raises TimeoutError)."""
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0, resend: float = 2.0) -> Any:
+        """Call a service and return the first response (raises TimeoutError); the request (the
+        tests' are idempotent: get/set/describe parameters) is sent again every ``resend`` s.
+
+        ``wait_for_service`` can return before the server has matched this client's response
+        reader (or on the graph entry of a server that just exited, when a node is restarted on
+        the same domain): DDS then drops that one request or response, and a real client retries.
+        """
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise TimeoutError(f"service {name} not available")
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f"service {name} did not answer")
+            futures = [client.call_async(request)]
+            start = time.monotonic()
+            while True:
+                for future in futures:
+                    if future.done():
+                        return future.result()
+                waited = time.monotonic() - start
+                if waited > timeout:
+                    raise TimeoutError(f"service {name} did not answer ({len(futures)} requests in {timeout:g} s)")
+                if waited > resend * len(futures):
+                    futures.append(client.call_async(request))
                 time.sleep(0.005)
-            return future.result()
         finally:
             self.node.destroy_client(client)
 
