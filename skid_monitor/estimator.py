@@ -11,8 +11,8 @@ starting at φ and is observed through the a_y pseudo-measurement where the tyre
 (∂F/∂μ is zero in its linear range).
 
 Process model (single track, explicit Euler in sub-steps of at most ``MAX_STEP`` s; the state is
-predicted to every measurement's stamp, the covariance in steps of at least ``P_STEP`` = 5 ms, so that
-the 1–3 ms phase offsets between sensors cost one covariance propagation per cycle, not four):
+predicted to every measurement's stamp, the covariance in steps of at least ``P_STEP`` = 5 ms, so
+that the 1–3 ms phase offsets between sensors cost one covariance propagation per cycle, not four):
 
 - ``v_x' = a_x + r·v_y`` with ``a_x`` the accelerometer when it is fresh, else 0 (random walk
   driven by ``estimator.process_accel``);
@@ -63,9 +63,9 @@ per call (measured in the benchmark).
 
 Time: the filter predicts to each measurement's own stamp (the steering angle, a held process
 input, is applied at the filter time without a prediction of its own). A sample older than the
-filter time by at most ``estimator.max_sample_age`` is applied at the filter time without predicting backwards; an
-older one is rejected (``too_old``). A clock that jumps back by more than
-``estimator.time_jump_back`` (a bag loop) is detected by the monitor from its cycle times and
+filter time by at most ``estimator.max_sample_age`` is applied at the filter time without
+predicting backwards; an older one is rejected (``too_old``). A clock that jumps back by more
+than ``estimator.time_jump_back`` (a bag loop) is detected by the monitor from its cycle times and
 resets the filter; a single stray old stamp does not.
 """
 
@@ -746,23 +746,18 @@ class Estimator:
         vx, vy, r = self.kf.x[:3].tolist()
         P = self.kf.P.ravel().tolist()  # row-major 6×6: one conversion, then plain floats
         p00, p01, p02, p11, p12, p22 = P[0], P[1], P[2], P[7], P[8], P[14]
-        n = vx * vx + vy * vy
-        if n > 0.0:  # β: gradient (−v_y, v_x, 0)/n
-            g0, g1 = -vy / n, vx / n
-            var = g0 * g0 * p00 + g1 * g1 * p11 + 2.0 * g0 * g1 * p01
-            beta = math.sqrt(var) if var > 0.0 else 0.0
-        else:
-            beta = math.nan
-        u = vy + lever * r
-        n = vx * vx + u * u
-        if n > 0.0:
-            g0, g1, g2 = -u / n, vx / n, lever * vx / n
+        out = [math.sqrt(p00) if p00 > 0.0 else 0.0]
+        for lv in (0.0, lever):
+            u = vy + lv * r
+            n = vx * vx + u * u
+            if n <= 0.0:
+                out.append(math.nan)
+                continue
+            g0, g1, g2 = -u / n, vx / n, lv * vx / n
             var = (g0 * g0 * p00 + g1 * g1 * p11 + g2 * g2 * p22
                    + 2.0 * (g0 * g1 * p01 + g0 * g2 * p02 + g1 * g2 * p12))
-            ang = math.sqrt(var) if var > 0.0 else 0.0
-        else:
-            ang = math.nan
-        return (math.sqrt(p00) if p00 > 0.0 else 0.0), beta, ang
+            out.append(math.sqrt(var) if var > 0.0 else 0.0)
+        return out[0], out[1], out[2]
 
     def angle_std(self, lever: float) -> float:
         """σ of atan((v_y + lever·r)/v_x), rad, by first-order propagation of P."""
