@@ -736,11 +736,6 @@ class Estimator:
         """Estimated scale error k of the lateral accelerometer (roll leakage: it reads a_y·(1 + k))."""
         return float(self.kf.x[4])
 
-    def std(self, i: int) -> float:
-        """Standard deviation of state i from the covariance."""
-        v = float(self.kf.P[i, i])
-        return math.sqrt(v) if v > 0.0 else 0.0
-
     def stds(self, lever: float) -> tuple[float, float, float]:
         """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad), from P."""
         vx, vy, r = self.kf.x[:3].tolist()
@@ -758,17 +753,3 @@ class Estimator:
                    + 2.0 * (g0 * g1 * p01 + g0 * g2 * p02 + g1 * g2 * p12))
             out.append(math.sqrt(var) if var > 0.0 else 0.0)
         return out[0], out[1], out[2]
-
-    def angle_std(self, lever: float) -> float:
-        """σ of atan((v_y + lever·r)/v_x), rad, by first-order propagation of P."""
-        x = self.kf.x
-        vx, vy, r = float(x[0]), float(x[1]), float(x[2])
-        u = vy + lever * r
-        n = vx * vx + u * u
-        if n <= 0.0:
-            return math.nan
-        g0, g1, g2 = -u / n, vx / n, lever * vx / n
-        P = self.kf.P
-        var = (g0 * g0 * P[0, 0] + g1 * g1 * P[1, 1] + g2 * g2 * P[2, 2]
-               + 2.0 * (g0 * g1 * P[0, 1] + g0 * g2 * P[0, 2] + g1 * g2 * P[1, 2]))
-        return math.sqrt(var) if var > 0.0 else 0.0

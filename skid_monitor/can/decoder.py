@@ -153,9 +153,9 @@ class _Plan:
             elif inp in _OWN_SAMPLE:
                 routes.append((inp, _TO_SAMPLE, _OWN_SAMPLE[inp]))
                 names.append(_OWN_SAMPLE[inp].__name__)
-        if any(kind == _TO_WHEEL for _, kind, _ in routes):
+        if self.wheel:  # the frame's wheels and accelerations each make one combined sample
             names.append(WheelSpeeds.__name__)
-        if any(kind == _TO_ACCEL for _, kind, _ in routes):
+        if self.accel:
             names.append(Acceleration.__name__)
         self.routes = routes
         self.sample_names = tuple(names)
