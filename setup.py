@@ -54,14 +54,14 @@ EXTRAS = {
 # `setup.py install|develop`, redirected by setup.cfg). A pip install would put it into the venv's
 # bin/ and shadow Node.js, so pip gets `skid-monitor-node` only.
 COLCON_LAYOUT = any(cmd in ("install", "develop") for cmd in sys.argv[1:])
-SCRIPTS = ["skid-monitor = skid_monitor.cli:main", "skid-monitor-node = skid_monitor.node:main"]
+SCRIPTS = ["skid-monitor = skid_monitor.cli:main", "skid-monitor-node = skid_monitor.ros.node:main"]
 if COLCON_LAYOUT:
-    SCRIPTS.append("node = skid_monitor.node:main")
+    SCRIPTS.append("node = skid_monitor.ros.node:main")
 
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(exclude=["test", "bench"]),
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     package_data={PACKAGE: ["data/*", "config/*.yaml", "can/profiles/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),

@@ -1,12 +1,36 @@
-"""Errors a user can cause (the command line and the node print them as one line), and the output
-directory check every command with `--out` shares."""
+"""The package's exceptions, one hierarchy, and the output directory check every ``--out`` shares.
+
+- :class:`SkidMonitorError`: the base of every error the package raises on purpose.
+- :class:`UserError`: a mistake in the user's input; the command line and the node print its
+  message as one line (exit code 2), never a traceback.
+
+  - :class:`ParameterError`: a parameter value that is refused (also a ``ValueError``).
+  - :class:`InputFileError`: a file that cannot be read as what it claims to be (bag, CAN log, DBC,
+    signal map, parameter file).
+  - :class:`OutputError`: an output that cannot be written (directory, file, full disk).
+  - :class:`SourceError`: a live input source that cannot be opened (CAN interface, channel).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+__all__ = [
+    "InputFileError",
+    "OutputError",
+    "ParameterError",
+    "SkidMonitorError",
+    "SourceError",
+    "UserError",
+    "make_output_dir",
+]
 
-class UserError(Exception):
+
+class SkidMonitorError(Exception):
+    """Base of every error skid_monitor raises on purpose."""
+
+
+class UserError(SkidMonitorError):
     """A mistake in the user's input (file, parameter, option): reported as one line, no traceback."""
 
 
@@ -14,11 +38,23 @@ class ParameterError(UserError, ValueError):
     """A parameter value that is refused, with the reason in the message."""
 
 
+class InputFileError(UserError):
+    """A file that cannot be read as what it is given for (bag, CAN log, DBC, signal map, parameters)."""
+
+
+class OutputError(UserError):
+    """An output (directory or file) that cannot be written."""
+
+
+class SourceError(UserError):
+    """A live input source (a CAN interface or channel) that cannot be opened."""
+
+
 def make_output_dir(path: str | Path) -> Path:
-    """Create the output directory ``path`` (and its parents) if needed; UserError if it cannot be."""
+    """Create the output directory ``path`` (and its parents) if needed; OutputError if it cannot be."""
     out = Path(path)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise UserError(f"cannot create the output directory {out}: {exc.strerror or exc}") from None
+        raise OutputError(f"cannot create the output directory {out}: {exc.strerror or exc}") from None
     return out

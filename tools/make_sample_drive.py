@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerate the bundled sample drive (skid_monitor/data/sample_drive.mcap and sample_drive.yaml).
 
-The drive comes from the truth simulator (skid_monitor.sim, seed ``SEED``): a bend, a power-oversteer
+The drive comes from the truth simulator (skid_monitor.sim.simulator, seed ``SEED``): a bend, a power-oversteer
 skid, the recovery. 4 s straight at 12 m/s on a dry road (μ 0.9), then a left bend of R ≈ 40 m (steered
 in over 4–5 s, held, stable); at ``T_PATCH`` − ``LEAD`` a low-grip patch (μ ``MU_PATCH`` for ``PATCH`` s)
 that the bend alone does not slide on, and at ``T_PATCH`` a throttle step (``THROTTLE`` m/s²): the rear
@@ -39,7 +39,7 @@ V0 = 12.0  # m/s
 
 
 def scenario():
-    from skid_monitor import sim
+    from skid_monitor.sim import simulator as sim
 
     base = sim._base_params()
     d = math.atan((base.a + base.b) / RADIUS)
@@ -77,8 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     import numpy as np
 
-    from skid_monitor import sim
     from skid_monitor.bag.inputbag import write_input_bag
+    from skid_monitor.sim import simulator as sim
 
     run = sim.simulate(scenario(), seed=SEED)
     samples = [replace(s, t=s.t + T0) for s in run.samples]

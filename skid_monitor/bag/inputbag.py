@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ..samples import Acceleration, RoadFriction, Sample, Steering, WheelSpeeds, YawRate
+from skid_monitor.core.samples import Acceleration, RoadFriction, Sample, Steering, WheelSpeeds, YawRate
 
 FORMATS = ("mcap", "sqlite3", "ros1")
 JOINTS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
@@ -118,7 +118,7 @@ def write_input_bag(path: str | Path, samples: Sequence[Sample], fmt: str = "mca
         raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")
     path = Path(path)
     ns_prefix = "/" + namespace.strip("/") + "/" if namespace.strip("/") else "/"
-    from ..ros_io import INPUT_TOPICS
+    from skid_monitor.ros.messages import INPUT_TOPICS
 
     msgs = _messages(samples)
     used = [t for t in INPUT_TOPICS if any(m[0] == t for m in msgs)]

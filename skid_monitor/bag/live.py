@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import UserError
-from ..params import defaults
-from .reader import BagInput
+from skid_monitor.bag.reader import BagInput
+from skid_monitor.core.params import defaults
+from skid_monitor.errors import UserError
 
 CLOCK_TOPIC = "/clock"
 
@@ -182,7 +182,7 @@ def play_bag(bag: str | Path, topic_map: Mapping[str, str] | None = None, rate: 
     if not (wait >= 0.0 and math.isfinite(wait)):
         raise UserError(f"--wait must be a number of seconds ≥ 0, got {wait:g}")
     _check_namespace(namespace)
-    from ..node_params import check_domain_id
+    from skid_monitor.ros.params import check_domain_id
 
     check_domain_id()
     with BagInput(bag, defaults(), topic_map) as source:
@@ -229,7 +229,7 @@ class Collector:
         from rclpy.qos import QoSProfile
         from std_msgs.msg import Bool, Float64
 
-        from .. import ros_io
+        from skid_monitor.ros import messages as ros_io
 
         ns = namespace.strip("/")
         prefix = f"/{ns}/" if ns else "/"

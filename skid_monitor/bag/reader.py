@@ -1,6 +1,6 @@
 """Read a bag's input topics as monitor samples (rosbag2 sqlite3/mcap and ROS 1, via rosbags).
 
-The conversions are those of the node (``skid_monitor.ros_io``). A sample's time is the message's
+The conversions are those of the node (``skid_monitor.ros.messages``). A sample's time is the message's
 header stamp, or the bag's record time when the stamp is zero or the message has no header: the
 node uses the receive time there, and a bag's record time is the recorder's receive time.
 """
@@ -16,10 +16,10 @@ from typing import Any
 
 import yaml
 
-from .. import ros_io
-from ..errors import UserError
-from ..params import Value
-from ..samples import Sample
+from skid_monitor.core.params import Value
+from skid_monitor.core.samples import Sample
+from skid_monitor.errors import UserError
+from skid_monitor.ros import messages as ros_io
 
 REQUIRED_INPUTS: tuple[str, ...] = ("wheel_speeds", "imu", "steering_angle")
 """Inputs without which the monitor cannot judge (road_friction is optional)."""
@@ -149,7 +149,7 @@ class BagInput:
 
     def _salvage(self, exc: Exception) -> Any:
         """A truncated mcap (no summary at its end): scan what is there, or raise the one-line error."""
-        from .salvage import SalvageReader
+        from skid_monitor.bag.salvage import SalvageReader
 
         why = _one_line(exc)
         files = [self.path] if self.path.is_file() else sorted(self.path.glob("*.mcap"))
@@ -209,7 +209,7 @@ class BagInput:
             raise UserError(f"bag {self.path} has none of the input topics "
                             f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
                             f"map them with --topic NAME=/bag/topic")
-        from .fastcdr import DECODERS
+        from skid_monitor.io.cdr import DECODERS
 
         self._conns = {}
         for res in self.resolved.values():

@@ -9,12 +9,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
-from ..errors import make_output_dir
-from ..params import Value
-from ..result import CycleResult
-from ..results import CsvWriter, Event, EventTracker, format_events
-from .reader import BagInput
+from skid_monitor.bag.reader import BagInput
+from skid_monitor.core.params import Value
+from skid_monitor.core.result import CycleResult
+from skid_monitor.errors import make_output_dir
+from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
+from skid_monitor.io.results import CsvWriter, Event, EventTracker, format_events
 
 
 @dataclass(slots=True)
@@ -57,7 +57,7 @@ class ReplayReport:
 def _plot(results: list[CycleResult], path: Path, title: str) -> str | None:
     """Draw the timeline PNG; the reason when it could not be drawn."""
     try:
-        from ..timeline import plot_timeline
+        from skid_monitor.io.timeline import plot_timeline
     except ImportError as exc:
         return f"timeline not drawn: {exc}"
     try:
@@ -76,8 +76,8 @@ def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value]
     Ctrl-C stops the replay; what was written stays valid (CSV flushed, bag closed) and the report
     says ``interrupted``. ``progress`` None: a bar on a terminal only.
     """
-    from ..monitor import Monitor, run_offline
-    from .writer import OutputBag
+    from skid_monitor.bag.writer import OutputBag
+    from skid_monitor.core.monitor import Monitor, run_offline
 
     bag = Path(bag)
     out_dir = Path(out_dir)

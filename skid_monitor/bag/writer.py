@@ -22,9 +22,9 @@ import struct
 from pathlib import Path
 from typing import Any
 
-from .. import ros_io
-from ..errors import UserError
-from ..result import CycleResult
+from skid_monitor.core.result import CycleResult
+from skid_monitor.errors import UserError
+from skid_monitor.ros import messages as ros_io
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: CDR, little endian
 BOOL_CDR = (CDR_LE + b"\x00", CDR_LE + b"\x01")

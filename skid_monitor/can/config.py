@@ -12,10 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .. import params as P  # noqa: N812
-from ..errors import ParameterError, UserError
-from .profiles import load_dbc, load_profile, resolve_dbc
-from .signal_map import SignalMap, load_signal_map
+from skid_monitor.can.profiles import load_dbc, load_profile, resolve_dbc
+from skid_monitor.can.signal_map import SignalMap, load_signal_map
+from skid_monitor.core import params as P  # noqa: N812
+from skid_monitor.errors import ParameterError, UserError
+from skid_monitor.io.param_files import read_params_file
 
 
 @dataclass
@@ -30,7 +31,7 @@ class CanSetup:
     warnings: list[str] = field(default_factory=list)
 
     def decoder(self):
-        from .decoder import Decoder
+        from skid_monitor.can.decoder import Decoder
 
         return Decoder(self.db, self.smap, self.params)
 
@@ -66,7 +67,7 @@ def resolve(profile: str = "", dbc: str = "", signals: str = "", params_file: st
     user: dict[str, Any] = {}
     if params_file:
         path = Path(params_file)
-        user = P.read_params_file(path)
+        user = read_params_file(path)
         for name, value in user.items():  # the user's own mistakes, reported against their file
             spec = P.SPECS.get(name)
             try:

@@ -21,9 +21,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import UserError
-from ..samples import Acceleration, Sample, Steering, VehicleSpeed, WheelSpeeds, YawRate
-from .signal_map import ACCEPTS, INPUTS, UNITS, SignalMap
+from skid_monitor.can.signal_map import ACCEPTS, INPUTS, UNITS, SignalMap
+from skid_monitor.core.samples import Acceleration, Sample, Steering, VehicleSpeed, WheelSpeeds, YawRate
+from skid_monitor.errors import UserError
 
 EXT_FLAG = 0x80000000  # added to the key of an extended (29-bit) frame id
 NAN = math.nan

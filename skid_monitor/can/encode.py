@@ -14,9 +14,9 @@ import random
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
-from ..samples import Acceleration, Sample, Steering, VehicleSpeed, WheelSpeeds, YawRate
-from .decoder import EXT_FLAG, Decoder
-from .signal_map import SignalMap
+from skid_monitor.can.decoder import EXT_FLAG, Decoder
+from skid_monitor.can.signal_map import SignalMap
+from skid_monitor.core.samples import Acceleration, Sample, Steering, VehicleSpeed, WheelSpeeds, YawRate
 
 
 def _sample_inputs(s: Sample, steer_input: str) -> dict[str, float]:
@@ -140,8 +140,8 @@ def simulated_drive(profile: str, seed: int = 1, traffic_hz: float = 0.0, t0: fl
     parameters laid over it; frames are time-ordered, stamped ``t0`` + sim time, with ``traffic_hz``
     frames/s of unrelated traffic mixed in. For tests, benchmarks and virtual-bus demos.
     """
-    from .. import sim
-    from .config import resolve
+    from skid_monitor.can.config import resolve
+    from skid_monitor.sim import simulator as sim
 
     run = sim.simulate(scenario or sim.standard_power_oversteer(), seed=seed)
     setup = resolve(profile=profile, overrides=run.params())

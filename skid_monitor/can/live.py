@@ -18,10 +18,10 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from ..errors import UserError
-from ..result import Level
-from ..samples import Sample
-from .config import CanSetup, setup_from_params
+from skid_monitor.can.config import CanSetup, setup_from_params
+from skid_monitor.core.result import Level
+from skid_monitor.core.samples import Sample
+from skid_monitor.errors import UserError
 
 LISTEN_ONLY_KWARGS: dict[str, Callable[[], dict[str, Any]]] = {
     "pcan": lambda: {"state": __import__("can").BusState.PASSIVE},

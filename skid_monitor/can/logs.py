@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UserError
-from ..samples import Sample
-from .decoder import EXT_FLAG, Decoder
+from skid_monitor.can.decoder import EXT_FLAG, Decoder
+from skid_monitor.core.samples import Sample
+from skid_monitor.errors import UserError
 
 SUFFIXES = (".asc", ".blf", ".log", ".trc", ".csv", ".mf4")
 _CAN_ERR_FLAG = 0x20000000

@@ -11,13 +11,13 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from ..batches import read_ahead
-from ..errors import make_output_dir
-from ..result import CycleResult, Status
-from ..results import Event, events, format_events, write_csv
-from .config import CanSetup
-from .decoder import Accounting
-from .logs import Progress, read_samples
+from skid_monitor.can.config import CanSetup
+from skid_monitor.can.decoder import Accounting
+from skid_monitor.can.logs import Progress, read_samples
+from skid_monitor.core.result import CycleResult, Status
+from skid_monitor.errors import make_output_dir
+from skid_monitor.io.batches import read_ahead
+from skid_monitor.io.results import Event, events, format_events, write_csv
 
 
 @dataclass
@@ -79,7 +79,7 @@ class LogRun:
 def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
                 progress: Progress | None = None) -> LogRun:
     """Run one log through a fresh Monitor with ``setup.params`` (same code as the node)."""
-    from ..monitor import Monitor, run_offline
+    from skid_monitor.core.monitor import Monitor, run_offline
 
     t0 = time.perf_counter()
     dec = setup.decoder()
@@ -92,7 +92,7 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
             n += 1
             yield s
 
-    results = list(run_offline(read_ahead(counted()), monitor=monitor))  # batches: see skid_monitor.batches
+    results = list(run_offline(read_ahead(counted()), monitor=monitor))  # batches: see skid_monitor.io.batches
     statuses: dict[str, int] = {}
     for r in results:
         statuses[r.status] = statuses.get(r.status, 0) + 1
@@ -104,7 +104,7 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
 def write_outputs(run: LogRun, out_dir: str | Path, stem: str, setup: CanSetup | None = None,
                   plot: bool = True) -> list[Path]:
     """``<stem>.csv`` (INTERFACE.md table), ``<stem>.png`` (timeline), ``<stem>.summary.txt/.json``."""
-    from ..timeline import plot_timeline
+    from skid_monitor.io.timeline import plot_timeline
 
     out = make_output_dir(out_dir)
     files = [out / f"{stem}.csv", out / f"{stem}.summary.txt", out / f"{stem}.summary.json"]

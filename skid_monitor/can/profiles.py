@@ -14,8 +14,8 @@ from typing import Any
 
 import yaml
 
-from ..errors import UserError
-from .signal_map import SignalMap, parse_signal_map
+from skid_monitor.can.signal_map import SignalMap, parse_signal_map
+from skid_monitor.errors import UserError
 
 
 def profile_names() -> list[str]:

@@ -25,7 +25,7 @@ from typing import Any
 
 import yaml
 
-from ..errors import UserError
+from skid_monitor.errors import UserError
 
 # input name -> (kind, default plausibility range in SI)
 INPUTS: dict[str, tuple[str, float, float]] = {

@@ -12,7 +12,7 @@ import errno
 import importlib
 import sys
 
-from ..errors import UserError
+from skid_monitor.errors import UserError
 
 COMMANDS: dict[str, str] = {
     "demo": "replay the bundled sample drive through the node and print the skid-risk events",

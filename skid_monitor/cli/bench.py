@@ -1,7 +1,9 @@
 """``skid-monitor bench``: run every benchmark area in this one process and print one table.
 
-Areas are the modules ``skid_monitor.bench.<area>`` (see ``AREAS``); a missing one, or one that
-fails, is skipped with a note, never a crash. ``--markdown`` prints a table for the README.
+Areas are the modules ``benchmarks.<area>`` (see ``AREAS``) of the repository's ``benchmarks/``
+folder, which is not installed: the command runs from a checkout (an installed copy without the
+folder says so in one line). A missing area, or one that fails, is skipped with a note, never a
+crash. ``--markdown`` prints a table for the README.
 """
 
 from __future__ import annotations
@@ -10,7 +12,10 @@ import argparse
 import math
 import sys
 import time
+from pathlib import Path
 from typing import Any
+
+from skid_monitor.errors import UserError
 
 AREAS: tuple[str, ...] = ("model", "estimator", "can", "replay", "node", "soak")
 
@@ -62,7 +67,7 @@ def run_areas(areas: tuple[str, ...] | list[str], quick: bool) -> tuple[list[Any
     rows: list[Any] = []
     notes: list[str] = []
     for area in areas:
-        name = f"skid_monitor.bench.{area}"
+        name = f"benchmarks.{area}"
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -123,7 +128,7 @@ def format_markdown(rows: list[Any]) -> list[str]:
 
 def header(quick: bool) -> list[str]:
     """Machine, date, Python and package versions."""
-    from ..bench import machine
+    from benchmarks import machine
 
     vers = ", ".join(f"{d} {v}" for d, v in versions())
     return [
@@ -134,7 +139,18 @@ def header(quick: bool) -> list[str]:
     ]
 
 
+def checkout_root() -> Path:
+    """The repository checkout whose ``benchmarks/`` this command runs (put on ``sys.path``)."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "benchmarks" / "__init__.py").is_file():
+        raise UserError(f"skid-monitor bench runs from a checkout of the repository: no benchmarks/ beside {root}")
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    return root
+
+
 def run(args: argparse.Namespace) -> int:
+    checkout_root()
     areas = tuple(dict.fromkeys(args.only)) if args.only else AREAS
     rows, notes = run_areas(areas, quick=args.quick)
     bullet, table, note = ("- ", format_markdown, "- ") if args.markdown else ("", format_plain, "note: ")

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..errors import UserError, make_output_dir
+from skid_monitor.errors import UserError, make_output_dir
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _setup(a: dict[str, Any]):
-    from ..can.config import resolve
+    from skid_monitor.can.config import resolve
 
     overrides = {"phi": a["phi"]} if a["phi"] is not None else {}
     return resolve(a["profile"], a["dbc"], a["signals"], a["params"], overrides)
@@ -40,7 +40,7 @@ def _setup(a: dict[str, Any]):
 
 def _one(a: dict[str, Any], log: str, stem: str, show_progress: bool) -> tuple[list[str], list[str]]:
     """Process one log (also in a worker process); returns (summary lines, written files)."""
-    from ..can.offline import process_log, write_outputs
+    from skid_monitor.can.offline import process_log, write_outputs
 
     setup = _setup(a)
     bar = None
@@ -88,7 +88,7 @@ def _stems(logs: list[str]) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..can.logs import check_log
+    from skid_monitor.can.logs import check_log
 
     if args.jobs < 1:
         raise UserError(f"--jobs must be ≥ 1, got {args.jobs}")

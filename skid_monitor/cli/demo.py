@@ -1,7 +1,7 @@
 """``skid-monitor demo``: the bundled sample drive through the node, live over DDS where rclpy imports.
 
 Live: the node runs as a subprocess (the colcon-installed ``node`` when ament_index finds the
-package, else ``python -m skid_monitor.node``) with ``use_sim_time:=true`` and the sample drive's
+package, else ``python -m skid_monitor.ros.node``) with ``use_sim_time:=true`` and the sample drive's
 parameters, on a private ROS_DOMAIN_ID with LOCALHOST discovery; this process plays the bag with
 /clock and records the node's outputs. The same bag is also replayed offline through the same
 pipeline (result table, timeline, output bag) and the two sets of events are compared.
@@ -53,7 +53,8 @@ def node_command() -> tuple[list[str], str]:
             pass
     except ImportError:
         pass
-    return [sys.executable, "-m", "skid_monitor.node"], "python -m skid_monitor.node (package not installed by colcon)"
+    how = "python -m skid_monitor.ros.node (package not installed by colcon)"
+    return [sys.executable, "-m", "skid_monitor.ros.node"], how
 
 
 def _stop(proc: subprocess.Popen) -> str:
@@ -97,9 +98,9 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from ..bag.live import Collector, Player, live_events
-    from ..bag.reader import BagInput
-    from ..params import load_params_file
+    from skid_monitor.bag.live import Collector, Player, live_events
+    from skid_monitor.bag.reader import BagInput
+    from skid_monitor.io.param_files import load_params_file
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
@@ -176,16 +177,16 @@ def _compare(live: list[Any], offline: list[Any], t0: float, dt: float) -> str:
 
 
 def run(args: Any) -> int:
-    from ..bag.replay import replay_bag
-    from ..errors import UserError, make_output_dir
-    from ..params import load_params_file
+    from skid_monitor.bag.replay import replay_bag
+    from skid_monitor.errors import UserError, make_output_dir
+    from skid_monitor.io.param_files import load_params_file
 
     if not SAMPLE_BAG.is_file():
         raise UserError(f"the bundled sample drive is missing: {SAMPLE_BAG} (tools/make_sample_drive.py makes it)")
     if not args.rate > 0:
         raise UserError(f"--rate must be > 0, got {args.rate:g}")
     if args.domain is not None:
-        from ..node_params import check_domain_id
+        from skid_monitor.ros.params import check_domain_id
 
         check_domain_id({"ROS_DOMAIN_ID": str(args.domain)})
     out = make_output_dir(args.out)

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ..errors import UserError, make_output_dir
+from skid_monitor.errors import UserError, make_output_dir
 
 # Values the paper does not give for each panel (stated in every panel's title).
 PHI = 0.2  # slippery road, as in the paper's V_Xstab = 0…24 km/h remark
@@ -34,8 +34,8 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..model import VehicleParams, epsilon_z, v_xstab
-    from ..params import load_params_file
+    from skid_monitor.core.model import VehicleParams, epsilon_z, v_xstab
+    from skid_monitor.io.param_files import load_params_file
 
     if not (math.isfinite(args.phi) and 0.0 < args.phi <= 2.0):
         raise UserError(f"--phi must be in (0, 2], got {args.phi:g}")

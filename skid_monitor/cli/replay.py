@@ -6,8 +6,9 @@ import argparse
 from collections.abc import Mapping
 from typing import Any
 
-from ..errors import UserError
-from ..params import Value, defaults, load_params_file, validate
+from skid_monitor.core.params import Value, defaults, validate
+from skid_monitor.errors import UserError
+from skid_monitor.io.param_files import load_params_file
 
 
 def add_common(parser: argparse.ArgumentParser) -> None:
@@ -49,7 +50,7 @@ def params_from_args(args: argparse.Namespace, base: Mapping[str, Value] | None 
 
 
 def topic_map_from_args(args: argparse.Namespace) -> dict[str, str]:
-    from ..bag.reader import parse_topic_args
+    from skid_monitor.bag.reader import parse_topic_args
 
     return parse_topic_args(getattr(args, "topic", None), getattr(args, "topic_map", None))
 
@@ -71,7 +72,7 @@ def run(args: Any) -> int:
         raise UserError(f"{names}: only without --live (which plays the bag to a running node and writes "
                         "nothing)" if args.live else f"{names}: only with --live")
     if args.live:
-        from ..bag.live import play_bag
+        from skid_monitor.bag.live import play_bag
 
         rate = 1.0 if args.rate is None else args.rate
         wait = 10.0 if args.wait is None else args.wait
@@ -80,7 +81,7 @@ def run(args: Any) -> int:
         for line in play_bag(args.bag, topic_map, rate=rate, namespace=args.namespace or "", wait=wait).lines():
             print(line)
         return 0
-    from ..bag.replay import replay_bag
+    from skid_monitor.bag.replay import replay_bag
 
     params = params_from_args(args)
     report = replay_bag(args.bag, args.out or "out/replay", params, topic_map, write_bag=not args.no_bag,

@@ -7,7 +7,7 @@ import fnmatch
 import sys
 from pathlib import Path
 
-from ..errors import UserError, make_output_dir
+from skid_monitor.errors import UserError, make_output_dir
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +45,8 @@ def _select(cat: list, args: argparse.Namespace) -> list:
 
 
 def _overrides(args: argparse.Namespace) -> dict:
-    from ..params import SPECS, read_params_file, yaml_value
+    from skid_monitor.core.params import SPECS
+    from skid_monitor.io.param_files import read_params_file, yaml_value
 
     out: dict = read_params_file(args.params) if args.params else {}
     for item in args.set:
@@ -59,7 +60,7 @@ def _overrides(args: argparse.Namespace) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..scenarios import SENSOR_MODELS, catalogue, evaluate
+    from skid_monitor.sim.scenarios import SENSOR_MODELS, catalogue, evaluate
 
     if args.jobs < 1:
         raise UserError(f"--jobs must be ≥ 1, got {args.jobs}")

@@ -1,0 +1,142 @@
+"""ROS 2 parameter plumbing of the node: descriptors and overrides built from ``params.PARAMS``.
+
+Imports ROS message types only (rcl_interfaces), no rclpy, so it is cheap to test. Validation is
+``params.validate`` — the same rules and reasons as the offline ``--params`` files.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from skid_monitor.core.params import PARAMS, SPECS, ParamSpec, Value
+from skid_monitor.errors import UserError
+
+# Parameters that rclpy itself owns: never refused as unknown, never passed to the monitor.
+ROS_OWN_PARAMS = frozenset({"use_sim_time", "start_type_description_service"})
+ROS_OWN_PREFIXES = ("qos_overrides.",)
+
+
+def is_ros_own(name: str) -> bool:
+    """True for parameters rclpy declares or reads itself (use_sim_time, qos_overrides.*)."""
+    return name in ROS_OWN_PARAMS or name.startswith(ROS_OWN_PREFIXES)
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The ParameterDescriptor of one parameter: description with unit, range, choices, read_only."""
+    text = spec.description + (f" [{spec.unit}]" if spec.unit else "")
+    d = ParameterDescriptor(name=spec.name, description=text, read_only=spec.read_only)
+    constraints = []
+    if spec.kind is float and spec.lo is not None and spec.hi is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)]
+    elif spec.kind is int and spec.lo is not None and spec.hi is not None:
+        d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=0)]
+    if spec.lo_open:
+        constraints.append(f"must be > {spec.lo:g}")
+    if spec.choices:
+        constraints.append("one of: " + ", ".join(spec.choices))
+    d.additional_constraints = "; ".join(constraints)
+    return d
+
+
+def coerce(name: str, value: Any) -> Any:
+    """An integer given for a floating-point parameter becomes a float (``phi: 1`` in YAML)."""
+    spec = SPECS.get(name)
+    if spec is not None and spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def monitor_overrides(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Our parameters among the node's overrides (params file, -p), ints coerced for floats.
+
+    ROS's own parameters are dropped; unknown names are kept so that ``params.validate`` refuses
+    them with its usual reason (a typo must not silently keep a default).
+    """
+    return {name: coerce(name, v) for name, v in overrides.items() if not is_ros_own(name)}
+
+
+def declare_all(node: Any, values: Mapping[str, Value]) -> None:
+    """Declare every parameter of ``PARAMS`` on ``node`` with its descriptor and validated value."""
+    for spec in PARAMS:
+        node.declare_parameter(spec.name, values[spec.name], descriptor(spec), ignore_override=True)
+
+
+def params_files(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file FILE`` arguments inside ``--ros-args`` sections of ``argv``."""
+    out: list[str] = []
+    in_ros = False
+    args = list(argv)
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg == "--params-file" and i + 1 < len(args):
+            out.append(args[i + 1])
+    return out
+
+
+MAX_DOMAIN_ID = 232  # the largest ROS_DOMAIN_ID the DDS port mapping allows (ROS 2 docs)
+
+
+def check_domain_id(environ: Mapping[str, str] | None = None) -> None:
+    """UserError when ROS_DOMAIN_ID is set to an integer outside 0–232. The DDS layer would print
+    its own error for it and end the process with status 1. A non-integer is rcl's to refuse,
+    in one line."""
+    import os
+
+    text = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
+    try:
+        domain = int(text)
+    except ValueError:
+        return
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise UserError(f"ROS_DOMAIN_ID={text}: must be from 0 to {MAX_DOMAIN_ID}")
+
+
+def check_params_files(argv: Sequence[str] | None = None) -> None:
+    """Raise UserError naming the file when a ``--params-file`` is missing or not YAML.
+
+    rcl would fail on these too, but with a multi-line message that does not name the cause.
+    """
+    for name in params_files(sys.argv if argv is None else argv):
+        path = Path(name)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise UserError(f"cannot load parameters: {name}: no such file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UserError(f"cannot load parameters: {name}: {exc}") from None
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise UserError(f"cannot load parameters: {name}: not valid YAML{where}") from None
+        if doc is None:
+            continue
+        problem = _structure_problem(doc)
+        if problem:
+            raise UserError(f"cannot load parameters: {name}: {problem}")
+
+
+def _structure_problem(doc: Any, where: str = "") -> str:
+    """What rcl's parameter-file parser would refuse in the layout (``node: ros__parameters: ...``)."""
+    if not isinstance(doc, Mapping):
+        return f"expected a mapping of node names to ros__parameters{where}"
+    for key, body in doc.items():
+        if key == "ros__parameters":
+            continue
+        if not isinstance(body, Mapping):
+            return f"entry {key!r} must contain ros__parameters"
+        if "ros__parameters" not in body:
+            inner = _structure_problem(body, f" under {key!r}")
+            if inner:
+                return inner
+    return ""

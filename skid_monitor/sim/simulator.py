@@ -1,0 +1,541 @@
+"""Truth simulator: the CommonRoad single-track drift model with sensors, for the scenario benchmark.
+
+Vehicle: CommonRoad vehicle 2 (BMW 320i, rear-wheel drive: ``T_se = 0``), model
+``vehicle_dynamics_std`` (Pacejka tyres with combined slip, front and rear wheel-spin states),
+integrated with a fixed-step RK4 at ``STEP`` (1 kHz). Low-μ roads scale the tyres' peak friction
+``p_dx1`` and ``p_dy1`` by μ / ``MU_NOMINAL`` (``MU_NOMINAL`` = p_dy1 of the dry tyre, 1.0489, so μ is the
+lateral peak friction coefficient; the longitudinal peak is 1.119·μ, as in the dry tyre).
+
+Signs: the CommonRoad model uses a right-handed ground frame with yaw counter-clockwise positive and
+a positive steering angle turning left, the same as REP-103 / ISO 8855 (a positive road-wheel angle
+gives a positive yaw rate and a positive lateral acceleration; ``test_sim`` checks this). The body
+sideslip state β = atan(v_y / v_x) is positive when the velocity points to the left of the x axis.
+
+Deviations from the stock vehicle-2 parameters (documented, needed by the manoeuvres): the steering
+rate limit is raised from 0.4 to ``STEER_RATE_MAX`` rad/s road-wheel (an FMVSS 126 steering robot turns
+the wheel much faster than 0.4 rad/s); the drive torque is limited to ``P_MAX`` at the rear wheels'
+speed (engine power), so a spinning wheel stops gaining torque; the tyre's asymmetric terms
+``SYMMETRIC_ZERO`` are zeroed (one axle stands for two mirrored tyres; mirrored manoeuvres give exactly
+mirrored truth). The model has no air drag (``vehicle.kF`` = 0) and no roll: the accelerometer's
+roll/pitch gravity leakage is added by the sensor model (``SensorSpec.roll_gradient``).
+
+Limits: the tyre's cornering stiffness is proportional to load, so the car is neutral-steer
+(``understeer_gradient()`` ≈ 0) and more eager to spin than a production car tuned to understeer;
+both axles see the same μ (a μ change is in time, no per-axle μ-split); sensors have no latency.
+
+Driver: the road-wheel angle follows the scenario's reference with a feed-forward + proportional
+steering-rate controller; the longitudinal input is a PI speed controller until ``hold_until``, then
+the scenario's acceleration command (the model turns positive acceleration into rear drive torque
+m·R_w·a, so a large command on low μ spins the rear wheels). Optionally (``Scenario.recovery``, a
+``Recovery``; off by default, so the scenario benchmark's manoeuvres are unchanged) the driver
+catches a slide: once |β| > 4° it lifts and counter-steers on β and yaw rate after a 0.1 s reaction,
+then blends back to the reference and holds the speed it has.
+
+API: ``simulate(scenario, seed=0, sensors=SensorSpec()) -> SimRun``; ``Recovery``; ``standard_power_oversteer()``,
+``standard_steady_bend()``; ``SimRun.samples`` (time-ordered monitor samples), ``SimRun.truth``
+(``Truth``, 100 Hz arrays), ``SimRun.t_beta5``, ``SimRun.params()``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import numpy as np
+
+from skid_monitor.core.samples import Acceleration, RoadFriction, Sample, Steering, WheelSpeeds, YawRate
+from skid_monitor.errors import UserError
+
+G = 9.81  # m/s², the model's gravity
+STEP = 1e-3  # s, integration step
+TRUTH_DT = 0.01  # s, truth arrays at 100 Hz
+MU_NOMINAL = 1.0489  # lateral peak friction of the dry CommonRoad tyre (p_dy1)
+STEER_RATE_MAX = 1.5  # rad/s road-wheel, raised from the stock 0.4 rad/s
+P_MAX = 110e3  # W, drive power limit at the rear wheels (BMW 320i)
+BETA_SKID = math.radians(5.0)  # truth label: |β| above this is a skid
+# Asymmetric terms of the ADAMS tyre (side force from drive slip, slip-angle offsets of the combined-slip
+# reductions) are zeroed: a mirrored manoeuvre then gives exactly mirrored truth, and a straight run with
+# the wheel held straight stays straight even with the rear wheels spinning.
+SYMMETRIC_ZERO = ("r_vy1", "r_vy3", "r_hx1", "r_hy1", "r_by3")
+Knots = tuple[tuple[float, float], ...]
+
+
+@lru_cache(maxsize=1)
+def _base_params():
+    from vehiclemodels.parameters_vehicle2 import parameters_vehicle2
+
+    return parameters_vehicle2()
+
+
+def model_params(mu: float = MU_NOMINAL):
+    """CommonRoad vehicle-2 parameters (a fresh copy) with the tyres scaled to peak friction ``mu``."""
+    import copy
+
+    p = copy.deepcopy(_base_params())
+    p.steering.v_max = STEER_RATE_MAX
+    p.steering.v_min = -STEER_RATE_MAX
+    for name in SYMMETRIC_ZERO:  # one axle stands for a left and a mirrored right tyre
+        setattr(p.tire, name, 0.0)
+    _set_mu(p, mu)
+    return p
+
+
+def _set_mu(p, mu: float) -> None:
+    base = _base_params().tire
+    p.tire.p_dx1 = base.p_dx1 * mu / MU_NOMINAL
+    p.tire.p_dy1 = base.p_dy1 * mu / MU_NOMINAL
+
+
+def vehicle_params(p=None) -> dict[str, float | str]:
+    """The simulated car as skid_monitor parameters (SI). h is the sprung-mass CG height h_s, which the
+    model's load transfer uses; there is no air drag in the model (kF = 0)."""
+    p = _base_params() if p is None else p
+    return {
+        "vehicle.mass": float(p.m),
+        "vehicle.a": float(p.a),
+        "vehicle.wheelbase": float(p.a + p.b),
+        "vehicle.cg_height": float(p.h_s),
+        "vehicle.wheel_radius": float(p.R_w),
+        "vehicle.yaw_radius_of_gyration": math.sqrt(p.I_z / p.m),
+        "vehicle.track_width": 0.5 * float(p.T_f + p.T_r),
+        "vehicle.kF": 0.0,
+        "vehicle.c_y": 0.0,
+        "drive": "rear",
+    }
+
+
+def cornering_stiffness_per_load() -> float:
+    """Linear cornering stiffness of the tyre per unit vertical load, 1/rad (|p_ky1|)."""
+    return abs(float(_base_params().tire.p_ky1))
+
+
+def understeer_gradient() -> float:
+    """K of r_ss = v·δ / (L·(1 + K·v²)), s²/m², from the tyres' linear cornering stiffness and the
+    static axle loads (the CommonRoad tyre's stiffness is proportional to load, so K is ~0: neutral)."""
+    p = _base_params()
+    L = p.a + p.b
+    c = cornering_stiffness_per_load()
+    c_f = c * p.m * G * p.b / L
+    c_r = c * p.m * G * p.a / L
+    k_us = p.m / L * (p.b / c_f - p.a / c_r)  # rad / (m/s²)
+    return k_us / L
+
+
+# ----------------------------------------------------------------------------------------------------
+# Scenarios
+
+
+def _interp(knots: Knots, t: np.ndarray) -> np.ndarray:
+    ts = np.array([k[0] for k in knots], dtype=float)
+    vs = np.array([k[1] for k in knots], dtype=float)
+    return np.interp(t, ts, vs)
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """An optional driver that catches a slide (``Scenario.recovery``; off by default).
+
+    Once the true |β| exceeds ``beta_on`` the driver reacts after ``reaction`` s: it lifts (the
+    acceleration command is at most ``accel``, 0 = no drive torque) and adds a counter-steer to the
+    reference, δ_cmd = δ_ref + k_beta·β − k_r·(r − r_ref) with r_ref = v_x·tan(δ_ref) / L (the path's
+    yaw rate), saturated at the steering limit (REP-103 signs: a tail out to the right in a left bend
+    has β < 0 and an excess r > 0, both steer right, δ < 0, toward the velocity vector). When
+    |β| < ``beta_off`` and |r − r_ref| < ``r_off`` the counter-steer blends out linearly over ``blend``
+    s, and the PI speed controller takes over and holds the speed the car had at that moment (the
+    driver drives on; the scenario's ``accel`` profile is no longer used). One catch per slide: a new
+    |β| > ``beta_on`` engages it again.
+    """
+
+    beta_on: float = math.radians(4.0)  # rad, |β| that the driver notices
+    reaction: float = 0.1  # s, from noticing to acting (an attentive driver)
+    k_beta: float = 1.0  # rad/rad, counter-steer per sideslip
+    k_r: float = 0.3  # rad per rad/s, counter-steer per excess yaw rate
+    accel: float = 0.0  # m/s², the lifted throttle (at most this while catching)
+    beta_off: float = math.radians(1.0)  # rad, caught below this ...
+    r_off: float = 0.1  # rad/s, ... and this excess yaw rate
+    blend: float = 1.0  # s, counter-steer blended out over this, back to the reference
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One manoeuvre. Profiles are piecewise-linear knots (t s, value); outside them the end values hold.
+
+    ``steer``: road-wheel angle reference (rad, positive left). ``accel``: longitudinal command (m/s²)
+    used from ``hold_until`` on; before that a PI controller holds ``v_target`` (default ``v0``).
+    ``mu``: road friction over time (a single knot for a uniform road). ``t_event``: when the
+    manoeuvre itself starts (throttle, steer step, μ drop), s. ``friction_topic``: also emit the
+    true μ as RoadFriction samples at 10 Hz (a friction estimator); else the monitor's ``phi``
+    parameter is μ at t = 0. ``a_drive_max``: the engaged gear's drive force limit / mass (the model's
+    own limit is its power-shaped a_max·v_switch / v). ``recovery``: a driver that counter-steers and
+    lifts when the car slides (``Recovery``); None (default) keeps to the reference and the command.
+    """
+
+    name: str
+    kind: str
+    duration: float
+    v0: float
+    steer: Knots
+    mu: Knots = ((0.0, 0.9),)
+    accel: Knots = ((0.0, 0.0),)
+    hold_until: float = math.inf
+    v_target: float | None = None
+    t_event: float = 0.0
+    friction_topic: bool = False
+    a_drive_max: float = math.inf  # m/s², drive force limit of the engaged gear (/ mass)
+    description: str = ""
+    recovery: Recovery | None = None  # a driver that catches a slide (None: keeps to the reference)
+
+    def mirrored(self, suffix: str = "_right") -> Scenario:
+        """The same manoeuvre to the other side (steering negated)."""
+        return replace(self, name=self.name + suffix, steer=tuple((t, -d) for t, d in self.steer))
+
+    @property
+    def mu0(self) -> float:
+        return float(_interp(self.mu, np.array([0.0]))[0])
+
+
+def standard_steady_bend(mu: float = 0.5, v: float = 15.0, radius: float = 60.0, left: bool = True) -> Scenario:
+    """Constant-speed bend that stays stable: steer ramp in over 1 s, then hold, 8 s."""
+    L = _base_params().a + _base_params().b
+    d = math.atan(L / radius) * (1 if left else -1)
+    return Scenario(
+        name=f"steady_bend_mu{mu:g}", kind="steady_bend", duration=8.0, v0=v,
+        steer=((0.0, 0.0), (0.5, 0.0), (1.5, d)), mu=((0.0, mu),), t_event=0.5,
+        description=f"{v * 3.6:.0f} km/h, R≈{radius:g} m, μ={mu:g}, a_y≈{v * v / radius / (mu * G):.2f}·μg",
+    )
+
+
+def standard_power_oversteer(mu: float = 0.3, v: float = 12.0, ay_share: float = 0.5, throttle: float | None = None,
+                             left: bool = True) -> Scenario:
+    """Bend on low μ at ``ay_share`` of the grip (R = v² / (ay_share·μ·g)), speed held; at t = 3 s a
+    throttle ramp (0.2 s) to ``throttle`` m/s² (default: full, the model's power-shaped limit
+    11.5·7.319/v, about first gear of a 320i), lifted after 2 s. The driver keeps the steering (no
+    correction): the rear wheels spin up and the rear axle slides out (|β| > 5°)."""
+    p = _base_params()
+    radius = v * v / (ay_share * mu * G)
+    d = math.atan((p.a + p.b) / radius) * (1 if left else -1)
+    t_on = 3.0
+    a = p.longitudinal.a_max * p.longitudinal.v_switch / v if throttle is None else throttle
+    return Scenario(
+        name=f"power_oversteer_mu{mu:g}", kind="power_oversteer", duration=5.5, v0=v,
+        steer=((0.0, 0.0), (0.5, 0.0), (1.5, d)), mu=((0.0, mu),),
+        accel=((t_on, 0.0), (t_on + 0.2, a), (t_on + 2.0, a), (t_on + 2.2, 0.0)), hold_until=t_on, t_event=t_on,
+        description=f"{v * 3.6:.0f} km/h, R={radius:.0f} m, μ={mu:g}, throttle {a:.1f} m/s² at {t_on:g} s",
+    )
+
+
+# ----------------------------------------------------------------------------------------------------
+# Sensors
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Rates (Hz), noise (1σ), biases and quantisation of the simulated sensors, SI units.
+
+    Wheel speeds: CAN-style signal of the wheel's circumferential speed in ``wheel_quant`` m/s steps
+    (0.0625 km/h), white noise ``wheel_noise`` m/s, each wheel's true radius off by N(0, ``wheel_radius_tol``)
+    relative (tyre wear, pressure). Yaw rate: constant bias ``yaw_bias`` rad/s with a seeded sign, noise.
+    IMU: the body acceleration plus the gravity leakage of body roll and pitch (roll/pitch angle =
+    gradient · acceleration), a constant bias and noise. Phases (s) offset the channels' clocks.
+    """
+
+    wheel_rate: float = 50.0
+    wheel_quant: float = 0.0625 / 3.6
+    wheel_noise: float = 0.01
+    wheel_radius_tol: float = 0.001
+    wheel_phase: float = 0.003
+    yaw_rate: float = 100.0
+    yaw_bias: float = math.radians(0.3)
+    yaw_noise: float = math.radians(0.1)
+    yaw_quant: float = math.radians(0.01)
+    yaw_phase: float = 0.001
+    steer_rate: float = 100.0
+    steer_noise: float = 0.0003
+    steer_quant: float = math.radians(0.1) / 16.0  # 0.1° steering-wheel resolution, ratio 16
+    steer_phase: float = 0.002
+    imu_rate: float = 100.0
+    accel_noise: float = 0.05
+    accel_bias: float = 0.03
+    roll_gradient: float = math.radians(4.0) / G  # rad per m/s² of lateral acceleration
+    pitch_gradient: float = math.radians(1.5) / G  # rad per m/s² of longitudinal acceleration
+    imu_phase: float = 0.001
+    friction_rate: float = 10.0
+
+    @classmethod
+    def ideal(cls) -> SensorSpec:
+        """No noise, bias, quantisation or radius error (for checks of the pipeline)."""
+        return cls(wheel_quant=0.0, wheel_noise=0.0, wheel_radius_tol=0.0, yaw_bias=0.0, yaw_noise=0.0,
+                   yaw_quant=0.0, steer_noise=0.0, steer_quant=0.0, accel_noise=0.0, accel_bias=0.0,
+                   roll_gradient=0.0, pitch_gradient=0.0)
+
+
+def _quant(x: np.ndarray, q: float) -> np.ndarray:
+    return np.round(x / q) * q if q > 0 else x
+
+
+# ----------------------------------------------------------------------------------------------------
+# Results
+
+
+@dataclass
+class Truth:
+    """True state at 100 Hz (arrays of equal length), SI, REP-103 signs.
+
+    ``s_x``: rear-axle drive slip, MODEL.md eq. (3), 1 − v_x / (R_w·ω_rear). ``delta1``: front-axle drift
+    angle, −s·atan((v_y + a·r)/v_x) with s = sign(r); ``alpha_r``: the rear axle's, −s·atan((v_y − b·r)/v_x).
+    ``delta``: road-wheel angle; ``a_x``, ``a_y``: body accelerations; ``mu``: road friction.
+    """
+
+    t: np.ndarray
+    v_x: np.ndarray
+    v_y: np.ndarray
+    r: np.ndarray
+    beta: np.ndarray
+    s_x: np.ndarray
+    delta1: np.ndarray
+    alpha_r: np.ndarray
+    delta: np.ndarray
+    a_x: np.ndarray
+    a_y: np.ndarray
+    omega_r: np.ndarray
+    mu: np.ndarray
+
+    def at(self, name: str, t: np.ndarray | float) -> np.ndarray:
+        """Truth ``name`` linearly interpolated at times ``t``."""
+        return np.interp(t, self.t, getattr(self, name))
+
+
+@dataclass
+class SimRun:
+    """One simulated drive: the monitor's input samples and the truth they came from."""
+
+    scenario: Scenario
+    samples: list[Sample]
+    truth: Truth
+    t_beta5: float | None  # first time |β| > 5° (1 ms resolution), None if never
+    mu: float  # μ at t = 0 (the monitor's phi)
+    vehicle: dict[str, float | str]
+    seed: int = 0
+    max_beta: float = 0.0  # rad, max |β| over the run
+    cpu_seconds: float = 0.0
+    notes: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def skid(self) -> bool:
+        """Truth label: the body sideslip exceeded 5° at some time."""
+        return self.t_beta5 is not None
+
+    def params(self) -> dict[str, float | str]:
+        """skid_monitor parameter overrides for the simulated car (vehicle.*, drive, phi = μ at t = 0)."""
+        return {**self.vehicle, "phi": float(self.mu)}
+
+
+# ----------------------------------------------------------------------------------------------------
+# Simulation
+
+
+def _rk4_step(f, x: list[float], u: list[float], p, h: float) -> tuple[list[float], list[float]]:
+    k1 = f(x, u, p)  # f only clamps x[7], x[8] at 0, which they already are
+    k2 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=False)], u, p)
+    k3 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=False)], u, p)
+    k4 = f([xi + h * ki for xi, ki in zip(x, k3, strict=False)], u, p)
+    xn = [xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=False)]
+    xn[7] = max(0.0, xn[7])
+    xn[8] = max(0.0, xn[8])
+    return xn, k1
+
+
+def _recovery_steer(rec: Recovery, t: float, x: list[float], d_ref: float, dd_ref: float, w: float,
+                    t_notice: float | None, L: float, k_steer: float, d_lim: float):
+    """One step of the recovery driver: (steering-rate input, counter-steer share w, t_notice, released)."""
+    beta, r, v_x = x[6], x[5], x[3] * math.cos(x[6])
+    r_ref = v_x * math.tan(d_ref) / L
+    released = False
+    if t_notice is None:
+        if abs(beta) > rec.beta_on:
+            t_notice = t
+    elif t >= t_notice + rec.reaction and abs(beta) < rec.beta_off and abs(r - r_ref) < rec.r_off:
+        t_notice, released = None, True
+    if t_notice is not None:
+        if t >= t_notice + rec.reaction:
+            w = 1.0
+    else:
+        w = max(0.0, w - STEP / rec.blend) if rec.blend > 0 else 0.0
+    d_cmd = d_ref + w * (rec.k_beta * beta - rec.k_r * (r - r_ref))
+    d_cmd = min(max(d_cmd, -d_lim), d_lim)
+    return dd_ref * (1.0 - w) + k_steer * (d_cmd - x[2]), w, t_notice, released
+
+
+def check_scenario(sc: Scenario) -> None:
+    """Raise UserError when the scenario cannot be simulated (one line, with the reason)."""
+    if not (0.0 < sc.duration <= 600.0):
+        raise UserError(f"scenario {sc.name!r}: duration must be in (0, 600] s, got {sc.duration:g}")
+    if not (3.0 <= sc.v0 <= 50.0):  # below ~3 m/s the stiff wheel dynamics need a smaller step
+        raise UserError(f"scenario {sc.name!r}: v0 must be in [3, 50] m/s, got {sc.v0:g}")
+    for label, knots in (("steer", sc.steer), ("mu", sc.mu), ("accel", sc.accel)):
+        if not knots:
+            raise UserError(f"scenario {sc.name!r}: {label} profile is empty")
+        ts = [k[0] for k in knots]
+        if any(b < a for a, b in itertools.pairwise(ts)):
+            raise UserError(f"scenario {sc.name!r}: {label} knots must be in time order")
+        if not all(math.isfinite(k[0]) and math.isfinite(k[1]) for k in knots):
+            raise UserError(f"scenario {sc.name!r}: {label} profile has a non-finite value")
+    if any(not (0.05 <= m <= 1.5) for _, m in sc.mu):
+        raise UserError(f"scenario {sc.name!r}: μ must be in [0.05, 1.5]")
+
+
+def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = None) -> SimRun:
+    """Integrate ``scenario`` at 1 kHz and produce sensor samples and truth (seeded noise)."""
+    import time
+
+    check_scenario(scenario)
+
+    from vehiclemodels.init_std import init_std
+    from vehiclemodels.vehicle_dynamics_std import vehicle_dynamics_std
+
+    cpu0 = time.process_time()
+    sensors = SensorSpec() if sensors is None else sensors
+    sc = scenario
+    n = round(sc.duration / STEP)
+    tt = np.arange(n + 1) * STEP
+    d_ref = _interp(sc.steer, tt)
+    dd_ref = np.gradient(d_ref, STEP)
+    a_cmd = _interp(sc.accel, tt)
+    mu_t = _interp(sc.mu, tt)
+    v_tgt = sc.v0 if sc.v_target is None else sc.v_target
+
+    p = model_params(float(mu_t[0]))
+    lf, lr, R, m = p.a, p.b, p.R_w, p.m
+    L = lf + lr
+    d0 = float(d_ref[0])
+    x = init_std([0.0, 0.0, d0, sc.v0, 0.0, sc.v0 * math.tan(d0) / L, 0.0], p)
+    x = [float(v) for v in x]
+
+    X = np.empty((n + 1, 9))
+    F = np.zeros((n + 1, 9))
+    U = np.zeros(n + 1)
+    integ = 0.0
+    mu_now = float(mu_t[0])
+    k_steer, kp, ki = 25.0, 1.5, 0.5
+    rec = sc.recovery
+    t_notice = None  # recovery driver: when |β| > beta_on was noticed (None: not catching)
+    w = 0.0  # recovery driver: share of the counter-steer, 0..1
+    hold_after = math.inf  # recovery driver: from this time on, hold v_tgt again (set at the release)
+    d_lim = float(p.steering.max)
+    for i in range(n + 1):
+        X[i] = x
+        if mu_t[i] != mu_now:
+            mu_now = float(mu_t[i])
+            _set_mu(p, mu_now)
+        if rec is None:
+            u_s = float(dd_ref[i]) + k_steer * (float(d_ref[i]) - x[2])
+        else:
+            u_s, w, t_notice, released = _recovery_steer(rec, float(tt[i]), x, float(d_ref[i]), float(dd_ref[i]),
+                                                         w, t_notice, L, k_steer, d_lim)
+            if released:  # drive on at the speed the car has now
+                hold_after, v_tgt = float(tt[i]), x[3] * math.cos(x[6])
+                integ = 0.0
+        if tt[i] < sc.hold_until or tt[i] >= hold_after:
+            err = v_tgt - x[3] * math.cos(x[6])
+            integ = min(max(integ + ki * err * STEP, -3.0), 3.0)
+            u_a = kp * err + integ
+        else:
+            u_a = float(a_cmd[i])
+        if t_notice is not None and tt[i] >= t_notice + rec.reaction:
+            u_a = min(u_a, rec.accel)  # lift
+        if u_a > 0.0:  # engine power at the rear wheels: T·ω ≤ P_MAX
+            u_a = min(u_a, sc.a_drive_max, P_MAX / (m * R * max(x[8], 1.0)))
+        U[i] = u_a
+        if i == n:
+            F[i] = vehicle_dynamics_std(list(x), [u_s, u_a], p)
+            break
+        x, F[i] = _rk4_step(vehicle_dynamics_std, x, [u_s, u_a], p, STEP)
+        if not all(math.isfinite(v) for v in x):
+            raise UserError(f"simulation of {sc.name!r} diverged at t = {tt[i]:.3f} s")
+
+    delta, v, r, beta, om_r = X[:, 2], X[:, 3], X[:, 5], X[:, 6], X[:, 8]
+    v_x, v_y = v * np.cos(beta), v * np.sin(beta)
+    d_v, d_beta = F[:, 3], F[:, 6]
+    a_x = d_v * np.cos(beta) - v * np.sin(beta) * (d_beta + r)
+    a_y = d_v * np.sin(beta) + v * np.cos(beta) * (d_beta + r)
+    s = np.where(r >= 0.0, 1.0, -1.0)
+    vx_safe = np.maximum(v_x, 1e-3)
+    delta1 = -s * np.arctan((v_y + lf * r) / vx_safe)
+    alpha_r = -s * np.arctan((v_y - lr * r) / vx_safe)
+    v_circ = R * om_r
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_x = np.where(v_circ > 0.1, 1.0 - v_x / v_circ, np.nan)
+
+    over = np.flatnonzero(np.abs(beta) > BETA_SKID)
+    t_beta5 = float(tt[over[0]]) if over.size else None
+
+    k = round(TRUTH_DT / STEP)
+    sl = slice(0, n + 1, k)
+    truth = Truth(t=tt[sl], v_x=v_x[sl], v_y=v_y[sl], r=r[sl], beta=beta[sl], s_x=s_x[sl],
+                  delta1=delta1[sl], alpha_r=alpha_r[sl], delta=delta[sl], a_x=a_x[sl], a_y=a_y[sl],
+                  omega_r=om_r[sl], mu=mu_t[sl])
+
+    rng = np.random.default_rng(seed)
+    samples = _sensor_samples(sensors, rng, tt, p, delta, v_x, v_y, r, om_r, a_x, a_y, mu_t, sc.friction_topic)
+    return SimRun(scenario=sc, samples=samples, truth=truth, t_beta5=t_beta5, mu=float(mu_t[0]),
+                  vehicle=vehicle_params(p), seed=seed, max_beta=float(np.max(np.abs(beta))),
+                  cpu_seconds=time.process_time() - cpu0,
+                  notes={"max_s_x": float(np.nanmax(s_x)), "max_u": float(np.max(U))})
+
+
+def _grid(rate: float, phase: float, tt: np.ndarray) -> np.ndarray:
+    """Indices into the 1 kHz state grid of a channel sampled at ``rate`` Hz starting at ``phase`` s."""
+    times = np.arange(phase, tt[-1] + 1e-9, 1.0 / rate)
+    return np.clip(np.round(times / STEP).astype(int), 0, len(tt) - 1)
+
+
+def _sensor_samples(sp: SensorSpec, rng: np.random.Generator, tt, p, delta, v_x, v_y, r, om_r, a_x, a_y,
+                    mu_t, friction_topic: bool) -> list[Sample]:
+    R, lf = p.R_w, p.a
+    out: list[tuple[float, int, Sample]] = []
+
+    # wheel speeds (circumferential speeds, m/s, then the CAN signal, then rad/s with the nominal radius)
+    i = _grid(sp.wheel_rate, sp.wheel_phase, tt)
+    d, vx, vy, w = delta[i], v_x[i], v_y[i], r[i]
+    c, s = np.cos(d), np.sin(d)
+    front_lat = vy + lf * w
+    v_fl = (vx - w * p.T_f / 2) * c + front_lat * s
+    v_fr = (vx + w * p.T_f / 2) * c + front_lat * s
+    v_rl = R * om_r[i] - w * p.T_r / 2
+    v_rr = R * om_r[i] + w * p.T_r / 2
+    scale = 1.0 + sp.wheel_radius_tol * rng.standard_normal(4)
+    wheels = np.stack([v_fl, v_fr, v_rl, v_rr], axis=1) * scale
+    wheels = wheels + sp.wheel_noise * rng.standard_normal(wheels.shape)
+    wheels = np.maximum(_quant(wheels, sp.wheel_quant), 0.0) / R
+    for k, idx in enumerate(i):
+        fl, fr, rl, rr = wheels[k]
+        t = float(tt[idx])
+        out.append((t, 0, WheelSpeeds(t, float(fl), float(fr), float(rl), float(rr))))
+
+    # yaw rate
+    i = _grid(sp.yaw_rate, sp.yaw_phase, tt)
+    bias = sp.yaw_bias * (1.0 if rng.random() < 0.5 else -1.0)
+    gyro = _quant(r[i] + bias + sp.yaw_noise * rng.standard_normal(i.size), sp.yaw_quant)
+    out.extend((float(tt[idx]), 1, YawRate(float(tt[idx]), float(g))) for idx, g in zip(i, gyro, strict=False))
+
+    # steering (road-wheel angle)
+    i = _grid(sp.steer_rate, sp.steer_phase, tt)
+    st = _quant(delta[i] + sp.steer_noise * rng.standard_normal(i.size), sp.steer_quant)
+    out.extend((float(tt[idx]), 2, Steering(float(tt[idx]), float(a))) for idx, a in zip(i, st, strict=False))
+
+    # IMU: body acceleration + gravity through roll/pitch + bias + noise
+    i = _grid(sp.imu_rate, sp.imu_phase, tt)
+    bx, by = sp.accel_bias * rng.standard_normal(2)
+    ax = a_x[i] + G * np.sin(sp.pitch_gradient * a_x[i]) + bx + sp.accel_noise * rng.standard_normal(i.size)
+    ay = a_y[i] + G * np.sin(sp.roll_gradient * a_y[i]) + by + sp.accel_noise * rng.standard_normal(i.size)
+    out.extend((float(tt[idx]), 3, Acceleration(float(tt[idx]), float(x), float(y)))
+               for idx, x, y in zip(i, ax, ay, strict=False))
+
+    if friction_topic:
+        i = _grid(sp.friction_rate, 0.0, tt)
+        out.extend((float(tt[idx]), 4, RoadFriction(float(tt[idx]), float(mu_t[idx]))) for idx in i)
+
+    out.sort(key=lambda e: (e[0], e[1]))
+    return [e[2] for e in out]

@@ -1,0 +1,104 @@
+"""The fast output bag (records packed straight into rosbags' pending mcap chunk, CDR packed
+by hand) writes the same files, byte for byte, as every message through rosbags; the fast CSV
+writer the same text as csv.writer; the replay's read-ahead keeps the items before an error."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from skid_monitor.bag.writer import OutputBag, diagnostic_array, diagnostic_array_cdr, typestore
+from skid_monitor.core.result import CycleResult, Level, Status
+
+
+def _results(n: int, every_diag: bool) -> list[CycleResult]:
+    out = []
+    for i in range(n):
+        nan_some = i % 7 == 3
+        out.append(CycleResult(
+            t=1_767_225_600.0 + i * 0.01, v_x=10.0 + i * 1e-3, omega_z=0.1, slip_ratio=math.nan if nan_some else 0.02,
+            front_slip_angle=-0.01 * i, rear_slip_angle=0.0, sideslip_angle=math.inf if i % 11 == 0 else 1e-3,
+            phi=0.8, epsilon_z=math.nan if i % 5 == 0 else 0.5, v_xstab=math.inf if i % 3 else 25.0,
+            raw_risk=i % 4 == 0, skid_risk=i % 6 == 0,
+            status=(Status.OK, Status.STALE)[i % 2] if every_diag else Status.OK,
+            level=Level.WARN if i % 9 == 0 else Level.OK,
+            message="ünïcode, \"quoted\"" if i % 13 == 0 else "",
+            stale=("imu", "steering_angle") if i % 10 == 1 else (),
+            extras={"x": 1.0} if i % 17 == 0 else {}))
+    return out
+
+
+@pytest.mark.parametrize("n, every_diag", [(300, False), (2500, True)])  # the second one fills > 1 chunk
+def test_fast_output_bag_is_byte_identical_to_rosbags_writes(tmp_path, n, every_diag):
+    res = _results(n, every_diag)
+    res.insert(n // 2, replace(res[n // 2], t=res[n // 2].t - 5.0))  # a time going back
+    files = {}
+    for fast in (True, False):
+        path = tmp_path / str(fast) / "bag"  # the same name: the bag's file names are inside its files
+        with OutputBag(path, fast=fast) as ob:
+            assert ob.fast is fast
+            for r in res:
+                ob.write(r)
+        files[fast] = {p.name: p.read_bytes() for p in path.iterdir()}
+    assert set(files[True]) == {"metadata.yaml", "bag.mcap"}
+    assert files[True] == files[False]
+    ref_mcap = files[False]["bag.mcap"]
+    if every_diag:
+        assert len(ref_mcap) > 2**20  # really more than one chunk
+
+
+def test_diagnostic_array_cdr_is_what_rosbags_serializes():
+    ts = typestore()
+    for i, r in enumerate(_results(40, True)):
+        t_ns = round(r.t * 1e9) + i
+        ref = bytes(ts.serialize_cdr(diagnostic_array(ts.types, r, t_ns), "diagnostic_msgs/msg/DiagnosticArray"))
+        assert diagnostic_array_cdr(r, t_ns) == ref
+
+
+def _old_num(x: float) -> str:  # the formatting before the fast CsvWriter
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return repr(float(x))
+
+
+def test_csv_is_what_csv_writer_writes_for_the_rows():
+    import csv
+    import io
+
+    from skid_monitor.io.results import COLUMNS, CsvWriter, row
+
+    res = _results(200, True)
+    odd = ["a,b", 'say "x"', "line\nbreak", "cr\r", " lead", "", "ü ω_z", "tab\tx", "'"]
+    res = [replace(r, message=odd[i % len(odd)], status=odd[(i + 3) % len(odd)] if i % 5 == 0 else r.status,
+                   t=-0.0 if i == 7 else (-math.inf if i == 8 else r.t), phi=1 if i == 9 else r.phi)
+           for i, r in enumerate(res)]
+    fast, ref = io.StringIO(), io.StringIO()
+    w = CsvWriter(fast)
+    ref_w = csv.writer(ref, lineterminator="\n")
+    ref_w.writerow(COLUMNS)
+    for r in res:
+        w.write(r)
+        ref_w.writerow(row(r))
+        floats = [getattr(r, c) for c in ("t", "v_x", "omega_z", "slip_ratio", "front_slip_angle",
+                                          "sideslip_angle", "phi", "epsilon_z", "v_xstab")]
+        assert row(r)[:9] == [_old_num(x) for x in floats] and row(r)[12] == _old_num(r.rear_slip_angle)
+    assert fast.getvalue() == ref.getvalue()
+
+
+def test_read_ahead_keeps_the_items_before_an_error():
+    from skid_monitor.io.batches import batched, read_ahead
+
+    def items():
+        yield from range(5)
+        raise ValueError("truncated")
+
+    got = []
+    with pytest.raises(ValueError, match="truncated"):
+        for x in read_ahead(items(), 3):
+            got.append(x)
+    assert got == [0, 1, 2, 3, 4]
+    assert list(batched(range(7), 3)) == [[0, 1, 2], [3, 4, 5], [6]] and list(batched([], 3)) == []

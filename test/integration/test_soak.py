@@ -1,0 +1,80 @@
+"""Short soak (≤ 20 s): minutes of 100 Hz driving through the Monitor without memory or queue growth,
+and a few seconds through the real node over DDS (loopback, own ROS domain) without its RSS growing.
+
+The long runs: ``PYTHONPATH=. python tools/soak.py`` (1 h of driving, 60 s node).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks import soak
+
+ROS_DOMAIN_RANGE = (80, 84)
+
+
+@pytest.mark.slow
+def test_monitor_soak_two_minutes_flat_memory():
+    r = soak.soak_monitor(drive_s=120.0, warmup_s=10.0, tracemalloc_s=5.0)
+    assert r.cycles == 12000
+    assert r.unaccounted == 0 and r.buffered_end == 0
+    assert r.rss_growth_mb <= 2.0, r  # the hour's target is 5 MB; 2 min must stay well inside
+    assert r.objects_after - r.objects_before <= 200, (r.objects_before, r.objects_after)
+    assert r.tracemalloc_retained < 64 * 1024, r.tracemalloc_retained
+    assert r.statuses["ok"] > 0 and r.flagged_cycles > 0  # it really drove: evaluated and flagged
+
+
+@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
+@pytest.mark.slow
+@pytest.mark.dds
+def test_node_soak_over_dds(ros_domain):
+    pytest.importorskip("rclpy")
+    r = soak.soak_node(duration_s=4.0, warmup_s=1.5, domain_id=ros_domain)
+    assert r.exit_code == 0
+    assert r.rss_growth_mb <= 3.0, r.rss_trace
+    assert 50.0 <= r.output_hz <= 105.0, r.output_hz  # the node keeps cycling (100 Hz; a starved VM slows it)
+    assert r.diagnostics_levels, "no /diagnostics from the node"
+
+
+def test_bench_cli_prints_one_table(capsys):
+    """``skid-monitor bench --quick --only model --markdown``: header, a pasteable table, the notes."""
+    from benchmarks import BenchRow
+    from skid_monitor.cli import main
+    from skid_monitor.cli.bench import format_plain
+
+    assert main(["bench", "--quick", "--only", "model", "--markdown"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].startswith("- machine: ") and any(x.startswith("- packages: numpy ") for x in lines)
+    assert "| area | figure | value | unit | baseline | baseline value | ratio | target |" in lines
+    rows = [x for x in lines if x.startswith("| model |")]
+    if rows:  # the model benchmark exists in this build: its figures are numbers
+        cells = [c.strip() for c in rows[0].strip("|").split("|")]
+        assert len(cells) == 8 and float(cells[2]) == float(cells[2])
+    else:
+        assert any("model: skipped" in x or "model: failed" in x for x in lines), out
+    plain = format_plain([BenchRow("soak", "RSS growth", 0.25, "MB", "none", 0.5, "≤ 5 MB")])
+    assert plain[0].split() == ["area", "figure", "value", "unit", "baseline", "baseline", "value", "ratio", "target"]
+    assert plain[2].split()[:6] == ["soak", "RSS", "growth", "0.25", "MB", "none"]
+    assert plain[2].split()[6:] == ["0.5", "0.5", "≤", "5", "MB"]  # baseline value, ratio, target
+
+
+def test_replay_bench_plumbing_floor_does_the_monitors_bookkeeping():
+    """The replay bench's floor (PlumbingMonitor) runs the same cycles and sample accounting as the
+    real monitor on the sample drive, only without the mathematics (so monitor − plumbing is the
+    filter, model and gate)."""
+    from benchmarks.replay import DATA, plumbing_monitor
+    from skid_monitor.bag.reader import BagInput
+    from skid_monitor.core.monitor import Monitor, run_offline
+    from skid_monitor.io.param_files import load_params_file
+
+    params = load_params_file(DATA / "sample_drive.yaml")
+    with BagInput(DATA / "sample_drive.mcap", params) as source:
+        samples = list(source.samples())
+    real, floor = Monitor(params), plumbing_monitor(params)
+    r_real = list(run_offline(samples, monitor=real))
+    r_floor = list(run_offline(samples, monitor=floor))
+    assert [r.t for r in r_floor] == [r.t for r in r_real]
+    assert floor.counts() == real.counts()  # every sample used, none lost, in both
+    assert any(r.skid_risk for r in r_real)  # the drive has its skid: the real monitor did work
+    assert floor.est.t is None  # the filter was never touched
