@@ -23,7 +23,7 @@ from pathlib import Path
 
 from benchmarks import BenchRow, best_of, machine, print_rows
 
-DATA = Path(__file__).resolve().parents[1] / "data"
+DATA = Path(__file__).resolve().parents[1] / "skid_monitor" / "data"
 TARGET_SPEED = 200.0  # × real time, the replay target
 
 

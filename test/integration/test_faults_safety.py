@@ -51,7 +51,7 @@ def _name(func: ast.expr) -> str:
 
 
 def test_sources_found():
-    assert len(SOURCES) > 20 and PKG / "monitor.py" in SOURCES
+    assert len(SOURCES) > 20 and PKG / "core" / "samples.py" in SOURCES
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=[str(p.relative_to(PKG)) for p in SOURCES])
