@@ -443,7 +443,7 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
             u_a = kp * err + integ
         else:
             u_a = float(a_cmd[i])
-        if t_notice is not None and tt[i] >= t_notice + rec.reaction:
+        if rec is not None and t_notice is not None and tt[i] >= t_notice + rec.reaction:
             u_a = min(u_a, rec.accel)  # lift
         if u_a > 0.0:  # engine power at the rear wheels: T·ω ≤ P_MAX
             u_a = min(u_a, sc.a_drive_max, P_MAX / (m * R * max(x[8], 1.0)))
