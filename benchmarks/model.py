@@ -40,24 +40,23 @@ class Baseline:
     def v_xstab(self, omega_z: float, phi: float, s_x: float, delta1: float) -> float:
         from scipy.optimize import brentq
 
-        from skid_monitor.core.model.equations import clamp_slip, numerator, numerator_vec
+        from skid_monitor.core.model.equations import eq23, eq23_vec, terms
 
-        w, s, t1 = abs(omega_z), clamp_slip(s_x), math.tan(delta1)
-        n = numerator_vec(self.k, self.grid, w, phi, s, t1)
+        t = terms(self.k, abs(omega_z), phi, min(max(s_x, 0.0), 1.0), math.tan(delta1))
+        n = eq23_vec(t, self.grid)[0]
         pos = np.flatnonzero(n > 0.0)
         if pos.size == 0:
             return math.inf
         j = int(pos[0])
         if j == 0:
             return self.v_lo
-        k = self.k
-        return brentq(lambda v: numerator(k, v, w, phi, s, t1), self.grid[j - 1], self.grid[j], xtol=1e-6)
+        return brentq(lambda v: eq23(t, v)[0], self.grid[j - 1], self.grid[j], xtol=1e-6)
 
     def batch(self, w, phi, s_x, delta1, chunk: int = 500) -> np.ndarray:
         """The same per state, with the grid evaluated for ``chunk`` states at once."""
         from scipy.optimize import brentq
 
-        from skid_monitor.core.model.equations import clamp_slip, numerator, numerator_vec
+        from skid_monitor.core.model.equations import eq23, eq23_vec, terms
 
         out = np.empty(len(w))
         g = self.grid[None, :]
@@ -66,8 +65,8 @@ class Baseline:
         k = self.k
         for i0 in range(0, len(w), chunk):
             sl = slice(i0, i0 + chunk)
-            pos = numerator_vec(k, g, np.abs(w[sl, None]), phi[sl, None], sc[sl, None], t1[sl, None]) > 0
-            anyp, j = pos.any(axis=1), np.argmax(pos, axis=1)
+            pos = eq23_vec(terms(k, np.abs(w[sl, None]), phi[sl, None], sc[sl, None], t1[sl, None]), g)[0] > 0
+            anyp, j = np.asarray(pos.any(axis=1)), np.argmax(pos, axis=1)
             for r in range(pos.shape[0]):
                 i = i0 + r
                 if not anyp[r]:
@@ -75,9 +74,8 @@ class Baseline:
                 elif j[r] == 0:
                     out[i] = self.v_lo
                 else:
-                    wi, pi, si, ti = abs(w[i]), phi[i], clamp_slip(s_x[i]), t1[i]
-                    out[i] = brentq(lambda v, wi=wi, pi=pi, si=si, ti=ti: numerator(k, v, wi, pi, si, ti),
-                                    self.grid[j[r] - 1], self.grid[j[r]], xtol=1e-6)
+                    ti = terms(k, abs(w[i]), phi[i], sc[i], t1[i])
+                    out[i] = brentq(lambda v, ti=ti: eq23(ti, v)[0], self.grid[j[r] - 1], self.grid[j[r]], xtol=1e-6)
         return out
 
 
@@ -91,22 +89,22 @@ def _diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _baseline_missed(ours, base, w, phi, s_x, delta1) -> np.ndarray:
     """States where the baseline answers higher than ours although N > 0 at our V_Xstab (verified here
     with the vectorised eq. (23)): its 2000-node grid stepped over a narrow band near tan Θ_B = 0."""
-    from skid_monitor.core.model import numerator
+    from skid_monitor.core.model import evaluate
 
     with np.errstate(invalid="ignore"):
         lower = (ours < base - 1e-3) & np.isfinite(ours)
-    n_at = numerator(np.where(np.isfinite(ours), ours, 1.0), w, phi, s_x, delta1)
+    n_at = evaluate(np.where(np.isfinite(ours), ours, 1.0), w, phi, s_x, delta1).n
     return lower & (n_at > 0)
 
 
 def run(quick: bool = False) -> list[BenchRow]:
     """Scalar and batch timings of V_Xstab, the baseline beside them, and their agreement."""
-    from skid_monitor.core.model import StabilitySolver, epsilon_z, v_xstab
+    from skid_monitor.core.model import StabilityModel, epsilon_z, v_xstab
 
     rows: list[BenchRow] = []
     n_scalar = 300 if quick else 2000
     w, phi, sx, d1 = states(n_scalar)
-    solver = StabilitySolver()
+    model = StabilityModel()
     base = Baseline()
     items = list(zip(w.tolist(), phi.tolist(), sx.tolist(), d1.tolist(), strict=True))
 
@@ -114,20 +112,20 @@ def run(quick: bool = False) -> list[BenchRow]:
         it = iter(items * 4)
         return lambda: fn(*next(it))
 
-    ours = median_us(time_call(cycle(solver.v_xstab), repeat=n_scalar * 3, warmup=n_scalar // 2))
+    ours = median_us(time_call(cycle(model.v_xstab), repeat=n_scalar * 3, warmup=n_scalar // 2))
     theirs = median_us(time_call(cycle(base.v_xstab), repeat=n_scalar, warmup=20))
     rows.append(BenchRow(AREA, "v_xstab scalar (StabilitySolver), median", ours, "µs",
                          "2000-grid + brentq", theirs, "≤ 20 µs, ≥ 5× faster"))
     api = median_us(time_call(cycle(v_xstab), repeat=n_scalar * 3, warmup=n_scalar // 2))
     rows.append(BenchRow(AREA, "v_xstab scalar (module function), median", api, "µs"))
     it = iter(items * 4)
-    ev = median_us(time_call(lambda: solver.evaluate(15.0, *next(it)), repeat=n_scalar * 3))
+    ev = median_us(time_call(lambda: model.evaluate(15.0, *next(it)), repeat=n_scalar * 3))
     rows.append(BenchRow(AREA, "eq. (23) evaluate scalar, median", ev, "µs"))
 
     n_batch = 100_000
     bw, bphi, bsx, bd1 = states(n_batch, seed=3)
     t0 = time.perf_counter()
-    ours_b = v_xstab(bw, bphi, bsx, bd1)
+    ours_b = np.asarray(v_xstab(bw, bphi, bsx, bd1))
     t_ours = time.perf_counter() - t0
     n_base = 5_000 if quick else n_batch
     t0 = time.perf_counter()
@@ -148,13 +146,13 @@ def run(quick: bool = False) -> list[BenchRow]:
     rows.append(BenchRow(AREA, "other states differing by > 1 mm/s", float(np.sum((d > 1e-3) & ~missed)),
                          "states", target="0"))
     sw, sphi, ssx, sd1 = (np.array(c) for c in zip(*items, strict=True))
-    ours_s = np.array([solver.v_xstab(*x) for x in items])
+    ours_s = np.array([model.v_xstab(*x) for x in items])
     base_s = np.array([base.v_xstab(*x) for x in items])
     ds = _diff(ours_s, base_s)
     ms = _baseline_missed(ours_s, base_s, sw, sphi, ssx, sd1)
     rows.append(BenchRow(AREA, "max |scalar − baseline| where the grid sees the band", float(np.max(ds[~ms]))
                          * 1e3, "mm/s", target=f"≤ 1 mm/s; {int(ms.sum())} of {len(items)} missed by grid"))
-    dv = _diff(ours_b[:n_scalar], np.array([solver.v_xstab(*x) for x in zip(
+    dv = _diff(ours_b[:n_scalar], np.array([model.v_xstab(*x) for x in zip(
         bw[:n_scalar].tolist(), bphi[:n_scalar].tolist(), bsx[:n_scalar].tolist(), bd1[:n_scalar].tolist(),
         strict=True)]))
     rows.append(BenchRow(AREA, "max |batch − scalar|", float(np.max(dv)) * 1e3, "mm/s"))

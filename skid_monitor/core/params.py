@@ -16,7 +16,7 @@ from skid_monitor.errors import ParameterError
 
 NODE_NAME = "skid_monitor"
 
-Value = bool | int | float | str | list
+Value = bool | int | float | str | list[Any]
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +59,8 @@ class ParamSpec:
             if self.choices and value not in self.choices:
                 raise ParameterError(f"{self.name}: must be one of {', '.join(self.choices)}, got {value!r}")
             return value
+        if not isinstance(value, (int, float)):  # no parameter of another kind exists
+            raise ParameterError(f"{self.name}: unsupported value {value!r}")
         if self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)):
             op = ">" if self.lo_open else "≥"
             raise ParameterError(f"{self.name}: must be {op} {self.lo:g} {self.unit}".rstrip() + f", got {value:g}")
@@ -167,6 +169,9 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("estimator.tyre_model_noise", 5.0, "tyre-model error of the lateral acceleration (1σ per 10 ms of "
        "anchoring); weighs the tyre model's a_y pseudo-measurement against the integrated IMU", "m/s²",
        lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.backend", "fast", "Kalman filter implementation: fast (preallocated numpy, the default) "
+       "or filterpy (filterpy's ExtendedKalmanFilter predict/update, the reference)",
+       choices=("fast", "filterpy")),
     _p("estimator.model_speed", 3.0, "below this speed the lateral states follow the kinematic "
        "single track instead of the tyre model", "m/s", lo=0.0, lo_open=True, hi=50.0),
     # CAN (instead of the input topics, when can.interface is set)
@@ -188,14 +193,25 @@ def defaults() -> dict[str, Value]:
     return {p.name: p.default for p in PARAMS}
 
 
-def check_consistency(values: Mapping[str, Value]) -> None:
-    """Checks that involve several parameters; raise ParameterError with the reason."""
-    a, wheelbase = values["vehicle.a"], values["vehicle.wheelbase"]
+def _number(values: Mapping[str, Value], name: str) -> float:
+    value = values[name]
+    if not isinstance(value, (int, float)):
+        raise ParameterError(f"{name}: expected a number, got {value!r}")
+    return float(value)
+
+
+def check_axles(a: float, wheelbase: float) -> None:
+    """The centre of mass must lie between the axles: ParameterError unless vehicle.a < vehicle.wheelbase."""
     if a >= wheelbase:
         raise ParameterError(f"vehicle.a must be < vehicle.wheelbase ({wheelbase:g} m), got {a:g} m")
-    if values["model.v_lo"] >= values["model.v_hi"]:
+
+
+def check_consistency(values: Mapping[str, Value]) -> None:
+    """Checks that involve several parameters; raise ParameterError with the reason."""
+    check_axles(_number(values, "vehicle.a"), _number(values, "vehicle.wheelbase"))
+    if _number(values, "model.v_lo") >= _number(values, "model.v_hi"):
         raise ParameterError("model.v_lo must be < model.v_hi")
-    joints = [values[f"joints.{w}"] for w in ("fl", "fr", "rl", "rr")]
+    joints = [str(values[f"joints.{w}"]) for w in ("fl", "fr", "rl", "rr")]
     for w, name in zip(("fl", "fr", "rl", "rr"), joints, strict=True):
         if not name.strip():
             raise ParameterError(f"joints.{w}: must be a JointState joint name, got {name!r}")

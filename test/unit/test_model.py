@@ -1,4 +1,4 @@
-"""Eq. (23) and V_Xstab against shared/docs/MODEL.md, a brute-force search and direct transcriptions."""
+"""Eq. (23) and V_Xstab against docs/MODEL.md (its reference values), a brute-force search and direct transcriptions."""
 
 from __future__ import annotations
 
@@ -10,13 +10,11 @@ import pytest
 from scipy.optimize import brentq
 
 from skid_monitor.core.model import (
-    StabilitySolver,
+    StabilityModel,
     VehicleParams,
     epsilon_z,
     evaluate,
-    numerator,
     v_xstab,
-    v_xstab_scalar,
 )
 from skid_monitor.core.params import defaults
 from skid_monitor.errors import ParameterError
@@ -63,14 +61,14 @@ def brute_v_xstab(w, phi, sx, d1, p=CAR, equations="corrected", n=200_000, v_lo=
         vstar = -p.wheelbase * abs(w) / t1
         if v_lo < vstar < v_hi:
             grid = np.sort(np.append(grid, vstar))
-    N = np.asarray(numerator(grid, w, phi, sx, d1, p, equations))
+    N = np.asarray(evaluate(grid, w, phi, sx, d1, p, equations).n)
     pos = np.nonzero(N > 0)[0]
     if pos.size == 0:
         return math.inf
     j = pos[0]
     if j == 0:
         return v_lo
-    return brentq(lambda v: numerator(v, w, phi, sx, d1, p, equations), grid[j - 1], grid[j], xtol=1e-8)
+    return brentq(lambda v: evaluate(v, w, phi, sx, d1, p, equations).n, grid[j - 1], grid[j], xtol=1e-8)
 
 
 # ---------------------------------------------------------------- MODEL.md reference values
@@ -81,7 +79,7 @@ def test_reference_table(w, phi, sx, d_deg, ref_kmh):
     d1 = math.radians(d_deg)
     assert v_xstab(w, phi, sx, d1, CAR) * KMH == pytest.approx(ref_kmh, abs=0.05)
     assert v_xstab(-w, phi, sx, d1, CAR) * KMH == pytest.approx(ref_kmh, abs=0.05)  # mirror
-    assert StabilitySolver(CAR).v_xstab(w, phi, sx, d1) * KMH == pytest.approx(ref_kmh, abs=0.05)
+    assert StabilityModel(CAR).v_xstab(w, phi, sx, d1) * KMH == pytest.approx(ref_kmh, abs=0.05)
 
 
 def test_reference_table_vectorised():
@@ -234,7 +232,7 @@ def test_vectorised_equals_scalar_and_broadcasts():
         s = v_xstab(float(w[0, j, 0]), 0.6, 0.15, float(d1[k]))
         assert isinstance(s, float)
         assert s == pytest.approx(vs[j, k], abs=2e-5)
-        assert v_xstab_scalar(float(w[0, j, 0]), 0.6, 0.15, float(d1[k])) == s
+        assert StabilityModel().v_xstab(float(w[0, j, 0]), 0.6, 0.15, float(d1[k])) == s
 
 
 # ---------------------------------------------------------------- singular cases
@@ -321,8 +319,8 @@ def test_paper_vehicle_and_from_params():
     assert q.mass == 2000.0 and q.gravity == 9.8 and q.a == 1.2
     with pytest.raises(AttributeError):
         p.mass = 1.0  # frozen
-    sol = StabilitySolver.from_params({**defaults(), "model.equations": "printed", "model.v_lo": 0.5})
-    assert (sol.equations, sol.v_lo, sol.v_hi, sol.params) == ("printed", 0.5, 100.0, p)
+    sol = StabilityModel.from_params({**defaults(), "model.equations": "printed", "model.v_lo": 0.5})
+    assert (sol.equations, sol.v_lo, sol.v_hi, sol.vehicle) == ("printed", 0.5, 100.0, p)
     assert sol.v_xstab(0.1, 0.2, 0.2, 0.0) == pytest.approx(v_xstab(0.1, 0.2, 0.2, 0.0, p, "printed", 0.5))
 
 
@@ -354,3 +352,113 @@ def test_bad_params_one_clear_error(kwargs, name):
 def test_bad_equations_name():
     with pytest.raises(ParameterError, match="equations"):
         epsilon_z(10.0, 0.1, 0.5, 0.2, 0.0, equations="paper")
+
+
+# ---------------------------------------------------------------- one kernel, scalar and vectorised
+
+
+def _random_states(rng, n):
+    """(V, ω, φ, S_x, δ1) with a share of the singular cases of the equations module: V = 0, ω = 0,
+    S_x ∈ {0, 1} and beyond, tan Θ_B = 0, D ≤ 0."""
+    V, w = rng.uniform(0.0, 60.0, n), rng.uniform(-0.8, 0.8, n)
+    phi, sx, d1 = rng.uniform(0.0, 1.2, n), rng.uniform(-0.3, 1.3, n), rng.uniform(-0.6, 0.4, n)
+    k = np.arange(n)
+    V[k % 7 == 0] = 0.0
+    w[k % 11 == 0] = 0.0
+    sx[k % 13 == 0] = 0.0
+    sx[k % 17 == 0] = 1.0
+    vstar = k % 19 == 0  # tan Θ_B = 0 exactly at V*
+    d1[vstar] = -0.1
+    V[vstar] = CAR.wheelbase * np.abs(w[vstar]) / math.tan(0.1)
+    return V, w, phi, sx, d1
+
+
+@pytest.mark.parametrize("equations", ["corrected", "printed"])
+@pytest.mark.parametrize("car", [CAR, VehicleParams(cg_height=0.29, c_y=0.9)], ids=["paper", "h=r_d+wind"])
+def test_scalar_and_vector_kernels_agree(equations, car):
+    from skid_monitor.core.model.equations import Constants, eq23, eq23_vec, terms
+
+    k = Constants(car, equations)
+    V, w, phi, sx, d1 = _random_states(np.random.default_rng(11), 3000)
+    aw, s, t1 = np.abs(w), np.clip(sx, 0.0, 1.0), np.tan(d1)
+    with warnings.catch_warnings(), np.errstate(all="raise"):
+        warnings.simplefilter("error")
+        n_vec, wd_vec = eq23_vec(terms(k, aw, phi, s, t1), V)
+        for i in range(V.size):
+            n, wd = eq23(terms(k, float(aw[i]), float(phi[i]), float(s[i]), float(t1[i])), float(V[i]))
+            assert n == pytest.approx(n_vec[i], rel=1e-12, abs=1e-12), i
+            assert wd == pytest.approx(wd_vec[i], rel=1e-12, abs=1e-12), i
+    ev = evaluate(V, w, phi, sx, d1, car, equations)
+    for i in range(0, V.size, 7):
+        e = evaluate(float(V[i]), float(w[i]), float(phi[i]), float(sx[i]), float(d1[i]), car, equations)
+        assert e.singular == ev.singular[i]
+        for a, b in ((e.n, ev.n[i]), (e.d, ev.d[i]), (e.epsilon_z, ev.epsilon_z[i])):
+            assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-12, abs=1e-12), i
+
+
+@pytest.mark.parametrize("equations", ["corrected", "printed"])
+def test_v_xstab_is_where_the_kernel_turns_positive(equations):
+    """The scalar root finder (its N inlined for speed) agrees with the kernel: N > 0 at V_Xstab and
+    N ≤ 0 one resolution below; and with the vectorised finder, which calls the vector kernel."""
+    from skid_monitor.core.model import XTOL
+    from skid_monitor.core.model.equations import Constants, eq23, terms
+
+    k = Constants(CAR, equations)
+    model = StabilityModel(CAR, equations)
+    rng = np.random.default_rng(5)
+    w, phi = rng.uniform(0.0, 0.8, 400), rng.uniform(0.05, 1.0, 400)
+    sx, d1 = rng.uniform(-0.1, 1.1, 400), rng.uniform(-0.5, 0.3, 400)
+    vec = model.v_xstab(w, phi, sx, d1)
+    inside = 0
+    for i in range(w.size):
+        vs = model.v_xstab(float(w[i]), float(phi[i]), float(sx[i]), float(d1[i]))
+        assert vs == pytest.approx(vec[i], rel=1e-12, abs=1e-9) or (math.isinf(vs) and vs == vec[i])
+        if not 0.1 < vs < math.inf:
+            continue
+        t = terms(k, float(w[i]), float(phi[i]), min(max(float(sx[i]), 0.0), 1.0), math.tan(float(d1[i])))
+        assert eq23(t, vs)[0] > 0.0
+        assert eq23(t, max(0.1, vs - XTOL))[0] <= 0.0
+        inside += 1
+    assert inside > 200
+
+
+def test_model_takes_floats_numbers_and_arrays():
+    model = StabilityModel()
+    ref = model.v_xstab(0.3, 0.8, 0.1, 0.02)
+    assert isinstance(ref, float)
+    for args in [(0.3, 0.8, 0.1, 0.02), (np.float64(0.3), 0.8, 0.1, 0.02), (np.array(0.3), 0.8, 0.1, 0.02)]:
+        got = model.v_xstab(*args)
+        assert isinstance(got, float) and got == ref
+    assert model.v_xstab(1, 1, 0, 0) == model.v_xstab(1.0, 1.0, 0.0, 0.0)
+    np.testing.assert_array_equal(model.v_xstab([0.3, 0.3], 0.8, 0.1, 0.02), [ref, ref])
+    ev = model.evaluate(15.0, 0.3, 0.8, 0.1, 0.02)
+    assert isinstance(ev.epsilon_z, float)
+    assert model.evaluate(15, 0.3, 0.8, 0.1, 0.02) == ev
+    vec = model.evaluate([15.0, 15.0], 0.3, 0.8, 0.1, 0.02)
+    assert vec.epsilon_z.shape == (2,) and vec.epsilon_z[0] == pytest.approx(ev.epsilon_z, rel=1e-12)
+    assert math.isnan(model.v_xstab(0.3, math.nan, 0.1, 0.02))
+    assert math.isnan(model.evaluate(math.inf, 0.3, 0.8, 0.1, 0.0).n)
+    # finite inputs whose sum overflows are still evaluated (S_x = 1e308 is clamped to 1)
+    assert model.evaluate(1.0, 0.3, 0.8, 1e308, 1e308) == model.evaluate(1.0, 0.3, 0.8, 1.0, 1e308)
+    assert model.v_xstab(0.3, 0.8, 1e308, 1e308) == model.v_xstab(0.3, 0.8, 1.0, 1e308)
+    assert not math.isnan(model.evaluate(1.0, 0.3, 0.8, 1e308, 1e308).n)
+
+
+def test_vehicle_params_refuse_what_the_parameter_table_refuses():
+    """VehicleParams is checked by the parameter table itself: the same values refused, the same message."""
+    from skid_monitor.core.model import PARAM_NAMES
+    from skid_monitor.core.params import validate
+
+    bad = {"mass": 2e5, "a": 25.0, "cg_height": 11.0, "c_y": -20.0, "gravity": 40.0, "air_density": 11.0}
+    for field, value in bad.items():
+        with pytest.raises(ParameterError) as table:
+            validate({PARAM_NAMES[field]: value})
+        with pytest.raises(ParameterError) as vehicle:
+            VehicleParams(**{field: value})
+        assert str(vehicle.value) == str(table.value)
+    with pytest.raises(ParameterError) as table:
+        validate({"vehicle.a": 2.6})
+    with pytest.raises(ParameterError) as vehicle:
+        VehicleParams(a=2.6)
+    assert str(vehicle.value) == str(table.value)
+    assert VehicleParams(mass=3) == VehicleParams(mass=3.0) and isinstance(VehicleParams(mass=3).mass, float)

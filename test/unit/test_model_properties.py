@@ -20,7 +20,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skid_monitor.core.model import epsilon_z, evaluate, numerator, v_xstab
+from skid_monitor.core.model import epsilon_z, evaluate, v_xstab
 
 V = st.floats(1.0, 40.0)
 W = st.floats(0.01, 0.5)
@@ -65,7 +65,7 @@ def test_epsilon_grows_with_drive_slip(v, w, phi, ss, d1):
 @FAST
 @given(V, W, PHI, SX, ordered(D1))
 def test_epsilon_falls_with_slip_angle_while_skid_grows(v, w, phi, sx, dd):
-    n_lo, n_hi = numerator(v, w, phi, sx, dd[0]), numerator(v, w, phi, sx, dd[1])
+    n_lo, n_hi = evaluate(v, w, phi, sx, dd[0]).n, evaluate(v, w, phi, sx, dd[1]).n
     assert n_hi < n_lo
     e_hi = epsilon_z(v, w, phi, sx, dd[1])
     if e_hi > 0:
@@ -106,6 +106,6 @@ def test_no_positive_numerator_below_v_xstab(w, phi, sx, d1, eq, rnd):
     top = min(vs, 100.0)
     below = np.array([0.1 + (top - 0.1) * rnd.random() for _ in range(64)] + [max(0.1, top - 2e-4)])
     below = below[below < vs - 1e-4]
-    assert np.all(numerator(below, w, phi, sx, d1, equations=eq) <= 0)
+    assert np.all(evaluate(below, w, phi, sx, d1, equations=eq).n <= 0)
     if math.isfinite(vs) and vs > 0.1:
-        assert numerator(vs, w, phi, sx, d1, equations=eq) > -1e-9  # N turns positive at vs
+        assert evaluate(vs, w, phi, sx, d1, equations=eq).n > -1e-9  # N turns positive at vs

@@ -1,9 +1,13 @@
-"""Eq. (23) of Klets (ε_z = N / D) as fixed in shared/docs/MODEL.md, scalar and vectorised.
+"""Eq. (23) of Klets, ε_z = N / D, written once: one scalar kernel and one vectorised kernel.
 
-Conventions (all SI): ``v`` = V = V_X1 (m/s), ``omega_z`` yaw rate (rad/s, only |ω_z| enters),
-``phi`` grip coefficient, ``s_x`` drive slip (clamped to [0, 1]), ``delta1`` front-axle drift angle
-(rad, already oriented, MODEL.md). ``equations`` is ``"corrected"`` (default) or ``"printed"``
-(eq. (4) without the S_x factor and eq. (23) with the printed +Ω(...) sign).
+Inputs (SI): ``v`` = V = V_X1 (m/s), ``w`` = |ω_z| (rad/s), ``phi`` grip coefficient, ``s`` drive
+slip S_x clamped to [0, 1], ``t1`` = tan δ1 (δ1 the oriented front drift angle, rad). ``equations``
+is ``"corrected"`` (default) or ``"printed"`` (eq. (4) without the S_x factor, eq. (23) with the
+printed sign of the Ω·(...) term).
+
+Written as N(V) = V·(a·ω + w_c·V) − φ·cos γ_B·(g0 + V·(g1 + g2·V)) and
+ω·D(V) = ω·(a² + i_z²) + V·(a·tan δ1 + φ·cos γ_B·(h − r_d)); :func:`terms` holds the parts that do
+not depend on V, the kernels :func:`eq23` / :func:`eq23_vec` evaluate them at a speed.
 
 Singular cases give defined values, never exceptions or floating-point warnings:
 
@@ -12,136 +16,121 @@ Singular cases give defined values, never exceptions or floating-point warnings:
 - V = 0 uses the limit V → 0+: cos γ_B = 1 for ω > 0 (0 when S_x = 1); tan Θ_B = tan δ1 when ω = 0.
 - ε_z is computed as ω·N / (ω·D), so ω → 0 is harmless; at ω = 0 exactly ε_z = 0 (the limit).
 - D ≤ 0 (the model is singular there): ``singular`` is true and ε_z is ``nan``; N and D stay
-  available from :func:`evaluate`. At ω = 0, D is ±inf (the sign of V·(a·tan δ1 + Ω)).
+  available. At ω = 0, D is ±inf (the sign of V·(a·tan δ1 + Ω)).
 - Non-finite inputs give ``nan``.
 """
 
 from __future__ import annotations
 
-import math
-from typing import NamedTuple
+from math import hypot
+from typing import Literal, NamedTuple, TypeVar, overload
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from skid_monitor.core.model.vehicle import VehicleParams
 from skid_monitor.errors import ParameterError
 
 EQUATIONS = ("corrected", "printed")
 
+Array = NDArray[np.float64]
+X = TypeVar("X", float, Array)
+
+# V-independent parts of eq. (23) for one state or an array of states, in this order:
+# |ω| (rad/s), φ, p (S_x; printed: 1), 1 − S_x, tan δ1, L·ω (m/s), a·ω (m/s), w_c (1),
+# g0 (m²/s²), g1 (m/s), g2 (1), ω·(a² + i_z²) (m²/s), a·tan δ1 (m), h − r_d (m).
+Terms = tuple[X, X, X, X, X, X, X, float, X, X, float, X, X, float]
+
 
 class Evaluation(NamedTuple):
     """Eq. (23) at one state (floats) or many (arrays)."""
 
-    n: float | np.ndarray  # numerator N, m/s²·m (its sign decides: N ≤ 0 ⇒ skid damps)
-    d: float | np.ndarray  # denominator D, m²
-    epsilon_z: float | np.ndarray  # N / D, rad/s²; nan where singular
-    singular: bool | np.ndarray  # D ≤ 0
+    n: float | Array  # numerator N, m²/s² (its sign decides: N ≤ 0 ⇒ a starting skid damps)
+    d: float | Array  # denominator D, m²
+    epsilon_z: float | Array  # N / D, rad/s²; nan where singular
+    singular: bool | NDArray[np.bool_]  # D ≤ 0
 
 
 class Constants:
-    """Vehicle constants of eq. (23) for one (params, equations) pair, as plain floats."""
+    """Vehicle constants of eq. (23) for one (vehicle, equations) pair, as plain floats."""
 
-    __slots__ = ("K", "L", "a", "ag", "izz", "kfm", "params", "printed", "sgn", "wc")
+    __slots__ = ("K", "L", "a", "ag", "equations", "g2", "izz", "kfm", "params", "printed", "sk", "ska", "wc")
 
     def __init__(self, params: VehicleParams, equations: str = "corrected") -> None:
         if equations not in EQUATIONS:
             raise ParameterError(f"model.equations must be one of {', '.join(EQUATIONS)}, got {equations!r}")
         self.params = params
+        self.equations = equations
         self.printed = equations == "printed"
-        self.sgn = -1.0 if self.printed else 1.0  # sign of the Ω·(...) load-transfer term inside G
-        self.a = params.a
-        self.L = params.wheelbase
+        self.a = params.a  # m
+        self.L = params.wheelbase  # m
         self.K = params.cg_height - params.wheel_radius  # h − r_d, m
-        self.ag = params.a * params.gravity
-        self.izz = params.a**2 + params.yaw_radius_of_gyration**2
-        self.kfm = params.kF / params.mass
-        # a·P_WY1/m_a = wc·V², eq. (25)
+        self.sk = sk = -self.K if self.printed else self.K  # m; the sign of the Ω·(...) term in G (printed: −)
+        self.ska = sk * params.a  # m²
+        self.ag = params.a * params.gravity  # m²/s²
+        self.izz = params.a**2 + params.yaw_radius_of_gyration**2  # m²
+        self.kfm = params.kF / params.mass  # 1/m
+        self.g2 = sk * self.kfm  # 1
+        # a·P_WY1/m_a = wc·V² (eq. (25)), 1
         self.wc = params.a * params.c_y * 0.5 * params.air_density * params.frontal_area / params.mass
 
 
-def clamp_slip(s_x: float) -> float:
-    """S_x clamped to [0, 1] (braking → 0, beyond full spin → 1)."""
-    return 0.0 if s_x < 0.0 else (1.0 if s_x > 1.0 else s_x)
+def terms(k: Constants, w: X, phi: X, s: X, t1: X) -> Terms[X]:
+    """The V-independent parts of eq. (23) (see ``Terms``) for |ω| = w, φ, clamped S_x = s, tan δ1 = t1;
+    floats or arrays (element-wise; call it under ``np.errstate(all="ignore")`` for arrays)."""
+    a = k.a
+    return (w, phi, 1.0 + 0.0 * s if k.printed else s, 1.0 - s, t1, k.L * w, a * w, k.wc, k.ag + k.ska * w * w,
+            k.sk * w * t1, k.g2, w * k.izz, a * t1, k.K)
 
 
-def cos_gamma(k: Constants, v: float, w: float, s: float, t1: float) -> float:
-    """cos γ_B for speed v, |ω| = w, clamped slip s, t1 = tan δ1 (scalar)."""
-    p = 1.0 if k.printed else s
-    one_s = 1.0 - s
+def eq23(t: Terms[float], v: float) -> tuple[float, float]:
+    """The scalar kernel: N (m²/s²) and ω·D (m²/s) of eq. (23) at speed v (m/s) for one state."""
+    w, phi, p, one_s, t1, lw, aw, wc, g0, g1, g2, wizz, at1, kk = t
     if v != 0.0:
-        pv = p * v
-        qv = one_s * (t1 * v + k.L * w)
-    elif w > 0.0:  # limit V → 0+: tan Θ_B → +inf
-        return 0.0 if one_s == 0.0 else 1.0
+        qv = one_s * (t1 * v + lw)
+        h = hypot(p * v, qv)
+        c = abs(qv) / h if h > 0.0 else 1.0
+    elif w > 0.0:  # V → 0+: tan Θ_B → +inf
+        c = 0.0 if one_s == 0.0 else 1.0
     else:  # ω = 0: tan Θ_B = tan δ1
-        pv = p
         qv = one_s * t1
-    h = math.hypot(pv, qv)
-    return abs(qv) / h if h > 0.0 else 1.0
+        h = hypot(p, qv)
+        c = abs(qv) / h if h > 0.0 else 1.0
+    phic = phi * c
+    return v * (aw + wc * v) - phic * (g0 + v * (g1 + g2 * v)), wizz + v * (at1 + phic * kk)
 
 
-def numerator(k: Constants, v: float, w: float, phi: float, s: float, t1: float) -> float:
-    """N of eq. (23) (scalar, inputs already |ω|, clamped S_x and tan δ1)."""
-    c = cos_gamma(k, v, w, s, t1)
-    g = k.ag + k.sgn * k.K * (k.a * w * w + w * v * t1 + k.kfm * v * v)
-    return k.a * w * v + k.wc * v * v - phi * c * g
+@overload
+def eq23_vec(t: Terms[Array] | Terms[float], v: Array) -> tuple[Array, Array]: ...
 
 
-def evaluate_scalar(k: Constants, v: float, omega_z: float, phi: float, s_x: float,
-                    delta1: float) -> Evaluation:
-    """Eq. (23) at one state, pure Python floats."""
-    if not (math.isfinite(v) and math.isfinite(omega_z) and math.isfinite(phi)
-            and math.isfinite(s_x) and math.isfinite(delta1)):
-        nan = math.nan
-        return Evaluation(nan, nan, nan, False)
-    w = abs(omega_z)
-    s = clamp_slip(s_x)
-    t1 = math.tan(delta1)
-    c = cos_gamma(k, v, w, s, t1)
-    g = k.ag + k.sgn * k.K * (k.a * w * w + w * v * t1 + k.kfm * v * v)
-    n = k.a * w * v + k.wc * v * v - phi * c * g
-    big = v * (k.a * t1 + phi * c * k.K)  # V·(a·tan δ1 + Ω)
-    dw = w * k.izz + big  # ω·D
-    if w > 0.0:
-        d = dw / w
-        if dw > 0.0:
-            return Evaluation(n, d, w * n / dw, False)
-        return Evaluation(n, d, math.nan, True)
-    if big == 0.0:
-        return Evaluation(n, k.izz, 0.0, False)
-    d = math.copysign(math.inf, big)
-    return (Evaluation(n, d, 0.0, False) if big > 0.0 else Evaluation(n, d, math.nan, True))
+@overload
+def eq23_vec(t: Terms[Array] | Terms[float], v: Array, with_d: Literal[False]) -> tuple[Array, None]: ...
 
 
-# ---------------------------------------------------------------- vectorised
-
-
-def cos_gamma_vec(k: Constants, v: np.ndarray, w: np.ndarray, s: np.ndarray, t1: np.ndarray) -> np.ndarray:
-    """cos γ_B, vectorised (inputs broadcast; |ω|, clamped S_x, tan δ1)."""
+def eq23_vec(t: Terms[Array] | Terms[float], v: Array, with_d: bool = True) -> tuple[Array, Array | None]:
+    """The vectorised kernel: N (m²/s²) and ω·D (m²/s; None unless ``with_d``) of eq. (23) at speeds
+    v ≥ 0 (m/s), element-wise (terms and v broadcast); the rules of :func:`eq23`."""
+    w, phi, p, one_s, t1, lw, aw, wc, g0, g1, g2, wizz, at1, kk = t
     with np.errstate(all="ignore"):
-        p = np.ones_like(s) if k.printed else s
-        one_s = 1.0 - s
+        qv = one_s * (t1 * v + lw)
+        pv = p * v
         v0 = v == 0.0
-        still = v0 & (w == 0.0)
-        pv = np.where(still, p, p * v)
-        qv = np.where(still, one_s * t1, one_s * (t1 * v + k.L * w))
+        at_rest = bool(v0.any())
+        if at_rest:  # V = 0: the limit V → 0+ (ω > 0), tan Θ_B = tan δ1 (ω = 0)
+            still = v0 & (w == 0.0)
+            pv = np.where(still, p, pv)
+            qv = np.where(still, one_s * t1, qv)
         h = np.hypot(pv, qv)
         c = np.where(h > 0.0, np.abs(qv) / h, 1.0)
-        # V → 0+ with ω > 0: tan Θ_B → inf, so cos γ_B → 1 (0 at full spin)
-        c = np.where(v0 & (w > 0.0), np.where(one_s == 0.0, 0.0, 1.0), c)
-    return c
+        if at_rest:
+            c = np.where(v0 & (w > 0.0), np.where(one_s == 0.0, 0.0, 1.0), c)
+        phic = phi * c
+        n = v * (aw + wc * v) - phic * (g0 + v * (g1 + g2 * v))
+        return n, (wizz + v * (at1 + phic * kk)) if with_d else None
 
 
-def numerator_vec(k: Constants, v: np.ndarray, w: np.ndarray, phi: np.ndarray, s: np.ndarray,
-                  t1: np.ndarray) -> np.ndarray:
-    """N of eq. (23), vectorised (|ω|, clamped S_x, tan δ1)."""
-    c = cos_gamma_vec(k, v, w, s, t1)
-    with np.errstate(all="ignore"):
-        g = k.ag + k.sgn * k.K * (k.a * w * w + w * v * t1 + k.kfm * v * v)
-        return k.a * w * v + k.wc * v * v - phi * c * g
-
-
-def prepare(omega_z, phi, s_x, delta1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def prepare(omega_z: ArrayLike, phi: ArrayLike, s_x: ArrayLike, delta1: ArrayLike) -> tuple[Array, Array, Array, Array]:
     """|ω|, φ, clamped S_x and tan δ1 as float arrays (not broadcast)."""
     with np.errstate(all="ignore"):
         w = np.abs(np.asarray(omega_z, dtype=float))
@@ -150,22 +139,20 @@ def prepare(omega_z, phi, s_x, delta1) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return w, np.asarray(phi, dtype=float), s, t1
 
 
-def evaluate_vec(k: Constants, v, omega_z, phi, s_x, delta1) -> Evaluation:
-    """Eq. (23) on arrays (broadcasting); see the module docstring for the singular cases."""
-    v = np.asarray(v, dtype=float)
-    w, phi, s, t1 = prepare(omega_z, phi, s_x, delta1)
-    v, w, phi, s, t1 = np.broadcast_arrays(v, w, phi, s, t1)
-    finite = np.isfinite(v) & np.isfinite(w) & np.isfinite(phi) & np.isfinite(s) & np.isfinite(t1)
+def evaluate_vec(k: Constants, v: ArrayLike, omega_z: ArrayLike, phi: ArrayLike, s_x: ArrayLike,
+                 delta1: ArrayLike) -> Evaluation:
+    """Eq. (23) on arrays (broadcasting): N, D, ε_z and the D ≤ 0 flag by the rules of the module
+    docstring (the scalar path: :meth:`skid_monitor.core.model.StabilityModel.evaluate`)."""
+    va = np.asarray(v, dtype=float)
+    w, ph, s, t1 = prepare(omega_z, phi, s_x, delta1)
+    va, w, ph, s, t1 = np.broadcast_arrays(va, w, ph, s, t1)
+    finite = np.isfinite(va) & np.isfinite(w) & np.isfinite(ph) & np.isfinite(s) & np.isfinite(t1)
     with np.errstate(all="ignore"):
-        c = cos_gamma_vec(k, v, w, s, t1)
-        g = k.ag + k.sgn * k.K * (k.a * w * w + w * v * t1 + k.kfm * v * v)
-        n = k.a * w * v + k.wc * v * v - phi * c * g
-        big = v * (k.a * t1 + phi * c * k.K)
-        dw = w * k.izz + big
+        n, wd = eq23_vec(terms(k, w, ph, s, t1), va)
         rot = w > 0.0
-        d = np.where(rot, dw / w, np.where(big == 0.0, k.izz, np.copysign(np.inf, big)))
-        singular = np.where(rot, ~(dw > 0.0), big < 0.0) & finite
-        eps = np.where(rot, w * n / dw, 0.0)
+        d = np.where(rot, wd / w, np.where(wd == 0.0, k.izz, np.copysign(np.inf, wd)))
+        singular = np.where(rot, ~(wd > 0.0), wd < 0.0) & finite
+        eps = np.where(rot, w * n / wd, 0.0)
         eps = np.where(singular | ~finite, np.nan, eps)
         n = np.where(finite, n, np.nan)
         d = np.where(finite, d, np.nan)

@@ -1,15 +1,15 @@
-"""Vehicle parameters of eq. (23), SI units, validated on construction."""
+"""Vehicle parameters of eq. (23), SI units, validated on construction by the parameter table
+(:mod:`skid_monitor.core.params`: each field by its spec, a < wheelbase by ``check_axles``)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from skid_monitor.errors import ParameterError
+from skid_monitor.core.params import SPECS, check_axles
 
-# dataclass field -> flat parameter name of skid_monitor/params.py
+# dataclass field -> flat parameter name of skid_monitor.core.params
 PARAM_NAMES: dict[str, str] = {
     "mass": "vehicle.mass",
     "a": "vehicle.a",
@@ -27,19 +27,20 @@ PARAM_NAMES: dict[str, str] = {
 
 @dataclass(frozen=True, slots=True)
 class VehicleParams:
-    """The vehicle of eq. (23). Defaults: the paper's vehicle (MODEL.md), no side wind.
+    """The vehicle of eq. (23). Defaults: the paper's vehicle (MODEL.md), no side wind. Ranges: the
+    parameter table's (a value the node refuses is refused here, with the same message).
 
-    mass                    m_a, kg (> 0)
-    a                       front axle to centre of mass, m (0 < a < wheelbase)
-    wheelbase               L, m (> 0)
-    cg_height               h, centre-of-mass height, m (≥ 0; h = r_d is legal)
-    wheel_radius            r_d, dynamic rolling radius, m (> 0)
-    yaw_radius_of_gyration  i_z = sqrt(I_zc / m_a), m (> 0)
-    kF                      aerodynamic drag factor k·F, N·s²/m² (≥ 0)
-    c_y                     lateral aerodynamic coefficient c_Y (any sign; 0 = no side wind)
-    frontal_area            F, projected area for the lateral air force, m² (≥ 0)
-    air_density             ρ, kg/m³ (≥ 0)
-    gravity                 g, m/s² (> 0)
+    mass                    m_a, kg
+    a                       front axle to centre of mass, m (< wheelbase)
+    wheelbase               L, m
+    cg_height               h, centre-of-mass height, m (h = r_d is legal)
+    wheel_radius            r_d, dynamic rolling radius, m
+    yaw_radius_of_gyration  i_z = sqrt(I_zc / m_a), m
+    kF                      aerodynamic drag factor k·F, N·s²/m²
+    c_y                     lateral aerodynamic coefficient c_Y (either sign; 0 = no side wind)
+    frontal_area            F, projected area for the lateral air force, m²
+    air_density             ρ, kg/m³
+    gravity                 g, m/s²
     """
 
     mass: float = 1500.0
@@ -56,22 +57,9 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"{PARAM_NAMES[f.name]}: expected a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ParameterError(f"{PARAM_NAMES[f.name]}: must be finite, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-        positive = ("mass", "a", "wheelbase", "wheel_radius", "yaw_radius_of_gyration", "gravity")
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise ParameterError(f"{PARAM_NAMES[name]}: must be > 0, got {getattr(self, name):g}")
-        for name in ("cg_height", "kF", "frontal_area", "air_density"):
-            if getattr(self, name) < 0.0:
-                raise ParameterError(f"{PARAM_NAMES[name]}: must be ≥ 0, got {getattr(self, name):g}")
-        if self.a >= self.wheelbase:
-            raise ParameterError(
-                f"vehicle.a must be < vehicle.wheelbase ({self.wheelbase:g} m), got {self.a:g} m")
+            value = SPECS[PARAM_NAMES[f.name]].check(getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
+        check_axles(self.a, self.wheelbase)
 
     @classmethod
     def paper(cls) -> VehicleParams:
@@ -80,7 +68,7 @@ class VehicleParams:
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> VehicleParams:
-        """From the flat parameter dict of skid_monitor/params.py; missing keys keep the paper's value."""
+        """From the flat parameter dict of skid_monitor.core.params; missing keys keep the paper's value."""
         kwargs = {f: values[name] for f, name in PARAM_NAMES.items() if name in values}
         return cls(**kwargs)
 
