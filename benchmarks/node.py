@@ -27,6 +27,8 @@ import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from benchmarks import BenchRow, machine, print_rows
@@ -38,6 +40,18 @@ V, RADIUS, WHEELBASE, WHEEL_RADIUS = 10.0, 40.0, 2.5, 0.29
 # The flag must follow φ at once, so that the latency measures the node and not the monitor's logic.
 FLAG_FOLLOWS_PHI = {"monitor.gate": "none", "monitor.hysteresis": 0.0, "monitor.min_on_time": 0.0,
                     "monitor.phi_from_sliding": "false"}
+
+
+TEST_HELPERS = Path(__file__).resolve().parents[1] / "test"  # node_peer.py: samples → the node's input messages
+
+
+def _node_peer() -> ModuleType:
+    """The test helper ``node_peer`` (test/ is on pytest's path, not on a benchmark's)."""
+    if str(TEST_HELPERS) not in sys.path:
+        sys.path.append(str(TEST_HELPERS))
+    import node_peer
+
+    return node_peer
 
 
 BENCH_DOMAINS = (98, 97, 96, 95, 94)  # tried in turn until one has no other participants (tests use 10–89)
@@ -101,10 +115,14 @@ class _Bench:
         self.thread.start()
 
     def _spin(self) -> None:
+        from rclpy.exceptions import InvalidHandle
+        from rclpy.executors import ExternalShutdownException
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
         try:
             while self.context.ok():
                 self.executor.spin_once(timeout_sec=0.05)
-        except Exception:  # shutdown race at the end
+        except (ExternalShutdownException, _rclpy.RCLError, InvalidHandle):  # the context is shut down
             pass
 
     def close(self) -> None:
@@ -121,13 +139,14 @@ class _Bench:
     def drive(self, seconds: float, wheel_hz: float, imu_hz: float, other_hz: float) -> _Run:
         """Publish for ``seconds``; return what was sent and received."""
         from diagnostic_msgs.msg import DiagnosticArray
-        from node_peer import float64, imu, joint_state
         from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
         from sensor_msgs.msg import Imu, JointState
         from std_msgs.msg import Bool, Float64
 
         from skid_monitor.core.samples import Acceleration, WheelSpeeds, YawRate
 
+        peer = _node_peer()
+        float64, imu, joint_state = peer.float64, peer.imu, peer.joint_state
         out = _Run(sent={"wheel_speeds": 0, "imu": 0, "steering_angle": 0, "road_friction": 0})
         qos = qos_profile_sensor_data
         pubs = {"wheel_speeds": self.node.create_publisher(JointState, "wheel_speeds", qos),

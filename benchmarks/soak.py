@@ -244,8 +244,8 @@ def soak_node(duration_s: float = 60.0, warmup_s: float = 10.0, rate_hz: float =
     logdir = tempfile.mkdtemp(prefix="skid_soak_")
     env["ROS_LOG_DIR"] = logdir
     ros_args = ["--ros-args"]
-    for k, v in params.items():
-        ros_args += ["-p", f"{k}:={v}"]
+    for name, value in params.items():
+        ros_args += ["-p", f"{name}:={value}"]
     err = open(os.path.join(logdir, "node.stderr"), "wb")  # noqa: SIM115 - closed in finally
     proc = subprocess.Popen([sys.executable, "-m", "skid_monitor.ros.node", *ros_args], env=env,
                             stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)

@@ -1,4 +1,5 @@
-"""Samples → the node's input messages, for the DDS tests and the node benchmark (the reverse of ros_io).
+"""Samples → the node's input messages, for the DDS tests and the node benchmark (the reverse of
+``skid_monitor.ros.messages``).
 
 Imports only message types (no rclpy). Times are seconds; a stamp is (sec, nanosec) rounded to 1 ns,
 and ``ros_seconds`` gives the float the node reads back from it, so an offline run can be fed
@@ -20,21 +21,24 @@ JOINTS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
 
 
 def stamp_ns(t: float) -> int:
+    """``t`` (s) in whole nanoseconds."""
     return round(t * 1e9)
 
 
 def ros_seconds(t: float) -> float:
-    """``t`` after the round trip through a header stamp (what ros_io.stamp_seconds returns)."""
+    """``t`` after the round trip through a header stamp (what ``messages.stamp_seconds`` returns), s."""
     sec, nsec = divmod(stamp_ns(t), NS)
     return sec + nsec * 1e-9
 
 
 def set_stamp(header: Any, t: float) -> None:
+    """Stamp ``header`` with ``t`` (s), rounded to 1 ns."""
     sec, nsec = divmod(stamp_ns(t), NS)
     header.stamp.sec, header.stamp.nanosec = int(sec), int(nsec)
 
 
 def joint_state(s: WheelSpeeds, joints: tuple[str, ...] = JOINTS) -> JointState:
+    """A stamped JointState with the four wheel speeds (rad/s) as ``velocity`` of ``joints``."""
     msg = JointState()
     set_stamp(msg.header, s.t)
     msg.name = list(joints)
@@ -60,6 +64,7 @@ def imu(t: float, yaw: YawRate | None, acc: Acceleration | None) -> Imu:
 
 
 def float64(x: float) -> Float64:
+    """A Float64 (steering angle rad, or road friction φ)."""
     return Float64(data=float(x))
 
 

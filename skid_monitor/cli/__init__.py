@@ -14,6 +14,8 @@ import sys
 
 from skid_monitor.errors import UserError
 
+__all__ = ["COMMANDS", "build_parser", "main"]
+
 COMMANDS: dict[str, str] = {
     "demo": "replay the bundled sample drive through the node and print the skid-risk events",
     "replay": "run a rosbag2 (sqlite3, mcap) or ROS 1 bag through the monitor pipeline",
@@ -25,6 +27,7 @@ COMMANDS: dict[str, str] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of every subcommand; a command whose module is missing from this build has none."""
     parser = argparse.ArgumentParser(
         prog="skid-monitor",
         description="Skid monitor for rear-drive vehicles (Klets, eq. 23): V > V_Xstab means skid risk.",
@@ -45,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``skid-monitor`` with ``argv`` (default: sys.argv[1:]); returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args._module is None:

@@ -1,6 +1,6 @@
 """``skid-monitor canlog LOG [LOG ...]``: CAN logs through the monitor pipeline (same code as the node).
 
-Per log, in ``--out``: ``<stem>.csv`` (the INTERFACE.md result table), ``<stem>.png`` (timeline),
+Per log, in ``--out``: ``<stem>.csv`` (the result table), ``<stem>.png`` (timeline),
 ``<stem>.summary.txt`` and ``<stem>.summary.json`` (skid-risk events and the frame accounting).
 """
 
@@ -9,9 +9,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from skid_monitor.errors import UserError, make_output_dir
+
+if TYPE_CHECKING:
+    from skid_monitor.can.config import CanSetup
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="read candump .log with python-can's LogReader instead of the faster reader")
 
 
-def _setup(a: dict[str, Any]):
+def _setup(a: dict[str, Any]) -> CanSetup:
+    """The CAN setup from the options in ``a`` (UserError for a mistake in them)."""
     from skid_monitor.can.config import resolve
 
     overrides = {"phi": a["phi"]} if a["phi"] is not None else {}

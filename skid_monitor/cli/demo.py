@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 SAMPLE_BAG = DATA / "sample_drive.mcap"
@@ -57,7 +57,7 @@ def node_command() -> tuple[list[str], str]:
     return [sys.executable, "-m", "skid_monitor.ros.node"], how
 
 
-def _stop(proc: subprocess.Popen) -> str:
+def _stop(proc: subprocess.Popen[bytes]) -> str:
     """SIGINT, then SIGKILL after 10 s; how it ended."""
     if proc.poll() is not None:
         return f"node had exited ({proc.returncode})"
@@ -96,7 +96,9 @@ def _private_context(domain: int | None) -> tuple[Any, int]:
 def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict[str, Any]:
     """Start the node, play the sample bag at ``rate``, record the outputs; raise LiveFailedError."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.exceptions import InvalidHandle
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
     from skid_monitor.bag.live import Collector, Player, live_events
     from skid_monitor.bag.reader import BagInput
@@ -128,7 +130,7 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
             try:
                 while context.ok():
                     executor.spin_once(timeout_sec=0.05)
-            except Exception:  # shutting down
+            except (ExternalShutdownException, _rclpy.RCLError, InvalidHandle):  # the context is shut down
                 pass
 
         thread = threading.Thread(target=spin, daemon=True)
@@ -166,7 +168,8 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
             "stopped": stopped, "bag": out / "live_outputs", "bag_messages": n_bag, "log": log_path}
 
 
-def _compare(live: list[Any], offline: list[Any], t0: float, dt: float) -> str:
+def _compare(live: list[Any], offline: list[Any], dt: float) -> str:
+    """How the live events agree with the offline ones: edge differences in ms and in cycles of ``dt`` s."""
     if len(live) != len(offline):
         return f"live and offline differ: {len(live)} live event(s), {len(offline)} offline"
     if not live:
@@ -176,7 +179,7 @@ def _compare(live: list[Any], offline: list[Any], t0: float, dt: float) -> str:
             f"({worst / dt:.1f} cycles)")
 
 
-def run(args: Any) -> int:
+def run(args: argparse.Namespace) -> int:
     from skid_monitor.bag.replay import replay_bag
     from skid_monitor.errors import UserError, make_output_dir
     from skid_monitor.io.param_files import load_params_file
@@ -204,7 +207,7 @@ def run(args: Any) -> int:
                 live = run_live(out, args.rate, args.domain, args.timeout)
             except LiveFailedError as exc:
                 why = f"the live run failed: {exc}"
-            except Exception as exc:  # DDS or rclpy trouble: say so and show the offline replay
+            except (RuntimeError, OSError) as exc:  # rclpy's errors (RCLError...), the node's process
                 first = (str(exc).strip().splitlines() or [""])[0]
                 why = f"the live run failed: {type(exc).__name__}: {first}"
     rep = replay_bag(SAMPLE_BAG, out, params, progress=False)
@@ -225,7 +228,7 @@ def run(args: Any) -> int:
     for line in rep.lines():
         print(line)
     if live is not None:
-        print(_compare(live["events"], rep.events, t0, 1.0 / float(params["rate_hz"])))
+        print(_compare(live["events"], rep.events, 1.0 / float(cast(float, params["rate_hz"]))))
         print(f"wrote live outputs of the node: {live['bag']} ({live['bag_messages']} messages), node log: "
               f"{live['log']}")
     return 130 if rep.interrupted else 0

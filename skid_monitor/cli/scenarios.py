@@ -6,8 +6,12 @@ import argparse
 import fnmatch
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from skid_monitor.errors import UserError, make_output_dir
+
+if TYPE_CHECKING:
+    from skid_monitor.sim.scenarios import Scenario
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,7 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override one monitor parameter (YAML value), e.g. --set monitor.hysteresis=0.3")
 
 
-def _select(cat: list, args: argparse.Namespace) -> list:
+def _select(cat: list[Scenario], args: argparse.Namespace) -> list[Scenario]:
+    """The scenarios of ``cat`` that --only and --quick select; UserError when none matches."""
     if args.only:
         pats = args.only
         cat = [s for s in cat if any(fnmatch.fnmatch(s.name, p) or p in s.name for p in pats)]
@@ -44,11 +49,12 @@ def _select(cat: list, args: argparse.Namespace) -> list:
     return cat
 
 
-def _overrides(args: argparse.Namespace) -> dict:
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """Monitor parameters from --params, then --set (unchecked: the scenario run validates them)."""
     from skid_monitor.core.params import SPECS
     from skid_monitor.io.param_files import read_params_file, yaml_value
 
-    out: dict = read_params_file(args.params) if args.params else {}
+    out: dict[str, Any] = read_params_file(args.params) if args.params else {}
     for item in args.set:
         name, sep, value = item.partition("=")
         if not sep or not name:

@@ -2,6 +2,7 @@
 
 Duck-typed on field names, so the same functions serve rclpy messages in the node and ``rosbags``
 messages in the bag replay: one conversion, one set of rules, identical results live and offline.
+Times are seconds, angles radians, speeds as the message gives them (wheel speeds rad/s).
 """
 
 from __future__ import annotations
@@ -14,7 +15,25 @@ from typing import Any
 from skid_monitor.core.result import CycleResult
 from skid_monitor.core.samples import Acceleration, RoadFriction, Sample, Steering, WheelSpeeds, YawRate
 
-# Input topics (relative names) and their types, INTERFACE.md.
+__all__ = [
+    "DIAGNOSTICS_TOPIC",
+    "DIAGNOSTIC_NAME",
+    "HARDWARE_ID",
+    "INPUT_TOPICS",
+    "OUTPUT_TOPICS",
+    "ImuReader",
+    "InputCounts",
+    "WheelJointIndex",
+    "diagnostic_message",
+    "diagnostic_values",
+    "imu_samples",
+    "road_friction",
+    "stamp_seconds",
+    "steering",
+    "wheel_speeds",
+]
+
+# Input topics (relative names) and their types (README, "ROS 2").
 INPUT_TOPICS: dict[str, str] = {
     "wheel_speeds": "sensor_msgs/msg/JointState",
     "imu": "sensor_msgs/msg/Imu",
@@ -22,7 +41,7 @@ INPUT_TOPICS: dict[str, str] = {
     "road_friction": "std_msgs/msg/Float64",
 }
 
-# Output topics (relative names) and their types, INTERFACE.md.
+# Output topics (relative names) and their types.
 OUTPUT_TOPICS: dict[str, str] = {
     "skid_risk": "std_msgs/msg/Bool",
     "epsilon_z": "std_msgs/msg/Float64",
@@ -43,9 +62,11 @@ class InputCounts:
         self.by_topic: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
 
     def add(self, topic: str, what: str, n: int = 1) -> None:
+        """Count ``n`` messages of ``topic`` under ``what`` ("received" or a reason)."""
         self.by_topic[topic][what] += n
 
     def as_dict(self) -> dict[str, dict[str, int]]:
+        """A copy: {topic: {what: count}}."""
         return {t: dict(c) for t, c in self.by_topic.items()}
 
 
@@ -67,10 +88,12 @@ class WheelJointIndex:
         self._cache: tuple[int, int, int, int] = (-1, -1, -1, -1)
 
     def indices(self, names: Sequence[str]) -> tuple[int, int, int, int]:
+        """Positions of fl, fr, rl, rr in ``names`` (−1 for one that is missing)."""
         key = tuple(names)
         if key != self._cache_key:
             pos = {n: i for i, n in enumerate(key)}
-            self._cache = tuple(pos.get(n, -1) for n in self.names)  # type: ignore[assignment]
+            fl, fr, rl, rr = (pos.get(n, -1) for n in self.names)
+            self._cache = (fl, fr, rl, rr)
             self._cache_key = key
         return self._cache
 
@@ -130,10 +153,12 @@ class ImuReader:
 
 
 def steering(msg: Any, t: float) -> Steering:
+    """A Steering sample at ``t`` (s) from a Float64: the angle in rad (the monitor applies ``steering_ratio``)."""
     return Steering(t, float(msg.data))
 
 
 def road_friction(msg: Any, t: float) -> RoadFriction:
+    """A RoadFriction sample at ``t`` (s) from a Float64 (the grip coefficient φ, 1)."""
     return RoadFriction(t, float(msg.data))
 
 

@@ -1,47 +1,30 @@
-"""The ROS 2 node ``skid_monitor``: topics (or a CAN bus) in, skid risk out. ROS plumbing only.
+"""The ROS 2 node ``skid_monitor``: input topics (or a CAN bus) in, skid risk out; ROS plumbing only.
 
-``ros2 run skid_monitor node [--ros-args --params-file config/skid_monitor.yaml]``, or
-``python -m skid_monitor.ros.node``. Topics, types and parameters: shared/docs/INTERFACE.md.
-
-- Inputs (relative names, ``qos.inputs``: SensorDataQoS by default): ``wheel_speeds`` (JointState),
-  ``imu`` (Imu), ``steering_angle`` and ``road_friction`` (Float64); SensorDataQoS policies with a
-  history of 100, since the readers are read once per cycle (no executor wake-up per message). A
-  sample carries its header stamp; a message without one (Float64, or a zero stamp) is stamped with
-  the time of the cycle that reads it (node clock), so it is used by that cycle.
-- A timer at ``rate_hz`` on the node clock runs ``Monitor.cycle(now)``, so with ``use_sim_time``
-  the node runs in /clock time. No cycle while the clock reads 0 (no /clock yet) or has not
-  advanced since the last cycle; when it jumps back (bag loop) the monitor restarts its filter.
-- Outputs (reliable, depth 10), every cycle: ``skid_risk`` (Bool, always published; false while
-  an input is stale or the result is invalid); ``epsilon_z``, ``v_xstab``, ``slip_ratio``,
-  ``front_slip_angle``, ``sideslip_angle`` (Float64) are published only when the value exists:
-  a ``nan`` (not evaluated this cycle — no data, not moving, stale, invalid) is skipped, never
-  sent; ``v_xstab`` may be ``+inf`` (no speed is unstable).
-- ``/diagnostics`` at 1 Hz (steady clock) and at once when level, status or the stale inputs change.
-- Parameters: every entry of ``params.PARAMS`` with a descriptor; a bad value is refused with the
-  reason, at start-up (one line, exit 2) and at ``ros2 param set`` (the old value stays).
-- ``can.interface`` set: the input topics are not subscribed; ``can.live.CanInput`` feeds samples.
-- Executor (env ``SKID_MONITOR_EXECUTOR``): rclpy's EventsExecutor by default, spun in a thread by
-  ``spin`` so that SIGINT/SIGTERM stop it; ``single`` and ``multi`` for rclpy's Python executors.
-  See ``make_executor``.
+``ros2 run skid_monitor node [--ros-args --params-file FILE]``, or ``python -m skid_monitor.ros.node``.
+The node holds one ``core.monitor.Monitor`` and uses its public API only: the inputs push samples, a
+timer at ``rate_hz`` on the node clock (``use_sim_time``: /clock time) runs ``cycle`` and publishes.
+Topics, QoS and parameters: README, "ROS 2"; how the node keeps rclpy's CPU small:
+docs/ARCHITECTURE.md, "The node at run time".
 """
 
 from __future__ import annotations
 
 import math
-import os
 import re
 import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
-from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -54,8 +37,10 @@ from skid_monitor.core.result import CycleResult, Level
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import ParameterError, UserError
 from skid_monitor.io.cdr import decode_float64, decode_imu, decode_joint_state
-from skid_monitor.ros import messages as ros_io
+from skid_monitor.ros import messages
+from skid_monitor.ros.executor import make_executor, spin
 from skid_monitor.ros.params import (
+    NodeConfig,
     check_domain_id,
     check_params_files,
     coerce,
@@ -71,15 +56,19 @@ from skid_monitor.ros.polled import (
     timer_callback,
 )
 
+if TYPE_CHECKING:
+    from skid_monitor.can.live import CanInput
+
+__all__ = ["DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "main", "run_node"]
+
 FLOAT_OUTPUTS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
 MAX_QUEUE = 20000  # samples waiting for the next cycle; beyond this, new samples are dropped (counted)
-DIAG_PERIOD = 1.0  # s, steady clock
+DIAG_PERIOD = 1.0  # s (steady clock) between /diagnostics reports; also the least time between failure logs
 
 
 def _with_profile(overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """``overrides`` over the CAN profile's parameters (its car's ``steering_ratio``, ``drive``,
-    wheel radius) when ``can.interface`` and ``can.profile`` are set, merged before validation as
-    ``skid-monitor canlog --profile`` does; else ``overrides`` as they are."""
+    """``overrides`` over the CAN profile's car parameters (``steering_ratio``, ``drive``, wheel
+    radius) when ``can.interface`` and ``can.profile`` are set, as ``canlog --profile`` merges them."""
     profile = overrides.get("can.profile")
     if not (overrides.get("can.interface") and isinstance(profile, str) and profile):
         return dict(overrides)
@@ -89,63 +78,65 @@ def _with_profile(overrides: Mapping[str, Any]) -> dict[str, Any]:
 
 
 class SkidMonitorNode(Node):
-    """Wraps one ``Monitor``: subscriptions push samples, a timer runs the cycle and publishes."""
+    """One ``Monitor`` behind ROS: inputs become samples, each cycle's result becomes the outputs.
+
+    Raises ParameterError (a UserError) at construction for a refused parameter value.
+    """
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
         overrides = monitor_overrides({n: p.value for n, p in self._parameter_overrides.items()})
-        # ParameterError / UserError → caller: one line, exit 2
         self._values: dict[str, Value] = validate(_with_profile(overrides))
+        self._config = NodeConfig.from_params(self._values)
         declare_all(self, self._values)
-        self._lock = threading.Lock()  # monitor + parameters (the CAN sink and the executor may differ)
+        self._lock = threading.Lock()  # monitor + parameters (the CAN thread and the executor may differ)
         self._queue: deque[Sample] = deque()
-        self._in_counts = ros_io.InputCounts()
+        self._in_counts = messages.InputCounts()
         self.monitor = Monitor(self._values)
-        self._last_t: float | None = None
+        self._last_t: float | None = None  # s, node clock of the last cycle
         self._last: CycleResult | None = None
-        self._last_key: tuple | None = None
+        self._last_key: tuple[Level, str, tuple[str, ...]] | None = None  # what a change of is reported at once
         self._cycle_error = ""  # the last failure of Monitor.cycle (a bug), for /diagnostics
         self._cycles_failed = 0  # since start
-        self._failed_unreported = 0  # since the last /diagnostics: any → that message is ERROR
-        self._t_failure_said = -math.inf  # steady s: a failure is logged and reported at once ≤ 1/DIAG_PERIOD
-        self._joints = self._joint_index()
-        self._imu = ros_io.ImuReader(bool(self._values["imu.use_acceleration"]))
+        self._failed_unreported = 0  # since the last /diagnostics: any → that report is ERROR
+        self._t_failure_said = -math.inf  # steady s of the last failure logged
+        self._joints = messages.WheelJointIndex(*self._config.joints)
+        self._imu = messages.ImuReader(self._config.use_acceleration)
 
         self._pub = {name: self.create_publisher(Bool if name == "skid_risk" else Float64, name, 10,
                                                  event_callbacks=no_pub_event_callbacks())
-                     for name in ros_io.OUTPUT_TOPICS}
+                     for name in messages.OUTPUT_TOPICS}
         self._pub_float = [(name, self._pub[name], Float64()) for name in FLOAT_OUTPUTS]
         self._risk_msg = Bool()
-        self._diag_pub = self.create_publisher(DiagnosticArray, ros_io.DIAGNOSTICS_TOPIC, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, messages.DIAGNOSTICS_TOPIC, 10)
 
-        self._can: Any = None
+        self._can: CanInput | None = None
         self._polled: list[PolledSubscription] = []
-        self._t_read = 0.0
-        if self._values["can.interface"]:
+        self._t_read = 0.0  # s, node clock of the cycle reading the polled inputs
+        if self._config.can_interface:
             self._can = self._make_can_input()
         else:
             self._subscribe()
 
-        self._cycle_timer = self.create_timer(1.0 / float(self._values["rate_hz"]),
-                                              timer_callback(self._on_cycle, self))
+        self._cycle_timer = self.create_timer(1.0 / self._config.rate_hz, timer_callback(self._on_cycle, self))
         self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_pre_set_parameters_callback(self._coerce_params)
         self.add_on_set_parameters_callback(self._check_params)
         self.add_post_set_parameters_callback(self._apply_params)
-        source = f"CAN {self._values['can.interface']}" if self._can else "topics"
-        self.get_logger().info(f"monitoring at {self._values['rate_hz']:g} Hz from {source}")
+        source = f"CAN {self._config.can_interface}" if self._can else "topics"
+        self.get_logger().info(f"monitoring at {self._config.rate_hz:g} Hz from {source}")
 
     # ---- inputs -------------------------------------------------------------------------------
     def _subscribe(self) -> None:
-        """Input subscriptions. They are read once per cycle (``PolledSubscription``): no executor
-        wake-up per message, which keeps 1 kHz inputs cheap; plain callbacks if that is unavailable."""
-        base = qos_profile_sensor_data if self._values["qos.inputs"] == "sensor_data" else QoSProfile(
+        """The input subscriptions, read once per cycle (``PolledSubscription``); plain callbacks
+        where rclpy lacks the internal API they are built on."""
+        base = qos_profile_sensor_data if self._config.qos_inputs == "sensor_data" else QoSProfile(
             depth=10, reliability=ReliabilityPolicy.RELIABLE)
         qos = QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
                          history=HistoryPolicy.KEEP_LAST)
-        # Every input is taken serialized and decoded by bag.fastcdr (the fields ros_io reads), rclpy
-        # as the fallback: bytes that neither can read are counted (`undecodable`), not lost in a typed take.
+        # Taken serialized and decoded by io.cdr (the fields ros.messages reads), rclpy as the
+        # fallback: bytes that neither can read are counted (`undecodable`), not lost in a typed take.
         inputs = [(JointState, "wheel_speeds", self._on_wheels, decode_joint_state),
                   (Imu, "imu", self._on_imu, decode_imu),
                   (Float64, "steering_angle", self._on_steering, decode_float64),
@@ -153,20 +144,20 @@ class SkidMonitorNode(Node):
         try:
             self._polled = [PolledSubscription(self, t, name, qos, cb, decode, self._undecodable(name))
                             for t, name, cb, decode in inputs]
-        except Exception as exc:  # a future rclpy without this internal API: callbacks
+        except (ImportError, AttributeError, TypeError) as exc:  # an rclpy whose internals differ
             self.get_logger().warning(f"polled subscriptions unavailable ({exc!r}); using callbacks")
             self._polled = []
             for t, name, cb, _ in inputs:
                 self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks())
 
-    def _undecodable(self, topic: str) -> Any:
+    def _undecodable(self, topic: str) -> Callable[[], None]:
         """Counts a message on ``topic`` that could not be deserialized (it is dropped)."""
         def count() -> None:
             self._in_counts.add(topic, "received")
             self._in_counts.add(topic, "undecodable")
         return count
 
-    def _make_can_input(self) -> Any:
+    def _make_can_input(self) -> CanInput:
         try:
             from skid_monitor.can.live import CanInput
         except ImportError as exc:
@@ -177,19 +168,16 @@ class SkidMonitorNode(Node):
         if self.context.ok():  # not after shutdown (rosout is gone then)
             self.get_logger().info(message)
 
-    def _joint_index(self) -> ros_io.WheelJointIndex:
-        v = self._values
-        return ros_io.WheelJointIndex(v["joints.fl"], v["joints.fr"], v["joints.rl"], v["joints.rr"])
-
     def _now(self) -> float:
+        """Node clock, s."""
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _receive_time(self) -> float:
-        """Stamp of a message without one: the cycle that reads it (polled) or the callback's time."""
+        """Stamp (s) of a message without one: the cycle that reads it (polled) or the callback's time."""
         return self._t_read if self._polled else self._now()
 
     def _stamp(self, header: Any) -> float:
-        t = ros_io.stamp_seconds(header)
+        t = messages.stamp_seconds(header)
         return self._receive_time() if t is None else t
 
     def _enqueue(self, sample: Sample, topic: str = "can") -> None:
@@ -201,7 +189,7 @@ class SkidMonitorNode(Node):
 
     def _on_wheels(self, msg: JointState) -> None:
         self._in_counts.add("wheel_speeds", "received")
-        s = ros_io.wheel_speeds(msg, self._stamp(msg.header), self._joints)
+        s = messages.wheel_speeds(msg, self._stamp(msg.header), self._joints)
         if isinstance(s, str):
             self._in_counts.add("wheel_speeds", s)
         else:
@@ -217,25 +205,23 @@ class SkidMonitorNode(Node):
 
     def _on_steering(self, msg: Float64) -> None:
         self._in_counts.add("steering_angle", "received")
-        self._enqueue(ros_io.steering(msg, self._receive_time()), "steering_angle")
+        self._enqueue(messages.steering(msg, self._receive_time()), "steering_angle")
 
     def _on_friction(self, msg: Float64) -> None:
         self._in_counts.add("road_friction", "received")
-        self._enqueue(ros_io.road_friction(msg, self._receive_time()), "road_friction")
+        self._enqueue(messages.road_friction(msg, self._receive_time()), "road_friction")
 
     # ---- cycle ----------------------------------------------------------------------------------
     def _on_cycle(self) -> None:
+        """One cycle at the node clock's time: take the inputs, ``Monitor.cycle``, publish."""
         now_ns = self.get_clock().now().nanoseconds
         if now_ns == 0:
             return  # use_sim_time and no /clock yet
         t = now_ns * 1e-9
+        report_failure = False
         with self._lock:
-            if self._last_t is not None and t <= self._last_t:
-                if t == self._last_t:
-                    return  # the clock has not advanced (sim time paused or the timer caught up)
-                # the monitor restarts its filter itself when the jump exceeds estimator.time_jump_back
-                self.get_logger().warning(f"time jumped back from {self._last_t:.3f} s to {t:.3f} s")
-            self._last_t = t
+            if not self._advance(t):
+                return
             self._t_read = t
             for sub in self._polled:
                 sub.drain()
@@ -243,28 +229,43 @@ class SkidMonitorNode(Node):
             while queue:
                 push(queue.popleft())
             try:
-                r = self.monitor.cycle(t)
-            except Exception as exc:  # a bug must not take the node down silently: ERROR diagnostics
-                now = time.monotonic()
-                first = now - self._t_failure_said >= DIAG_PERIOD
-                if first:
-                    self._t_failure_said = now
-                self._cycle_error = f"monitor cycle failed: {exc!r}"
-                self._cycles_failed += 1
-                self._failed_unreported += 1
-                self._risk_msg.data = False
-                self._pub["skid_risk"].publish(self._risk_msg)
-                failed = True
-            else:
-                failed = False
-        if failed:
-            if first:  # at most once per diagnostics period: the log and /diagnostics at once
-                self.get_logger().error(self._cycle_error)
-                self._publish_diagnostics()
-            return
-        self._publish(r)
+                r: CycleResult | None = self.monitor.cycle(t)
+            except Exception as exc:  # last-resort guard: a bug in the monitor must not stop the node
+                r = None  # it publishes skid_risk false and reports ERROR on /diagnostics instead
+                report_failure = self._cycle_failed(exc)
+        if r is not None:
+            self._publish(r)
+        elif report_failure:  # outside the lock: the report reads the monitor's counts
+            self.get_logger().error(self._cycle_error)
+            self._publish_diagnostics()
+
+    def _advance(self, t: float) -> bool:
+        """False when the clock (s) has not advanced since the last cycle; a jump back is logged
+        (the monitor restarts its filter itself beyond ``estimator.time_jump_back``)."""
+        last = self._last_t
+        if last is not None and t <= last:
+            if t == last:
+                return False  # sim time paused, or the timer caught up
+            self.get_logger().warning(f"time jumped back from {last:.3f} s to {t:.3f} s")
+        self._last_t = t
+        return True
+
+    def _cycle_failed(self, exc: Exception) -> bool:
+        """Count a failed cycle and publish skid_risk false; True when it is to be logged and
+        reported now (at most once per DIAG_PERIOD)."""
+        now = time.monotonic()
+        first = now - self._t_failure_said >= DIAG_PERIOD
+        if first:
+            self._t_failure_said = now
+        self._cycle_error = f"monitor cycle failed: {exc!r}"
+        self._cycles_failed += 1
+        self._failed_unreported += 1
+        self._risk_msg.data = False
+        self._pub["skid_risk"].publish(self._risk_msg)
+        return first
 
     def _publish(self, r: CycleResult) -> None:
+        """The outputs of one cycle; a nan value is not published. /diagnostics at once on a change."""
         for name, pub, msg in self._pub_float:
             x = getattr(r, name)
             if not math.isnan(x):
@@ -280,7 +281,8 @@ class SkidMonitorNode(Node):
 
     # ---- diagnostics ----------------------------------------------------------------------------
     def _diagnostic_status(self) -> DiagnosticStatus:
-        st = DiagnosticStatus(name=ros_io.DIAGNOSTIC_NAME, hardware_id=ros_io.HARDWARE_ID)
+        """The node's one DiagnosticStatus: the last result, failed cycles, CAN input, sample counts."""
+        st = DiagnosticStatus(name=messages.DIAGNOSTIC_NAME, hardware_id=messages.HARDWARE_ID)
         r = self._last
         values: list[tuple[str, str]] = []
         if self._failed_unreported:  # even when the cycles in between succeeded
@@ -290,8 +292,8 @@ class SkidMonitorNode(Node):
             level = Level.STALE
             message = "waiting for /clock (use_sim_time)" if self._last_t is None else "no cycle yet"
         else:
-            level, message = Level(r.level), ros_io.diagnostic_message(r)
-            values = ros_io.diagnostic_values(r)
+            level, message = Level(r.level), messages.diagnostic_message(r)
+            values = messages.diagnostic_values(r)
         if self._cycles_failed:
             values.append(("cycles failed", str(self._cycles_failed)))
         if self._can is not None:
@@ -318,7 +320,7 @@ class SkidMonitorNode(Node):
         self._diag_pub.publish(msg)
 
     # ---- parameters -----------------------------------------------------------------------------
-    def _coerce_params(self, params: list[Parameter]) -> list[Parameter]:
+    def _coerce_params(self, params: list[Parameter[Any]]) -> list[Parameter[Any]]:
         """``ros2 param set skid_monitor phi 1`` sends an integer: make it the declared double."""
         out = []
         for p in params:
@@ -326,31 +328,31 @@ class SkidMonitorNode(Node):
             out.append(p if v is p.value else Parameter(p.name, Parameter.Type.DOUBLE, v))
         return out
 
-    def _changes(self, params: list[Parameter]) -> dict[str, Any]:
+    def _changes(self, params: list[Parameter[Any]]) -> dict[str, Any]:
         return {p.name: p.value for p in params if not is_ros_own(p.name)}
 
-    def _check_params(self, params: list[Parameter]) -> SetParametersResult:
-        """Refuses what ``params.validate`` refuses; read-only ones (can.*, qos.inputs) rclpy has
+    def _check_params(self, params: list[Parameter[Any]]) -> SetParametersResult:
+        """Refuses what ``core.params.validate`` refuses; read-only ones (can.*, qos.inputs) rclpy has
         refused already, from their descriptors."""
-        changes = self._changes(params)
         try:
-            validate(changes, self._values)
+            validate(self._changes(params), self._values)
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
-    def _apply_params(self, params: list[Parameter]) -> None:
+    def _apply_params(self, params: list[Parameter[Any]]) -> None:
         changes = self._changes(params)
         if not changes:
             return
         with self._lock:
-            old_rate = self._values["rate_hz"]
+            old_rate = self._config.rate_hz
             self._values = validate(changes, self._values)
+            self._config = NodeConfig.from_params(self._values)
             self.monitor.set_params(self._values)
-            self._joints = self._joint_index()
-            self._imu.use_acceleration = bool(self._values["imu.use_acceleration"])
-        if self._values["rate_hz"] != old_rate:  # same timer, new period (from now)
-            self._cycle_timer.timer_period_ns = round(1e9 / float(self._values["rate_hz"]))
+            self._joints = messages.WheelJointIndex(*self._config.joints)
+            self._imu.use_acceleration = self._config.use_acceleration
+        if self._config.rate_hz != old_rate:  # same timer, new period (from now)
+            self._cycle_timer.timer_period_ns = round(1e9 / self._config.rate_hz)
             self._cycle_timer.reset()
         self.get_logger().info("parameters set: " + ", ".join(f"{k}={v}" for k, v in changes.items()))
 
@@ -361,6 +363,7 @@ class SkidMonitorNode(Node):
             self._can.start()
 
     def stop(self) -> None:
+        """Stop the CAN reader and destroy the polled inputs (before ``destroy_node``)."""
         if self._can is not None:
             self._can.stop()
         for sub in self._polled:
@@ -368,96 +371,34 @@ class SkidMonitorNode(Node):
         self._polled = []
 
 
-EXECUTORS = ("events", "single", "multi")  # SKID_MONITOR_EXECUTOR; the first is the default
-
-
-def make_executor(kind: str | None = None) -> Any:
-    """The executor that spins the node: ``kind``, else env SKID_MONITOR_EXECUTOR, else ``events``.
-
-    - ``events``: rclpy's EventsExecutor (``rclpy.experimental``, C++). Timers, services and
-      /clock are dispatched from C++, with no wait set rebuilt in Python per wake-up: half the CPU
-      of ``single`` at 100 Hz (bench/node.py). Spin it with ``spin`` below. Where rclpy has no
-      EventsExecutor, ``single`` (with a warning).
-    - ``single`` (and any other value): SingleThreadedExecutor, the reference.
-    - ``multi``: MultiThreadedExecutor(2); the inputs are polled once per cycle, so the executor only
-      wakes for the cycle timer, the 1 Hz diagnostics and parameter services: it brings nothing.
-    """
-    kind = kind or os.environ.get("SKID_MONITOR_EXECUTOR") or EXECUTORS[0]
-    if kind == "multi":
-        return MultiThreadedExecutor(num_threads=2)
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError as exc:
-            print(f"{NODE_NAME}: warning: EventsExecutor unavailable ({exc}); using single", file=sys.stderr)
-        else:
-            return EventsExecutor()
-    return SingleThreadedExecutor()
-
-
-def spin(executor: Any) -> None:
-    """Spin ``executor`` until the context is shut down (SIGINT, SIGTERM).
-
-    A Python executor: its ``spin()``. The EventsExecutor: its own ``spin()`` does not return on
-    SIGINT/SIGTERM (it keeps spinning on the dead context), and a KeyboardInterrupt raised inside a
-    callback it runs would be logged as a fatal callback error. So it spins in a thread, in steps of
-    at most 1 s until its context is shut down, while this thread — the one Python runs signal
-    handlers in — waits: SIGINT raises KeyboardInterrupt here, as ``rclpy.spin`` does; SIGTERM
-    returns. rclpy's signal handlers shut the context down, which wakes the executor at once.
-    """
-    if isinstance(executor, Executor):
-        executor.spin()
-        return
-    failed: list[BaseException] = []
-    done = threading.Event()
-
-    def run() -> None:
-        never = executor.create_future()
-        try:
-            while executor.context.ok():
-                executor.spin_until_future_complete(never, timeout_sec=1.0)
-        except ExternalShutdownException:
-            pass
-        except BaseException as exc:  # handed to the caller, below
-            failed.append(exc)
-        finally:
-            done.set()
-
-    thread = threading.Thread(target=run, name="executor")
-    thread.start()
-    # Wait on an Event, not thread.join(): in Python 3.11 a KeyboardInterrupt that interrupts join()
-    # marks the still running thread as stopped, and the process would exit under its feet.
-    try:
-        done.wait()
-    finally:
-        if not done.is_set():  # KeyboardInterrupt (SIGINT): the thread ends with the context
-            executor.context.try_shutdown()  # already done by rclpy's signal handler, if installed
-            done.wait()
-        thread.join()
-    if failed:
-        raise failed[0]
-
-
-def _fail(message: str) -> int:
-    print(f"{NODE_NAME}: error: {message}", file=sys.stderr)
-    return 2
-
-
 def main(args: Sequence[str] | None = None) -> int:
-    """Entry point of ``ros2 run skid_monitor node``; returns the exit status (0 on SIGINT/SIGTERM)."""
+    """``ros2 run skid_monitor node``: exit status 0 on SIGINT/SIGTERM; 2, with one line, when it
+    cannot start (a refused parameter, parameter file, ROS argument or ROS_DOMAIN_ID)."""
     argv = list(sys.argv if args is None else args)
     try:
         check_domain_id()
         check_params_files(argv)
+        _init_rclpy(argv)
+        run_node()
     except UserError as exc:
-        return _fail(str(exc))
+        print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _init_rclpy(argv: list[str]) -> None:
+    """``rclpy.init`` (its SIGINT and SIGTERM handlers shut the context down); UserError when rcl
+    refuses the arguments or the parameter file."""
     try:
-        rclpy.init(args=argv)  # installs the SIGINT and SIGTERM handlers: both shut the context down
-    except Exception as exc:  # RCLError: unparsable arguments or parameter file
-        return _fail(f"cannot start: {_first_line(exc)}")
+        rclpy.init(args=argv)
+    except (_rclpy.RCLError, _rclpy.UnknownROSArgsError) as exc:
+        raise UserError(f"cannot start: {_first_line(exc)}") from None
+
+
+def run_node() -> None:
+    """Create the node on rclpy's default context, spin it until SIGINT/SIGTERM, then tear down."""
     node: SkidMonitorNode | None = None
     executor: Any = None
-    status = 0
     try:
         node = SkidMonitorNode()
         executor = make_executor()
@@ -466,13 +407,9 @@ def main(args: Sequence[str] | None = None) -> int:
         spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except UserError as exc:
-        status = _fail(str(exc))
-    except Exception as exc:
-        if type(exc).__name__ != "RCLError":
-            raise
+    except _rclpy.RCLError as exc:
         if node is None or rclpy.ok():
-            status = _fail(f"cannot start: {_first_line(exc)}")
+            raise UserError(f"cannot start: {_first_line(exc)}") from None
         # else: SIGINT/SIGTERM shut the context down while a callback was publishing: a clean stop
     finally:
         if executor is not None:
@@ -481,7 +418,6 @@ def main(args: Sequence[str] | None = None) -> int:
             node.stop()
             node.destroy_node()
         rclpy.try_shutdown()
-    return status
 
 
 def _first_line(exc: BaseException) -> str:

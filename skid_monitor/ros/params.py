@@ -1,21 +1,36 @@
-"""ROS 2 parameter plumbing of the node: descriptors and overrides built from ``params.PARAMS``.
+"""The node's parameters on the ROS side: descriptors, overrides, start-up checks, ``NodeConfig``.
 
 Imports ROS message types only (rcl_interfaces), no rclpy, so it is cheap to test. Validation is
-``params.validate`` — the same rules and reasons as the offline ``--params`` files.
+``core.params.validate``: the same rules and reasons as the offline ``--params`` files.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from skid_monitor.core.params import PARAMS, SPECS, ParamSpec, Value
 from skid_monitor.errors import UserError
+
+__all__ = [
+    "MAX_DOMAIN_ID",
+    "NodeConfig",
+    "check_domain_id",
+    "check_params_files",
+    "coerce",
+    "declare_all",
+    "descriptor",
+    "is_ros_own",
+    "monitor_overrides",
+    "params_files",
+]
 
 # Parameters that rclpy itself owns: never refused as unknown, never passed to the monitor.
 ROS_OWN_PARAMS = frozenset({"use_sim_time", "start_type_description_service"})
@@ -55,8 +70,8 @@ def coerce(name: str, value: Any) -> Any:
 def monitor_overrides(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """Our parameters among the node's overrides (params file, -p), ints coerced for floats.
 
-    ROS's own parameters are dropped; unknown names are kept so that ``params.validate`` refuses
-    them with its usual reason (a typo must not silently keep a default).
+    ROS's own parameters are dropped; unknown names are kept so that ``core.params.validate`` refuses
+    them with its reason (a typo must not silently keep a default).
     """
     return {name: coerce(name, v) for name, v in overrides.items() if not is_ros_own(name)}
 
@@ -65,6 +80,25 @@ def declare_all(node: Any, values: Mapping[str, Value]) -> None:
     """Declare every parameter of ``PARAMS`` on ``node`` with its descriptor and validated value."""
     for spec in PARAMS:
         node.declare_parameter(spec.name, values[spec.name], descriptor(spec), ignore_override=True)
+
+
+@dataclass(frozen=True, slots=True)
+class NodeConfig:
+    """The parameters the node itself reads, typed, from validated values (the monitor reads the rest)."""
+
+    rate_hz: float  # Hz, the cycle timer
+    joints: tuple[str, str, str, str]  # JointState names of the fl, fr, rl, rr wheels
+    use_acceleration: bool  # Imu.linear_acceleration becomes Acceleration samples
+    qos_inputs: str  # "sensor_data" | "reliable"
+    can_interface: str  # python-can interface; "" reads the input topics
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Value]) -> NodeConfig:
+        """From a mapping that ``core.params.validate`` returned."""
+        joints = (str(p["joints.fl"]), str(p["joints.fr"]), str(p["joints.rl"]), str(p["joints.rr"]))
+        return cls(rate_hz=float(cast(float, p["rate_hz"])), joints=joints,
+                   use_acceleration=bool(p["imu.use_acceleration"]), qos_inputs=str(p["qos.inputs"]),
+                   can_interface=str(p["can.interface"]))
 
 
 def params_files(argv: Sequence[str]) -> list[str]:
@@ -89,8 +123,6 @@ def check_domain_id(environ: Mapping[str, str] | None = None) -> None:
     """UserError when ROS_DOMAIN_ID is set to an integer outside 0–232. The DDS layer would print
     its own error for it and end the process with status 1. A non-integer is rcl's to refuse,
     in one line."""
-    import os
-
     text = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
     try:
         domain = int(text)
@@ -106,24 +138,23 @@ def check_params_files(argv: Sequence[str] | None = None) -> None:
     rcl would fail on these too, but with a multi-line message that does not name the cause.
     """
     for name in params_files(sys.argv if argv is None else argv):
-        path = Path(name)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise UserError(f"cannot load parameters: {name}: no such file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"cannot load parameters: {name}: {exc}") from None
-        try:
-            doc = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise UserError(f"cannot load parameters: {name}: not valid YAML{where}") from None
-        if doc is None:
-            continue
-        problem = _structure_problem(doc)
+        problem = _file_problem(Path(name))
         if problem:
             raise UserError(f"cannot load parameters: {name}: {problem}")
+
+
+def _file_problem(path: Path) -> str:
+    """Why rcl would not load the parameter file ``path``; "" when it would."""
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return "no such file"
+    except (OSError, UnicodeDecodeError) as exc:
+        return str(exc)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        return "not valid YAML" + (f" at line {mark.line + 1}" if mark is not None else "")
+    return "" if doc is None else _structure_problem(doc)
 
 
 def _structure_problem(doc: Any, where: str = "") -> str:

@@ -1,14 +1,10 @@
-"""Input subscriptions that the node reads once per cycle instead of one executor wake-up per message.
+"""Input subscriptions that the cycle reads, instead of one executor wake-up per message.
 
-rclpy's executor rebuilds its wait set and runs Python for every message; at 1 kHz wheel speeds and
-IMU that alone costs most of a core (bench/node.py). A ``PolledSubscription`` is a real subscription
-of the node (rcl expands and remaps its name; it shows in the graph) that is not registered with the
-executor: messages wait in the reader's history and the cycle timer takes them all. Given a
-decoder (``bag.fastcdr``), it takes the serialized message and decodes only the fields the node
-reads, a third of the cost of rclpy building the full message; anything the decoder refuses is
-deserialized by rclpy.
-
-``timer_callback`` makes the cheapest timer callback for rclpy's executors (see there).
+A ``PolledSubscription`` is a real subscription of the node (rcl expands and remaps its name; it
+shows in the graph) that is not registered with the executor: messages wait in the reader's
+history (``INPUT_DEPTH``) and ``drain()`` takes them all, serialized, and decodes them with the
+given decoder (``io.cdr``), rclpy as the fallback. Why (rclpy's CPU per message at 1 kHz inputs):
+docs/ARCHITECTURE.md, "The node at run time". ``timer_callback``: the cheapest timer callback.
 """
 
 from __future__ import annotations
@@ -23,36 +19,43 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
-INPUT_DEPTH = 100  # history of each input reader: read once per cycle, so ≥ input rate / rate_hz
-CDR_LE = b"\x00\x01"  # encapsulation of plain little-endian CDR, what bag.fastcdr decodes
+__all__ = [
+    "CDR_LE",
+    "INPUT_DEPTH",
+    "PolledSubscription",
+    "no_pub_event_callbacks",
+    "no_sub_event_callbacks",
+    "timer_callback",
+]
+
+INPUT_DEPTH = 100  # messages kept per input reader: ≥ input rate / rate_hz, since it is read once per cycle
+CDR_LE = b"\x00\x01"  # encapsulation header of plain little-endian CDR, what io.cdr decodes
+DECODE_ERRORS = (ValueError, IndexError, struct.error)  # io.cdr on bytes it cannot read (UnicodeDecodeError too)
 
 
 def no_sub_event_callbacks() -> SubscriptionEventCallbacks:
-    # No QoS-event waitables: each would be checked on every executor wake-up. Inputs are best
-    # effort/volatile and outputs reliable/volatile: a peer is incompatible only if it asks for more
-    # (e.g. transient_local), and then its own side reports it.
+    """No QoS-event waitables on a subscription (each would be checked on every executor wake-up)."""
     return SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 def no_pub_event_callbacks() -> PublisherEventCallbacks:
+    """No QoS-event waitables on a publisher; an incompatible peer is reported on its own side."""
     return PublisherEventCallbacks(use_default_callbacks=False)
 
 
 def timer_callback(fn: Callable[[], None], node: Node) -> Callable[[], None]:
-    """``fn`` as a timer callback that is cheap for rclpy to call and quiet at shutdown.
+    """``fn`` as a timer callback that rclpy calls cheaply and that is quiet at shutdown.
 
-    rclpy's executors (the EventsExecutor too) take ``inspect.signature`` of a timer callback on
-    every fire, to decide whether to pass a ``TimerInfo``; for a bound method that costs ~30 µs
-    on the benchmark machine, 0.3 % of a core at 100 Hz. A plain function with ``__signature__``
-    set answers at once. An exception raised because SIGINT/SIGTERM shut the context down while
-    ``fn`` ran (a publish on a dead context) ends the callback quietly: the executor then stops;
-    the EventsExecutor would otherwise log it as a fatal callback error.
+    rclpy takes ``inspect.signature`` of a timer callback on every fire (~30 µs for a bound
+    method); a plain function with ``__signature__`` set answers at once. An exception while the
+    context is shut down (SIGINT/SIGTERM during a publish) ends the callback quietly; any other
+    is raised.
     """
 
     def callback() -> None:
         try:
             fn()
-        except Exception:
+        except Exception:  # whatever a publish on a dead context raises; while it is alive: re-raised
             if node.context.ok():
                 raise
 
@@ -63,14 +66,12 @@ def timer_callback(fn: Callable[[], None], node: Node) -> Callable[[], None]:
 class PolledSubscription:
     """A subscription of ``node`` that the executor never waits on; ``drain()`` takes what arrived.
 
-    Built like ``Node.create_subscription`` builds its handle (rcl expands and remaps the name),
-    but not registered with the node's executor. Messages wait in the reader's history
-    (``qos.depth``) until the next cycle reads them.
+    ``handler(msg)`` gets each message that ``decode(bytes)`` (else rclpy) could read, with the
+    fields the node reads; ``undecodable()`` is called for one that neither could (it is dropped).
     """
 
-    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Any,
-                 decode: Callable[[bytes], Any] | None = None,
-                 undecodable: Callable[[], None] | None = None) -> None:
+    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Callable[[Any], None],
+                 decode: Callable[[bytes], Any], undecodable: Callable[[], None] | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from rclpy.type_support import check_is_valid_msg_type
 
@@ -78,25 +79,19 @@ class PolledSubscription:
         with node.handle:
             self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile(), None)
         self.msg_type, self.handler, self.topic, self.decode = msg_type, handler, topic, decode
-        self.undecodable = undecodable  # called for a message neither decoder can read (then dropped)
-        self.limit = 10 * qos.depth
+        self.undecodable = undecodable
+        self.limit = 10 * qos.depth  # messages taken per drain() at most
 
     def drain(self) -> int:
-        """Take and handle every message waiting (at most ``limit``); returns how many."""
-        take, msg_type, handler, decode = self.handle.take_message, self.msg_type, self.handler, self.decode
-        raw = decode is not None
+        """Take and handle every message waiting (at most ``limit``); returns how many were taken."""
+        take, msg_type, handler, decoded = self.handle.take_message, self.msg_type, self.handler, self._decoded
         n = 0
         while n < self.limit:
-            try:
-                got = take(msg_type, raw)
-            except Exception:
-                if raw:  # taking bytes does not decode: this is no message error
-                    raise
-                got = (None,)  # rclpy deserialized (raw False) and refused bytes that are no such message
+            got = take(msg_type, True)  # serialized: the take itself decodes nothing
             if got is None:
                 break
             n += 1
-            msg = self._decoded(got[0]) if raw else got[0]  # None: unreadable
+            msg = decoded(got[0])
             if msg is None:
                 if self.undecodable is not None:
                     self.undecodable()
@@ -108,13 +103,14 @@ class PolledSubscription:
         """The message, or None when neither the direct decoder nor rclpy can read the bytes."""
         if data[:2] == CDR_LE:
             try:
-                return self.decode(data)  # type: ignore[misc]
-            except (ValueError, IndexError, UnicodeDecodeError, struct.error):
+                return self.decode(data)
+            except DECODE_ERRORS:
                 pass
         try:
             return deserialize_message(data, self.msg_type)  # another encoding (big-endian, XCDR2)
-        except Exception:  # rclpy's RMWError: bytes from the network that are no such message
+        except Exception:  # bytes from the network must not stop the node: RMWError, or its C conversion's
             return None
 
     def destroy(self) -> None:
+        """Destroy the reader once no take is running."""
         self.handle.destroy_when_not_in_use()
