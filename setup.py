@@ -10,8 +10,7 @@ PACKAGE = "skid_monitor"
 # What the core and the offline tools need (on a ROS machine these come from rosdep, see package.xml).
 REQUIRES = [
     "numpy>=1.24",
-    "scipy>=1.10",
-    "filterpy>=1.4.5",
+    "filterpy>=1.4.5",  # brings scipy, which the package itself does not import
     "PyYAML>=6.0",
     "python-can>=4.3",
     "cantools>=39",
@@ -36,11 +35,16 @@ EXTRAS = {
     "sim": ["commonroad-vehicle-models>=3.0"],
     # Optional CAN log format (.mf4).
     "mf4": ["asammdf>=7"],
+    # `skid-monitor bench` from a checkout (benchmarks/ is not installed): the root-finding reference.
+    "bench": ["scipy>=1.10"],
     "test": [
         "pytest>=7",
         "pytest-rerunfailures>=12",
         "hypothesis>=6",
         "ruff>=0.4",
+        "mypy>=1.10",
+        "types-PyYAML",
+        "scipy>=1.10",
         "psutil>=5",
         "colcon-core",
         "colcon-ros",

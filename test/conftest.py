@@ -309,7 +309,7 @@ class DdsPeer:
         reader (or on the graph entry of a server that just exited, when a node is restarted on
         the same domain): DDS then drops that one request or response, and a real client retries.
         """
-        client = self.node.create_client(srv_type, name)
+        client: Any = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise TimeoutError(f"service {name} not available")
