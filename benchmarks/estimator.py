@@ -1,30 +1,32 @@
 """Per-cycle cost of the estimator and of the whole Monitor.cycle with realistic 100 Hz inputs.
 
 Inputs: the simulator's standard power-oversteer run (wheel speeds 50 Hz, gyro, steering and IMU at
-100 Hz, with their phases), replayed on the 100 Hz grid. The estimator figure is the time spent in
-the filter's predict/update for one cycle's samples; the monitor figure is the whole
-``Monitor.cycle`` (filter + ε_z + V_Xstab + gate + status + CycleResult). Baselines: filterpy's own
-``ExtendedKalmanFilter.update`` for one scalar measurement against ours, and a filterpy
-``UnscentedKalmanFilter.predict`` of the same 4-state model against our EKF prediction (why EKF).
+100 Hz, with their phases), replayed on the 100 Hz grid. The estimator figure is the time one
+cycle's samples take through ``Estimator.predict_and_observe`` (backend ``fast``, next to the
+``filterpy`` reference backend); the monitor figure is the whole ``Monitor.cycle`` (filter + ε_z +
+V_Xstab + gate + status + CycleResult). Baselines: filterpy's ``ExtendedKalmanFilter.update`` for
+one scalar measurement against the fast backend's, and a filterpy ``UnscentedKalmanFilter.predict``
+of the same process model against the EKF prediction (why an EKF).
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
+from collections.abc import Mapping
+from typing import Any
 
 from benchmarks import BenchRow, median_us, time_call
 
 AREA = "estimator"
 
 
-def _grouped(samples, rate: float):
+def _grouped(samples: list[Any], rate: float) -> list[tuple[float, list[Any]]]:
     """Samples grouped per cycle tick k/rate (those with stamp in ((k-1)/rate, k/rate])."""
-    import math
-
-    groups: list[tuple[float, list]] = []
-    k = None
-    cur: list = []
+    groups: list[tuple[float, list[Any]]] = []
+    k: int | None = None
+    cur: list[Any] = []
     for s in samples:
         kk = math.ceil(s.t * rate - 1e-9)
         if k is None:
@@ -34,98 +36,134 @@ def _grouped(samples, rate: float):
             cur = []
             k += 1
         cur.append(s)
-    groups.append((k / rate, cur))
+    if k is not None:
+        groups.append((k / rate, cur))
     return groups
 
 
-def _cycle_costs(samples, params, repeat: int):
+def _observation(s: Any, ratio: float) -> tuple[Any, tuple[float, ...]]:
+    """The estimator's (kind, z) of a sample, as the monitor hands it over."""
+    from skid_monitor.core.estimator import ObservationKind
+    from skid_monitor.core.samples import Acceleration, Steering, WheelSpeeds, YawRate
+
+    if isinstance(s, WheelSpeeds):
+        return ObservationKind.WHEELS, (s.fl, s.fr, s.rl, s.rr)
+    if isinstance(s, YawRate):
+        return ObservationKind.YAW_RATE, (s.r,)
+    if isinstance(s, Steering):
+        return ObservationKind.STEERING, (s.angle / ratio,)
+    if isinstance(s, Acceleration):
+        return ObservationKind.ACCELERATION, (s.ax, s.ay)
+    raise TypeError(type(s).__name__)
+
+
+def _estimator_costs(samples: list[Any], params: Mapping[str, Any], backend: str, repeat: int) -> list[float]:
+    from skid_monitor.core.estimator import Estimator, EstimatorConfig
+
+    ratio = float(params["steering_ratio"])
+    groups = [[(s.t, *_observation(s, ratio)) for s in g] for _t, g in _grouped(samples, float(params["rate_hz"]))]
+    cfg = EstimatorConfig.from_params({**params, "estimator.backend": backend})
+    clock = time.perf_counter
+    cost: list[float] = []
+    for _ in range(repeat):
+        observe = Estimator(cfg).predict_and_observe
+        for group in groups:
+            t0 = clock()
+            for t, kind, z in group:
+                observe(t, kind, z)
+            cost.append(clock() - t0)
+    return cost
+
+
+def _monitor_costs(samples: list[Any], params: Mapping[str, Any], repeat: int) -> list[float]:
     from skid_monitor.core.monitor import Monitor
 
-    groups = _grouped(samples, float(params.get("rate_hz", 100.0)))
-    est_cost: list[float] = []
-    mon_cost: list[float] = []
+    groups = _grouped(samples, float(params["rate_hz"]))
     clock = time.perf_counter
+    cost: list[float] = []
     for _ in range(repeat):
-        m = Monitor(params)
-        apply = m._apply
-        for _t, group in groups:
-            # estimator alone: the samples of one cycle through the filter
-            t0 = clock()
-            for s in group:
-                apply(s)
-            est_cost.append(clock() - t0)
         m = Monitor(params)
         for t, group in groups:
             for s in group:
                 m.push(s)
             t0 = clock()
             m.cycle(t)
-            mon_cost.append(clock() - t0)
-    return est_cost, mon_cost
+            cost.append(clock() - t0)
+    return cost
 
 
-def _filterpy_baselines():
+def _filterpy_baselines() -> tuple[float, float, float, float]:
     import numpy as np
     from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-    from skid_monitor.core.estimator import Estimator, EstimatorConfig
+    from skid_monitor.core.estimator import N_STATES, Estimator, EstimatorConfig, States
+    from skid_monitor.core.estimator.backends import FastBackend, FilterpyBackend
     from skid_monitor.core.params import defaults
 
     est = Estimator(EstimatorConfig.from_params(defaults()))
-    est.kf.x[:] = (15.0, 0.1, 0.2, 0.0, 0.0, 0.8)
+    x0 = np.array([15.0, 0.1, 0.2, 0.0, 0.0, 0.8])
+    est.x[:] = x0
     est.initialised = True
-    est.delta = 0.04
+    est.steering_angle = 0.04
+    P0 = est.P.copy()
+    P0[States.FRICTION, States.FRICTION] = 1e-4  # the UKF needs a positive-definite P (μ is frozen by default)
     H = np.array([1.0, 0.04, 0.05, 0.0, 0.0, 0.0])
-    P0 = est.kf.P.copy()
-    P0[-1, -1] = max(P0[-1, -1], 1e-4)  # the UKF needs a positive-definite P (μ is frozen by default)
+    ph = (P0 @ H).tolist()
+    S = float(H @ P0 @ H) + 1e-4
+    fast = FastBackend(x0.copy(), P0.copy())
+    ref = FilterpyBackend(x0.copy(), P0.copy())
 
-    def ours_update():
-        est.kf.P[:] = P0
-        est._h[:] = H
-        est._update(15.0, 15.0, 1e-4)
+    def fast_update() -> None:
+        fast.P[:] = P0
+        fast.update(H, ph, S, 15.0, 15.0, 1e-4)
 
-    def fp_update():
-        est.kf.P = P0.copy()
-        est.update_filterpy(15.0, H, 15.0, 1e-4)
+    def filterpy_update() -> None:
+        ref.P[:] = P0
+        ref.update(H, ph, S, 15.0, 15.0, 1e-4)
 
-    def ours_predict():
-        est.kf.P[:] = P0
-        est.kf.x[:] = (15.0, 0.1, 0.2, 0.0, 0.0, 0.8)
+    def ekf_predict() -> None:
+        est.P[:] = P0
+        est.x[:] = x0
         est.predict(0.01)
 
-    def fx(x, dt):
-        d = est._deriv(float(x[0]), float(x[1]), float(x[2]), None)
-        return np.array([x[0] + dt * d[0], x[1] + dt * d[1], x[2] + dt * d[2], x[3], x[4], x[5]])
+    process, u = est._process, est._inputs()
 
-    ukf = UnscentedKalmanFilter(6, 1, 0.01, hx=lambda x: x[:1], fx=fx,
-                                points=MerweScaledSigmaPoints(6, 0.1, 2.0, 0.0))
-    ukf.x = np.array([15.0, 0.1, 0.2, 0.0, 0.0, 0.8])
-    ukf.P = P0.copy()
-    ukf.Q = np.eye(6) * 1e-3
+    def fx(x: np.ndarray, dt: float) -> np.ndarray:
+        out = x.copy()
+        process.predict(out, dt, u)
+        return out
 
-    def ukf_predict():
-        ukf.x = np.array([15.0, 0.1, 0.2, 0.0, 0.0, 0.8])
+    ukf = UnscentedKalmanFilter(N_STATES, 1, 0.01, hx=lambda x: x[:1], fx=fx,
+                                points=MerweScaledSigmaPoints(N_STATES, 0.1, 2.0, 0.0))
+    ukf.Q = np.eye(N_STATES) * 1e-3
+
+    def ukf_predict() -> None:
+        ukf.x = x0.copy()
         ukf.P = P0.copy()
         ukf.predict()
 
-    return (median_us(time_call(ours_update)), median_us(time_call(fp_update)),
-            median_us(time_call(ours_predict)), median_us(time_call(ukf_predict, repeat=500)))
+    return (median_us(time_call(fast_update)), median_us(time_call(filterpy_update)),
+            median_us(time_call(ekf_predict)), median_us(time_call(ukf_predict, repeat=500)))
 
 
 def run(quick: bool = False) -> list[BenchRow]:
+    from skid_monitor.core.params import validate
     from skid_monitor.sim import simulator as sim
 
     r = sim.simulate(sim.standard_power_oversteer(), seed=0)
-    params = dict(r.params())
-    est_cost, mon_cost = _cycle_costs(r.samples, params, 1 if quick else 3)
+    params = validate(dict(r.params()))
+    repeat = 1 if quick else 3
+    est_cost = _estimator_costs(r.samples, params, "fast", repeat)
+    ref_cost = _estimator_costs(r.samples, params, "filterpy", 1)
+    mon_cost = _monitor_costs(r.samples, params, repeat)
     up, fp_up, pred, ukf_pred = _filterpy_baselines()
     p95 = statistics.quantiles(mon_cost, n=20)[-1] * 1e6
     return [
         BenchRow(AREA, "estimator per cycle (median, 100 Hz sim inputs)", median_us(est_cost), "µs",
-                 target="≤ 40 µs"),
+                 "estimator.backend filterpy", median_us(ref_cost), target="≤ 40 µs"),
         BenchRow(AREA, "Monitor.cycle per cycle (median)", median_us(mon_cost), "µs", target="≤ 60 µs"),
         BenchRow(AREA, "Monitor.cycle per cycle (95th percentile)", p95, "µs"),
-        BenchRow(AREA, "scalar update (preallocated)", up, "µs", "filterpy EKF.update", fp_up),
+        BenchRow(AREA, "scalar update, Joseph form (fast backend)", up, "µs", "filterpy EKF.update", fp_up),
         BenchRow(AREA, "EKF predict 10 ms (analytic Jacobian)", pred, "µs", "filterpy UKF.predict", ukf_pred),
     ]
 

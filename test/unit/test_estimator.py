@@ -7,8 +7,22 @@ import math
 import numpy as np
 import pytest
 
-from skid_monitor.core.estimator import REJECT_OUTLIER, REJECT_TOO_OLD, Estimator, EstimatorConfig
-from skid_monitor.core.params import defaults
+from skid_monitor.core.estimator import (
+    OBSERVATIONS,
+    REJECT_OUTLIER,
+    REJECT_TOO_OLD,
+    Estimator,
+    EstimatorConfig,
+    Observation,
+    ObservationKind,
+    States,
+    peak_slip_angle,
+)
+from skid_monitor.core.estimator.observations import ObservationNoise
+from skid_monitor.core.estimator.process import ProcessInput
+from skid_monitor.core.estimator.tyre import AxleForces
+from skid_monitor.core.params import defaults, validate
+from skid_monitor.errors import ParameterError
 
 RD = 0.29  # paper's wheel radius
 
@@ -31,26 +45,26 @@ def drive_straight(est: Estimator, v: float, t0: float, t1: float, dt: float = 0
 
 
 def test_fast_update_matches_filterpy():
-    a, b = make(), make()
+    a, b = make(), make(**{"estimator.backend": "filterpy"})
     for est in (a, b):
-        est.kf.x[:] = (10.0, 0.3, 0.1, 0.002, 0.05, 0.5)
-        est.kf.P = np.array([[1.0, 0.1, 0.0, 0.0, 0.0, 0.0], [0.1, 0.5, 0.05, 0.0, 0.01, 0.02],
+        est.x[:] = (10.0, 0.3, 0.1, 0.002, 0.05, 0.5)
+        est.P[:] = np.array([[1.0, 0.1, 0.0, 0.0, 0.0, 0.0], [0.1, 0.5, 0.05, 0.0, 0.01, 0.02],
                              [0.0, 0.05, 0.2, 0.01, 0.0, 0.0], [0.0, 0.0, 0.01, 0.001, 0.0, 0.0],
                              [0.0, 0.01, 0.0, 0.0, 0.01, 0.0], [0.0, 0.02, 0.0, 0.0, 0.0, 0.04]])
     H = np.array([0.99, 0.1, 0.8, 0.0, 0.3, 0.2])
     z, hx, var = 10.4, 10.1, 0.02
-    a._h[:] = H
-    assert a._update(z, hx, var)
-    b.update_filterpy(z, H, hx, var)
-    np.testing.assert_allclose(a.kf.x, b.kf.x, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(a.kf.P, b.kf.P, rtol=1e-9, atol=1e-12)
+    for est in (a, b):
+        assert est._update(z, hx, tuple(H.tolist()), var)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a.P, b.P, rtol=1e-9, atol=1e-12)
 
 
 def test_straight_line_speed_from_wheels():
     est = make()
     drive_straight(est, 20.0, 0.0, 1.0)
-    assert est.v_x == pytest.approx(20.0, abs=0.01)
-    assert abs(est.v_y) < 0.01 and abs(est.r) < 0.005
+    x = est.state()
+    assert x.v_x == pytest.approx(20.0, abs=0.01)
+    assert abs(x.v_y) < 0.01 and abs(x.r) < 0.005
 
 
 def test_left_steer_turns_left():
@@ -59,8 +73,9 @@ def test_left_steer_turns_left():
     drive_straight(est, 15.0, 0.0, 0.5)
     est.steering(est.t, 0.02)
     est.predict(0.3)
-    assert est.r > 0.02
-    assert est.v_y + est.cfg.a * est.r > 0.0
+    x = est.state()
+    assert x.r > 0.02
+    assert x.v_y + est.cfg.a * x.r > 0.0
 
 
 def test_gyro_bias_learnt_at_standstill():
@@ -70,8 +85,8 @@ def test_gyro_bias_learnt_at_standstill():
         est.wheels(t, 0.0, 0.0, 0.0, 0.0)
         est.yaw_rate(t, 0.006)
         t += 0.01
-    assert est.gyro_bias == pytest.approx(0.006, abs=0.001)
-    assert abs(est.r) < 0.001
+    assert est.state().gyro_bias == pytest.approx(0.006, abs=0.001)
+    assert abs(est.state().r) < 0.001
 
 
 def test_late_sample_applied_without_going_back_and_too_old_rejected():
@@ -89,8 +104,8 @@ def test_stray_old_sample_is_rejected_without_reset():
     drive_straight(est, 10.0, 100.0, 101.0)
     t_f = est.t
     assert est.wheels(5.0, 3 / RD, 3 / RD, 3 / RD, 3 / RD) == REJECT_TOO_OLD
-    assert not est.reset_pending and est.resets == 0
-    assert est.t == t_f and est.v_x == pytest.approx(10.0, abs=0.05)
+    assert not est.take_reset() and est.resets == 0
+    assert est.t == t_f and est.state().v_x == pytest.approx(10.0, abs=0.05)
 
 
 def test_wheel_outlier_rejected_by_innovation_gate():
@@ -98,7 +113,7 @@ def test_wheel_outlier_rejected_by_innovation_gate():
     drive_straight(est, 10.0, 0.0, 1.0)
     w = 30.0 / RD
     assert est.wheels(1.01, w, w, w, w) == REJECT_OUTLIER
-    assert est.v_x == pytest.approx(10.0, abs=0.05)
+    assert est.state().v_x == pytest.approx(10.0, abs=0.05)
 
 
 def test_wheels_rejected_from_the_start_reset_filter_too():
@@ -114,7 +129,7 @@ def test_wheels_rejected_from_the_start_reset_filter_too():
             first_reset = t
         t += 0.01
     assert first_reset == pytest.approx(0.51, abs=0.015)
-    assert est.resets == 1 and est.v_x == pytest.approx(100.0, abs=1.0)  # started again from the wheels
+    assert est.resets == 1 and est.state().v_x == pytest.approx(100.0, abs=1.0)  # started again from the wheels
 
 
 def test_wheels_lost_for_long_reset_filter():
@@ -126,7 +141,7 @@ def test_wheels_lost_for_long_reset_filter():
         est.wheels(t, 25.0 / RD, 25.0 / RD, 25.0 / RD, 25.0 / RD)
         t += 0.01
     assert est.resets == 1
-    assert est.v_x == pytest.approx(25.0, abs=0.5)
+    assert est.state().v_x == pytest.approx(25.0, abs=0.5)
 
 
 def test_long_gap_stays_finite():
@@ -134,30 +149,185 @@ def test_long_gap_stays_finite():
     drive_straight(est, 10.0, 0.0, 1.0)
     est.steering(1.0, 0.05)
     est.yaw_rate(30.0, 0.1)
-    assert all(math.isfinite(v) for v in est.kf.x)
-    assert np.isfinite(est.kf.P).all()
+    assert all(math.isfinite(v) for v in est.state())
+    assert np.isfinite(est.P).all()
 
 
-def test_kinematic_fast_path_matches_the_process_model():
-    """predict/_propagate_cov inline _deriv's pure-kinematics branch (fresh IMU and gyro): same numbers."""
-    import copy
-
+def test_prediction_is_one_euler_step_of_the_process_model():
+    """predict: x ← x + h·f(x, u) and P ← F·P·Fᵀ + Q·h with F = I + h·∂f/∂x at the predicted state
+    (fresh IMU and gyro: the accelerometer's noise drives the velocities)."""
     est = make()
-    est.kf.x[:] = (12.0, 0.3, 0.25, 0.001, 0.05, 0.8)
+    est.x[:] = (12.0, 0.3, 0.25, 0.001, 0.05, 0.8)
     est.initialised = True
-    est.t = est.t_acc = est.t_gyro = 1.0
-    est.ax, est.ay = 0.4, 3.0
-    ref = copy.deepcopy(est)
+    est.t = est._t_acc = est._t_gyro = 1.0
+    est._ax, est._ay = 0.4, 3.0
+    x0, P0 = est.x.copy(), est.P.copy()
+    u = est._inputs()
+    assert u.acc and u.gyro and u.a_y == 3.0 / 1.05
+    d = est._process.derivatives(*x0[:3].tolist(), u)[:3]
     est.predict(0.007)  # > P_STEP: the covariance is propagated too
-    x = ref.kf.x
-    vx, vy, r = float(x[0]), float(x[1]), float(x[2])
-    d = ref._deriv(vx, vy, r, None)
-    x[0], x[1], x[2] = vx + 0.007 * d[0], vy + 0.007 * d[1], r + 0.007 * d[2]
+    x = x0.copy()
+    x[States.KINEMATIC] = x0[:3] + 0.007 * np.array(d)
     J = np.zeros((6, 6))
-    ref._deriv(float(x[0]), float(x[1]), float(x[2]), J)
+    J[:3, :3] = est._process.derivatives(*x[:3].tolist(), u, True)[3]
+    J[States.V_Y, States.ACCEL_SCALE] = u.day_dk
     F = np.eye(6) + 0.007 * J
-    P = F @ ref.kf.P @ F.T + np.diag(ref._q) * 0.007
-    P[0, 0] = P[0, 0] - ref._q[0] * 0.007 + ref.cfg.accel_noise**2 * 0.007  # IMU as process input
-    P[1, 1] = P[1, 1] - ref._q[1] * 0.007 + ref.cfg.accel_noise**2 * 0.007
-    np.testing.assert_allclose(est.kf.x, x, rtol=0.0, atol=0.0)
-    np.testing.assert_allclose(est.kf.P, P, rtol=1e-12, atol=1e-15)
+    q = est._q * 0.007
+    q[States.V_X] = q[States.V_Y] = est.cfg.accel_noise**2 * 0.007  # IMU as process input
+    P = F @ P0 @ F.T + np.diag(q)
+    np.testing.assert_allclose(est.x, x, rtol=0.0, atol=0.0)
+    np.testing.assert_allclose(est.P, P, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("acc, gyro, vx", [(True, True, 12.0), (True, True, 2.0), (True, False, 12.0),
+                                           (False, True, 12.0), (False, False, 2.0), (False, False, 1.0)])
+def test_process_jacobian_matches_finite_differences(acc: bool, gyro: bool, vx: float):
+    """∂f/∂x; between model_speed/2 and model_speed (3 m/s) the blend weight's own slope in v_x is left out."""
+    est = make()
+    u = ProcessInput()
+    u.acc, u.gyro, u.a_x, u.delta, u.mu, u.capacity = acc, gyro, 0.4, 0.05, 0.6, 0.8
+    u.a_y, u.day_dk = (3.0, -3.0) if acc else (0.0, 0.0)
+    def f(xv: list[float], jac: bool = False) -> tuple:
+        return est._process.derivatives(xv[0], xv[1], xv[2], u, jac)
+
+    x = [vx, 0.3, 0.25]
+    J = np.array(f(x, True)[3])
+    assert f(x, True)[:3] == f(x)[:3]
+    for j in range(1, 3) if 1.5 < vx < 3.0 else range(3):
+        eps = 1e-6
+        hi, lo = list(x), list(x)
+        hi[j] += eps
+        lo[j] -= eps
+        num = (np.array(f(hi)[:3]) - np.array(f(lo)[:3])) / (2 * eps)
+        np.testing.assert_allclose(J[:, j], num, rtol=1e-5, atol=1e-5)
+
+
+def _h_args(obs: Observation, est: Estimator, forces: AxleForces) -> tuple:
+    return {Observation.FRONT_AXLE_SPEED: (math.cos(0.05), math.sin(0.05), -0.8, est.cfg.a),
+            Observation.REAR_AXLE_SPEED: (0.8,), Observation.GYRO: (),
+            Observation.LATERAL_ACCELERATION: (forces, math.cos(0.05), est.cfg.mass, 0.05, True),
+            Observation.STANDSTILL: (States.YAW_RATE,), Observation.VEHICLE_SPEED: ()}[obs]
+
+
+@pytest.mark.parametrize("obs", list(Observation))
+def test_observation_rows_are_the_derivatives_of_h(obs: Observation):
+    """Every row of the observation table: H = ∂h/∂x (finite differences), R > 0."""
+    est = make()
+    x = [12.0, 0.3, 0.25, 0.002, 0.05, 0.6]
+
+    def h(xv: list[float]) -> float:
+        forces = est._tyres.forces(xv[0], xv[1], xv[2], 0.05, xv[5], 1.0, True)
+        return OBSERVATIONS[obs].h(xv, *_h_args(obs, est, forces))[0]
+
+    forces = est._tyres.forces(x[0], x[1], x[2], 0.05, x[5], 1.0, True)
+    H = OBSERVATIONS[obs].h(x, *_h_args(obs, est, forces))[1]
+    assert len(H) == 6
+    for j in range(6):
+        if obs is Observation.LATERAL_ACCELERATION and j == States.ACCEL_SCALE:
+            continue  # k enters through the clamped value the caller passes
+        eps = 1e-6
+        hi, lo = list(x), list(x)
+        hi[j] += eps
+        lo[j] -= eps
+        num = (h(hi) - h(lo)) / (2 * eps)
+        assert H[j] == pytest.approx(num, rel=1e-4, abs=1e-4), (obs, j)
+    noise = ObservationNoise.from_config(est.cfg)
+    var_args = {Observation.FRONT_AXLE_SPEED: (0.0,), Observation.REAR_AXLE_SPEED: (0.8,),
+                Observation.LATERAL_ACCELERATION: (0.2, 0.05)}.get(obs, ())
+    assert OBSERVATIONS[obs].variance(noise, *var_args) > 0.0
+
+
+def test_the_state_table_names_every_state_once():
+    idx = [States.V_X, States.V_Y, States.YAW_RATE, States.GYRO_BIAS, States.ACCEL_SCALE, States.FRICTION]
+    assert sorted(idx) == list(range(6))
+    est = make()
+    drive_straight(est, 10.0, 0.0, 0.5)
+    assert tuple(est.state()) == tuple(est.x.tolist())
+    assert est.state().v_x == est.x[States.V_X]
+
+
+def test_sample_methods_are_the_one_entry_point():
+    a, b = make(), make()
+    t = 0.0
+    for k in range(100):
+        w = 12.0 / RD
+        assert a.wheels(t, w, w, w * 1.01, w * 1.01) == b.predict_and_observe(
+            t, ObservationKind.WHEELS, (w, w, w * 1.01, w * 1.01))
+        assert a.steering(t + 0.001, 0.01) == b.predict_and_observe(t + 0.001, ObservationKind.STEERING, (0.01,))
+        assert a.yaw_rate(t + 0.002, 0.05) == b.predict_and_observe(t + 0.002, ObservationKind.YAW_RATE, (0.05,))
+        assert a.acceleration(t + 0.003, 0.1, 0.6) == b.predict_and_observe(
+            t + 0.003, ObservationKind.ACCELERATION, (0.1, 0.6))
+        if k % 10 == 0:
+            assert a.vehicle_speed(t + 0.004, 12.0) == b.predict_and_observe(
+                t + 0.004, ObservationKind.VEHICLE_SPEED, (12.0,))
+        t += 0.01
+    assert a.x.tolist() == b.x.tolist() and a.P.tolist() == b.P.tolist()
+    assert a.steering_angle == 0.01
+
+
+def test_restart_counts_and_is_taken_once():
+    est = make()
+    drive_straight(est, 10.0, 0.0, 0.5)
+    assert not est.take_reset()
+    est.restart(3.0)
+    assert est.t == 3.0 and not est.initialised and est.resets == 1
+    assert est.take_reset() and not est.take_reset()
+    est.restart(None)
+    assert est.resets == 2 and est.t is None
+
+
+def test_acceleration_in_use_removes_the_roll_leakage():
+    est = make(**{"input_timeout": 0.25})
+    drive_straight(est, 10.0, 0.0, 0.5)
+    assert est.acceleration_in_use() is None  # no accelerometer yet
+    est.x[States.ACCEL_SCALE] = 0.5  # clamped to K_MAX = 0.3
+    est.acceleration(est.t, math.nan, 2.6)
+    assert est.acceleration_in_use() == (0.0, 2.6 / 1.3)
+    est.acceleration(est.t, 0.2, math.nan)
+    assert est.acceleration_in_use() is None  # a_y not finite
+    off = make(**{"imu.use_acceleration": False})
+    drive_straight(off, 10.0, 0.0, 0.5)
+    off.acceleration(off.t, 0.2, 2.0)
+    assert off.acceleration_in_use() is None
+
+
+def test_use_acceleration_survives_a_restart():
+    est = make(**{"imu.use_acceleration": False, "input_timeout": 0.5})
+    est.restart(0.0)
+    assert not est.cfg.use_acceleration and est.cfg.acc_timeout == 0.5
+    est.acceleration(0.0, 0.2, 2.0)
+    assert est.acceleration_in_use() is None
+
+
+def test_peak_slip_angle_is_where_the_tyre_curve_peaks():
+    est = make()
+    alpha = peak_slip_angle(0.6, est.cfg.shape, est.cfg.c_norm)
+    assert alpha == pytest.approx(math.tan(math.pi / (2 * 1.3)) * 1.3 * 0.6 / 20.0)
+    tyres = est._tyres
+    v = 15.0
+
+    def rear_force(a: float) -> float:
+        return abs(tyres.forces(v, v * math.tan(a), 0.0, 0.0, 0.6, 1.0, False).rear)
+
+    assert rear_force(alpha) > rear_force(alpha * 0.97) and rear_force(alpha) > rear_force(alpha * 1.03)
+
+
+def test_backend_parameter():
+    assert defaults()["estimator.backend"] == "fast"
+    assert validate({"estimator.backend": "filterpy"})["estimator.backend"] == "filterpy"
+    with pytest.raises(ParameterError):
+        validate({"estimator.backend": "ukf"})
+
+
+def test_switching_backend_keeps_the_state():
+    est = make()
+    drive_straight(est, 10.0, 0.0, 0.5)
+    x, P = est.x.copy(), est.P.copy()
+    p = defaults()
+    p["estimator.backend"] = "filterpy"
+    est.set_config(EstimatorConfig.from_params(p))
+    assert type(est._backend).__name__ == "FilterpyBackend"
+    np.testing.assert_array_equal(est.x, x)
+    np.testing.assert_array_equal(est.P, P)
+    drive_straight(est, 10.0, 0.51, 0.8)
+    assert est.state().v_x == pytest.approx(10.0, abs=0.05)

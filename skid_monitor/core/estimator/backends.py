@@ -1,0 +1,132 @@
+"""The two implementations of the filter's covariance prediction and measurement update.
+
+Both work on the same state x (N_STATES) and covariance P (N_STATES²) arrays, owned by the
+estimator and changed in place; the estimator predicts the state, builds F, Q, H, R and gates.
+
+- ``filterpy``: the reference. filterpy's ``ExtendedKalmanFilter.predict`` (P ← F·P·Fᵀ + Q; the
+  state was already predicted by the process model) and ``.update`` (Joseph form).
+- ``fast``: the same equations on preallocated arrays; the Joseph update exploits that H is one
+  row (A = I − K·Hᵀ, S = H·P·H + R: A·P·Aᵀ + R·K·Kᵀ = P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ, one
+  rank-2 product).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+from filterpy.kalman import ExtendedKalmanFilter
+
+from skid_monitor.core.estimator.config import BACKENDS
+from skid_monitor.core.estimator.states import N_STATES
+from skid_monitor.errors import ParameterError
+
+__all__ = ["Backend", "FastBackend", "FilterpyBackend", "make_backend"]
+
+Array = npt.NDArray[np.float64]
+
+
+class Backend(Protocol):
+    """Covariance prediction and scalar update on the estimator's x and P."""
+
+    ph: Array  # scratch for P·H, filled by the estimator's gate
+
+    def propagate(self, F: Array, Q: Array, n: int) -> None:
+        """P ← F·P·Fᵀ + Q, n times."""
+
+    def update(self, H: Array, ph: list[float], S: float, z: float, hx: float, var: float) -> None:
+        """Scalar update with row H, measurement z, prediction hx, variance var (unit of z squared).
+
+        ``ph`` = P·H (also in ``self.ph``) and ``S`` = H·P·H + var, as the gate computed them.
+        """
+
+
+class FastBackend:
+    """Preallocated numpy; one rank-2 product gives the updates of both P and x."""
+
+    __slots__ = ("P", "_B", "_T", "_T2", "_TT", "_U", "_V", "_dP", "_dx", "_k", "_w", "ph", "x")
+
+    def __init__(self, x: Array, P: Array) -> None:
+        self.x, self.P = x, P
+        n = N_STATES
+        self._T = np.zeros((n, n))
+        self._TT = np.zeros((n, n))
+        self._T2 = np.zeros((n, n + 1))  # [K·(P·H)ᵀ + w·Kᵀ | −K·y]
+        self._dP = self._T2[:, :n]
+        self._dx = self._T2[:, n]
+        self._B = np.zeros((3, n + 1))  # rows [P·H | −y], [K | 0], [w | 0] with w = P·H − S·K
+        self.ph = self._B[0, :n]
+        self._k = self._B[1, :n]
+        self._w = self._B[2, :n]
+        self._U = self._B[1:3, :n].T  # columns K, w …
+        self._V = self._B[0:2]  # … times rows [P·H | −y], [K | 0]: U·V = [K·(P·H)ᵀ + w·Kᵀ | −K·y]
+
+    def propagate(self, F: Array, Q: Array, n: int) -> None:
+        P, T, FT = self.P, self._T, F.T
+        T2 = self._TT
+        for _ in range(n):
+            F.dot(P, out=T)
+            T.dot(FT, out=T2)
+            np.add(T2, Q, out=P)
+
+    def update(self, H: Array, ph: list[float], S: float, z: float, hx: float, var: float) -> None:
+        inv = 1.0 / S
+        p0, p1, p2, p3, p4, p5 = ph  # six floats: plain arithmetic beats ufunc calls
+        k0, k1, k2, k3, k4, k5 = p0 * inv, p1 * inv, p2 * inv, p3 * inv, p4 * inv, p5 * inv
+        self._B[0, N_STATES] = hx - z  # −y
+        self._k[:] = k0, k1, k2, k3, k4, k5
+        # Joseph form A·P·Aᵀ + var·K·Kᵀ, A = I − K·Hᵀ, expanded: P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ; x + K·y
+        self._w[:] = p0 - S * k0, p1 - S * k1, p2 - S * k2, p3 - S * k3, p4 - S * k4, p5 - S * k5
+        self._U.dot(self._V, out=self._T2)
+        self.P -= self._dP
+        self.x -= self._dx
+
+
+class _CovarianceEKF(ExtendedKalmanFilter):  # type: ignore[misc]
+    """filterpy's EKF whose predict moves P only: the state is predicted to each sample's stamp
+    by the process model before (filterpy: override predict_x to compute the next state yourself)."""
+
+    def predict_x(self, u: object = 0) -> None:
+        return None
+
+
+class FilterpyBackend:
+    """filterpy's ExtendedKalmanFilter.predict and .update (Joseph form)."""
+
+    __slots__ = ("P", "kf", "ph", "x")
+
+    def __init__(self, x: Array, P: Array) -> None:
+        self.x, self.P = x, P
+        self.ph = np.zeros(N_STATES)
+        self.kf = _CovarianceEKF(dim_x=N_STATES, dim_z=1)
+        self.kf.x, self.kf.P = x, P
+
+    def _take_back(self) -> None:
+        """Copy filterpy's new x, P into the estimator's arrays and hand those back to it."""
+        kf = self.kf
+        self.x[:] = kf.x
+        self.P[:] = kf.P
+        kf.x, kf.P = self.x, self.P
+
+    def propagate(self, F: Array, Q: Array, n: int) -> None:
+        kf = self.kf
+        kf.F, kf.Q = F, Q
+        for _ in range(n):
+            kf.predict()
+        self._take_back()
+
+    def update(self, H: Array, ph: list[float], S: float, z: float, hx: float, var: float) -> None:
+        row = H.reshape(1, N_STATES).copy()
+        pred = np.array([hx])
+        self.kf.update(z, lambda _x: row, lambda _x: pred, R=var)
+        self._take_back()
+
+
+def make_backend(name: str, x: Array, P: Array) -> FastBackend | FilterpyBackend:
+    """The backend called ``name`` (one of BACKENDS) working on x and P."""
+    if name == "fast":
+        return FastBackend(x, P)
+    if name == "filterpy":
+        return FilterpyBackend(x, P)
+    raise ParameterError(f"estimator.backend: must be one of {', '.join(BACKENDS)}, got {name!r}")

@@ -1,0 +1,443 @@
+"""The Estimator: an extended Kalman filter over the States, fed one sample at a time."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from skid_monitor.core.estimator.backends import FastBackend, FilterpyBackend, make_backend
+from skid_monitor.core.estimator.config import EstimatorConfig
+from skid_monitor.core.estimator.observations import (
+    ANCHOR_DT,
+    SAT_MAX,
+    STANDSTILL_VARIANCE,
+    VEHICLE_SPEED_VARIANCE,
+    ObservationKind,
+    ObservationNoise,
+    Row,
+    front_axle_speed,
+    gyro,
+    lateral_acceleration,
+    rear_axle_speed,
+    standstill,
+    vehicle_speed,
+)
+from skid_monitor.core.estimator.process import GYRO_HOLD, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel, substeps
+from skid_monitor.core.estimator.states import N_STATES, States
+from skid_monitor.core.estimator.tyre import TyreModel, drive_capacity
+
+__all__ = ["ACCEPTED", "K_MAX", "REJECT_NONFINITE", "REJECT_OUTLIER", "REJECT_TOO_OLD", "Estimator", "StateEstimate"]
+
+P_STEP = 0.005  # s, the covariance is propagated in steps of at least this (the state: to every stamp)
+BIAS0 = 0.01  # rad/s, prior σ of the gyro bias
+SCALE0 = 0.1  # prior σ of the lateral accelerometer's scale error k
+K_MAX = 0.3  # |k| used at most
+MU_MIN, MU_MAX = 0.05, 1.5  # range of the estimated grip coefficient
+STANDSTILL = 0.02  # m/s, all wheels slower than this: the car stands still
+WHEEL_LOST = 0.5  # s of consecutive wheel rejections after which the filter restarts from the wheels
+
+# Reasons a measurement can be refused (the Monitor's rejected_<reason> counts).
+ACCEPTED = ""
+REJECT_OUTLIER = "outlier"
+REJECT_TOO_OLD = "too_old"
+REJECT_NONFINITE = "nonfinite"
+
+_isfinite = math.isfinite
+_WHEELS, _YAW_RATE, _STEERING = ObservationKind.WHEELS, ObservationKind.YAW_RATE, ObservationKind.STEERING
+_ACCELERATION, _VEHICLE_SPEED = ObservationKind.ACCELERATION, ObservationKind.VEHICLE_SPEED
+_VX, _VY, _R, _BG, _K, _MU = (States.V_X, States.V_Y, States.YAW_RATE, States.GYRO_BIAS, States.ACCEL_SCALE,
+                              States.FRICTION)
+
+
+class StateEstimate(NamedTuple):
+    """The filter state x."""
+
+    v_x: float  # m/s
+    v_y: float  # m/s
+    r: float  # yaw rate, rad/s
+    gyro_bias: float  # rad/s
+    accel_scale: float  # k, 1
+    mu: float  # grip coefficient, 1
+
+
+def _clamp_k(k: float) -> float:
+    """The accelerometer scale error k as the filter uses it: within ±K_MAX."""
+    return K_MAX if k > K_MAX else (-K_MAX if k < -K_MAX else k)
+
+
+def _side(left: float, right: float, half: float) -> float | None:
+    """Lateral offset (m) of an axle's measured point: 0 for the mean of both wheels, ∓half for one."""
+    fl, fr = _isfinite(left), _isfinite(right)
+    if fl and fr:
+        return 0.0
+    if fl:
+        return -half
+    if fr:
+        return half
+    return None
+
+
+class Estimator:
+    """EKF over the States; feed it samples in time order (``predict_and_observe`` or the per-sample
+    wrappers), read ``state()`` any time. ``x`` and ``P`` are the live state and covariance arrays
+    (indexed by ``States``); the backend (``cfg.backend``) updates them in place."""
+
+    def __init__(self, cfg: EstimatorConfig) -> None:
+        n = N_STATES
+        self.x = np.zeros(n)  # the state (States), changed in place by the backend
+        self.P = np.zeros((n, n))  # its covariance (C-contiguous: a strided view doubles the cost of P·Fᵀ)
+        self._F = np.eye(n)
+        self._eye = np.eye(n)
+        self._H = np.zeros(n)  # the row of the current update …
+        self._row: Row = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # … as the tuple it was set from
+        self._Qh = np.zeros((n, n))
+        self._qh_h, self._qh_acc = -1.0, False  # step (s) and process-noise kind for which _Qh holds
+        self._u = ProcessInput()
+        self._backend: FastBackend | FilterpyBackend = make_backend(cfg.backend, self.x, self.P)
+        self._backend_name = cfg.backend
+        self.phi = 0.8
+        self.phi_informed = False
+        self.set_config(cfg)
+        self.reset()
+
+    # ---------------------------------------------------------------- configuration
+    def set_config(self, cfg: EstimatorConfig) -> None:
+        """Apply new parameters; the state and covariance are kept."""
+        self.cfg = cfg
+        self._tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
+        self._process = ProcessModel(self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
+        self._noise = ObservationNoise.from_config(cfg)
+        self._q = np.array([cfg.q_accel**2, cfg.q_accel**2, cfg.q_yaw**2, cfg.q_bias**2, cfg.q_scale**2,
+                            cfg.q_mu**2 if cfg.estimate_mu else 0.0])  # per s
+        self._Q = np.diag(self._q)
+        self._Q_acc = self._Q.copy()  # with the IMU as process input the velocities carry its noise only
+        self._Q_acc[_VX, _VX] = self._Q_acc[_VY, _VY] = cfg.accel_noise**2
+        self._qh_h = -1.0
+        if cfg.backend != self._backend_name:
+            self._backend = make_backend(cfg.backend, self.x, self.P)
+            self._backend_name = cfg.backend
+
+    def reset(self) -> None:
+        """Forget the state: the next wheel-speed sample initialises v_x."""
+        self.x[:] = 0.0
+        self.x[_MU] = self.phi
+        self.P[:] = np.diag([100.0, 4.0, 1.0, BIAS0**2, SCALE0**2, 0.0])
+        self.t: float | None = None  # filter time, s
+        self._p_dt = 0.0  # s of prediction not yet applied to the covariance
+        self.initialised = False
+        self.steering_angle = 0.0  # road-wheel angle, rad (held)
+        self._t_delta = -math.inf
+        self._ax = math.nan  # accelerometer (held), m/s²
+        self._ay = math.nan
+        self._t_acc = -math.inf
+        self._t_anchor = -math.inf  # last a_y pseudo-measurement
+        self._t_gyro = -math.inf  # last gyro sample
+        self.set_drive_slip(0.0)
+        self._wheel_reject_streak = 0.0  # s of consecutive wheel rejections
+        self._last_wheel_t: float | None = None  # s, last wheel sample used (init or update)
+        self.resets = 0
+        self._reset_pending = False
+
+    def restart(self, t: float | None) -> None:
+        """Reset, set the filter time to t (s), count it in ``resets`` and mark a reset pending."""
+        resets = self.resets
+        self.reset()
+        self.t = t
+        self.resets = resets + 1
+        self._reset_pending = True
+
+    def take_reset(self) -> bool:
+        """True once after a restart (clears it)."""
+        pending, self._reset_pending = self._reset_pending, False
+        return pending
+
+    # ---------------------------------------------------------------- friction and drive slip
+    @property
+    def estimates_friction(self) -> bool:
+        """μ is a filter state (estimator.estimate_friction)."""
+        return self.cfg.estimate_mu
+
+    @property
+    def mu(self) -> float:
+        """Grip coefficient the tyre model uses: the estimate (clamped), or φ when not estimated or informed."""
+        if not self.cfg.estimate_mu or self.phi_informed:
+            return self.phi
+        return self._inputs().mu
+
+    def set_phi(self, phi: float, informed: bool) -> None:
+        """φ from the parameter or a fresh road_friction topic (informed); restarts the μ state
+        from it when the source or value changes."""
+        if phi == self.phi and informed == self.phi_informed:
+            return
+        self.phi, self.phi_informed = phi, informed
+        self.x[_MU] = phi
+        P = self.P
+        P[_MU, :] = 0.0
+        P[:, _MU] = 0.0
+        if self.cfg.estimate_mu and not informed:
+            P[_MU, _MU] = (self.cfg.mu0_std * phi) ** 2
+
+    def set_drive_slip(self, s_x: float) -> None:
+        """Drive slip of the driven axle (1), fed back by the monitor: it shrinks the axle's lateral peak."""
+        self._capacity = drive_capacity(s_x, self.cfg.slip_peak)
+
+    # ---------------------------------------------------------------- the one entry point
+    def predict_and_observe(self, t: float, kind: ObservationKind, z: tuple[float, ...]) -> str:
+        """Predict to t (s) and apply the sample z of the given kind; '' if used, else the rejection reason.
+
+        A sample older than the filter time by at most max_sample_age is applied at the filter
+        time (no prediction backwards); an older one is rejected. A clock that jumped back is the
+        monitor's to detect (restart): a single stray old stamp must not reset the filter.
+        """
+        if kind is _STEERING:  # a held input, applied from the filter time on: no prediction to its stamp
+            if self.t is None:
+                self.t = t
+            elif t < self.t - self.cfg.max_sample_age:
+                return REJECT_TOO_OLD
+            if t >= self._t_delta:
+                self.steering_angle = z[0]
+                self._t_delta = t
+            return ACCEPTED
+        if self.t is None:
+            self.t = t
+        else:
+            dt = t - self.t
+            if dt > 0.0:
+                self.predict(dt)
+                self.t = t
+            elif dt < 0.0 and -dt > self.cfg.max_sample_age:
+                return REJECT_TOO_OLD
+        if kind is _YAW_RATE:
+            return self._gyro(t, z[0])
+        if kind is _ACCELERATION:
+            return self._acceleration(t, z[0], z[1])
+        if kind is _WHEELS:
+            return self._wheels(t, z[0], z[1], z[2], z[3])
+        return self._vehicle_speed(z[0], VEHICLE_SPEED_VARIANCE if len(z) < 2 else z[1])
+
+    def wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
+        """Wheel angular speeds (rad/s, nan = not measured)."""
+        return self.predict_and_observe(t, _WHEELS, (fl, fr, rl, rr))
+
+    def yaw_rate(self, t: float, r: float) -> str:
+        """Gyro sample (rad/s)."""
+        return self.predict_and_observe(t, _YAW_RATE, (r,))
+
+    def steering(self, t: float, delta: float) -> str:
+        """Road-wheel steering angle δ (rad), held until the next one (at most one sample period early)."""
+        return self.predict_and_observe(t, _STEERING, (delta,))
+
+    def acceleration(self, t: float, ax: float, ay: float) -> str:
+        """Accelerometer sample a_x, a_y (m/s²)."""
+        return self.predict_and_observe(t, _ACCELERATION, (ax, ay))
+
+    def vehicle_speed(self, t: float, v: float, var: float = VEHICLE_SPEED_VARIANCE) -> str:
+        """A speed the car reports itself (m/s), with variance var ((m/s)²)."""
+        return self.predict_and_observe(t, _VEHICLE_SPEED, (v, var))
+
+    # ---------------------------------------------------------------- time and prediction
+    def _inputs(self) -> ProcessInput:
+        """The process inputs held at the filter time."""
+        u, cfg, t = self._u, self.cfg, self.t
+        if t is None:
+            u.acc = u.gyro = False
+            u.a_x = u.a_y = u.day_dk = 0.0
+        else:
+            fresh = cfg.use_acceleration and t - self._t_acc <= cfg.acc_timeout
+            ay = self._ay
+            u.acc = acc = fresh and _isfinite(ay)
+            ax = self._ax
+            u.a_x = ax if fresh and _isfinite(ax) else 0.0
+            if acc:  # the accelerometer reads a_y·(1 + k): roll leakage; k clamped to ±K_MAX
+                k = self.x.item(_K)
+                g = 1.0 + (K_MAX if k > K_MAX else (-K_MAX if k < -K_MAX else k))
+                u.a_y = a_y = ay / g
+                u.day_dk = -a_y / g
+            else:
+                u.a_y = u.day_dk = 0.0
+            u.gyro = t - self._t_gyro <= GYRO_HOLD
+        u.delta = self.steering_angle
+        if not cfg.estimate_mu or self.phi_informed:
+            u.mu = self.phi
+        else:
+            mu = float(self.x[_MU])
+            u.mu = MU_MIN if mu < MU_MIN else (MU_MAX if mu > MU_MAX else mu)
+        u.capacity = self._capacity
+        return u
+
+    def predict(self, dt: float) -> None:
+        """Move the state by dt seconds; the covariance follows in steps of at least P_STEP."""
+        u = self._inputs()
+        self._process.predict(self.x, dt, u)
+        self._p_dt += dt
+        if self._p_dt >= P_STEP:
+            self._propagate(u)
+
+    def _propagate(self, u: ProcessInput) -> None:
+        """P ← F·P·Fᵀ + Q·h in the Euler steps of the time accumulated since the last propagation."""
+        dt, self._p_dt = self._p_dt, 0.0
+        n, h = (1, dt) if dt <= MAX_STEP else substeps(dt)
+        Qh = self._Qh
+        if dt > MAX_GAP:  # a long silence: the dynamics are not trusted, only the noise grows
+            F = self._eye
+            np.multiply(self._Q, h, out=Qh)
+            self._qh_h = -1.0
+        else:
+            F = self._F
+            self._process.transition(F, self.x, h, u)
+            if h != self._qh_h or u.acc is not self._qh_acc:
+                np.multiply(self._Q_acc if u.acc else self._Q, h, out=Qh)
+                self._qh_h, self._qh_acc = h, u.acc
+        self._backend.propagate(F, Qh, n)
+        item = self.P.item
+        p00 = item(_VX, _VX)
+        if not (p00 < 1e6 and _isfinite(p00 + item(_VY, _VY) + item(_R, _R))):
+            self.restart(self.t)
+
+    # ---------------------------------------------------------------- measurement update
+    def _update(self, z: float, hx: float, row: Row, var: float) -> bool:
+        """Scalar update z ≈ hx with row H; False if the innovation χ² is beyond the gate."""
+        backend = self._backend
+        H, ph = self._H, backend.ph
+        if row is not self._row:  # the constant rows (gyro, standstill, speed) are often repeated
+            H[:] = row
+            self._row = row
+        self.P.dot(H, out=ph)
+        p = ph.tolist()
+        h0, h1, h2, h3, h4, h5 = row
+        S = p[0] * h0 + p[1] * h1 + p[2] * h2 + p[3] * h3 + p[4] * h4 + p[5] * h5 + var
+        y = z - hx
+        if y * y > self.cfg.gate2 * S:
+            return False
+        backend.update(H, p, S, z, hx, var)
+        return True
+
+    # ---------------------------------------------------------------- samples
+    def _acceleration(self, t: float, ax: float, ay: float) -> str:
+        """Held as process input; a_y also anchors v_y to the tyre model every ANCHOR_DT."""
+        self._ax, self._ay, self._t_acc = ax, ay, max(self._t_acc, t)
+        cfg = self.cfg
+        if not (self.initialised and cfg.use_acceleration and _isfinite(ay)):
+            return ACCEPTED
+        x = self.x.tolist()
+        if x[_VX] < cfg.model_speed:
+            return ACCEPTED
+        elapsed = t - self._t_anchor
+        if 0.0 <= elapsed < ANCHOR_DT:
+            return ACCEPTED
+        self._t_anchor = t
+        forces = self._tyres.forces(x[_VX], x[_VY], x[_R], self.steering_angle, self.mu, self._capacity, True)
+        est_mu = cfg.estimate_mu and not self.phi_informed
+        if forces.saturation > SAT_MAX and not est_mu:  # near the peak the model says nothing about α …
+            return ACCEPTED  # … but with μ estimated, exactly there it says something about μ
+        hx, row = lateral_acceleration(x, forces, math.cos(self.steering_angle), cfg.mass, _clamp_k(x[_K]), est_mu)
+        ok = self._update(ay, hx, row, self._noise.lateral(forces.saturation, elapsed))
+        return ACCEPTED if ok else REJECT_OUTLIER
+
+    def _gyro(self, t: float, r: float) -> str:
+        x = self.x
+        if not self.initialised:
+            x[_R] = r - x[_BG]
+        if t > self._t_gyro:
+            self._t_gyro = t
+        hx, row = gyro(x.tolist())
+        ok = self._update(r, hx, row, self._noise.yaw)
+        return ACCEPTED if ok else REJECT_OUTLIER
+
+    def _vehicle_speed(self, v: float, var: float) -> str:
+        if not self.initialised:
+            self.x[_VX] = v
+            return ACCEPTED
+        hx, row = vehicle_speed(self.x.tolist())
+        ok = self._update(v, hx, row, var)
+        return ACCEPTED if ok else REJECT_OUTLIER
+
+    def _wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
+        """Updates with the undriven axle(s): the mean of an axle's wheels, or the one measured."""
+        cfg = self.cfg
+        rd = cfg.wheel_radius
+        drive = cfg.drive
+        if not self.initialised:
+            return self._first_wheels(t, fl, fr, rl, rr)
+        half = 0.5 * cfg.track
+        tried = accepted = 0
+        noise = self._noise
+        if drive != "front":  # front wheels undriven (or all driven)
+            side = _side(fl, fr, half)
+            if side is not None:
+                tried += 1
+                z = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
+                delta = self.steering_angle
+                hx, row = front_axle_speed(self.x.tolist(), math.cos(delta), math.sin(delta), side, cfg.a)
+                accepted += self._update(z, hx, row, noise.axle(side))
+        if drive != "rear":
+            side = _side(rl, rr, half)
+            if side is not None:
+                tried += 1
+                z = rd * (0.5 * (rl + rr) if side == 0.0 else (rl if side < 0.0 else rr))
+                hx, row = rear_axle_speed(self.x.tolist(), side)
+                accepted += self._update(z, hx, row, noise.axle(side))
+        if tried and not accepted:
+            return self._wheels_rejected(t)
+        self._wheel_reject_streak = 0.0
+        self._last_wheel_t = t
+        lim, inf = STANDSTILL, math.inf  # standstill: every measured (finite) wheel below STANDSTILL
+        if not (lim <= abs(fl) * rd < inf or lim <= abs(fr) * rd < inf or lim <= abs(rl) * rd < inf
+                or lim <= abs(rr) * rd < inf) and (_isfinite(fl) or _isfinite(fr) or _isfinite(rl)
+                                                   or _isfinite(rr)):
+            for state in (_VY, _R):  # at rest the car neither moves sideways nor turns: learns b_g
+                hx, row = standstill(self.x.tolist(), state)
+                self._update(0.0, hx, row, STANDSTILL_VARIANCE)
+        return ACCEPTED
+
+    def _first_wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
+        """Initialise v_x from the undriven wheels (any finite ones if none), the slowest for all-wheel drive."""
+        drive = self.cfg.drive
+        use = (fl, fr) if drive == "rear" else ((rl, rr) if drive == "front" else (fl, fr, rl, rr))
+        vals = [w for w in use if _isfinite(w)] or [w for w in (fl, fr, rl, rr) if _isfinite(w)]
+        if not vals:
+            return REJECT_NONFINITE
+        self.x[_VX] = self.cfg.wheel_radius * (min(vals) if drive == "all" else sum(vals) / len(vals))
+        self.x[_VY] = 0.0
+        self.initialised = True
+        self._last_wheel_t = t
+        return ACCEPTED
+
+    def _wheels_rejected(self, t: float) -> str:
+        last = t if self._last_wheel_t is None else self._last_wheel_t
+        self._wheel_reject_streak = t - last
+        if self._wheel_reject_streak > WHEEL_LOST:  # the filter has lost v_x: start again from the wheels
+            self.restart(t)
+        return REJECT_OUTLIER
+
+    # ---------------------------------------------------------------- outputs
+    def state(self) -> StateEstimate:
+        """The state (v_x, v_y, r, gyro_bias, accel_scale, mu)."""
+        return StateEstimate(*self.x.tolist())
+
+    def acceleration_in_use(self) -> tuple[float, float] | None:
+        """(a_x, a_y) in m/s² as the process model uses them (a_y without roll leakage), or None
+        when the accelerometer is not fresh or a_y not finite."""
+        u = self._inputs()
+        return (u.a_x, u.a_y) if u.acc else None
+
+    def stds(self, lever: float) -> tuple[float, float, float]:
+        """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad; lever in m)."""
+        vx, vy, r = self.x[States.KINEMATIC].tolist()
+        P = self.P.tolist()  # one conversion, then plain floats
+        p00, p01, p02 = P[_VX][_VX], P[_VX][_VY], P[_VX][_R]
+        p11, p12, p22 = P[_VY][_VY], P[_VY][_R], P[_R][_R]
+        out = [math.sqrt(p00) if p00 > 0.0 else 0.0]
+        for lv in (0.0, lever):
+            u = vy + lv * r
+            n = vx * vx + u * u
+            if n <= 0.0:
+                out.append(math.nan)
+                continue
+            g0, g1, g2 = -u / n, vx / n, lv * vx / n
+            var = (g0 * g0 * p00 + g1 * g1 * p11 + g2 * g2 * p22
+                   + 2.0 * (g0 * g1 * p01 + g0 * g2 * p02 + g1 * g2 * p12))
+            out.append(math.sqrt(var) if var > 0.0 else 0.0)
+        return out[0], out[1], out[2]

@@ -1,0 +1,159 @@
+"""The observation table: each measurement the filter uses, with its h(x), its row H = ∂h/∂x and R.
+
+Every update is scalar: ``h(x, …)`` returns the predicted measurement and its row H over the
+States; the variance R is given in the measurement's unit squared.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import Enum
+
+from skid_monitor.core.estimator.config import EstimatorConfig
+from skid_monitor.core.estimator.states import N_STATES, States
+from skid_monitor.core.estimator.tyre import AxleForces
+
+__all__ = ["ANCHOR_DT", "NOISE_DT", "OBSERVATIONS", "SAT_GAIN", "SAT_MAX", "STANDSTILL_VARIANCE",
+           "VEHICLE_SPEED_VARIANCE", "Observation", "ObservationKind", "ObservationModel", "ObservationNoise",
+           "front_axle_speed", "gyro", "lateral_acceleration", "rear_axle_speed", "standstill", "vehicle_speed"]
+
+SAT_MAX = 0.7  # tyre slope below 30 % of the linear one: no a_y pseudo-measurement
+SAT_GAIN = 4.0  # the pseudo-measurement's σ grows by this factor times the saturation
+ANCHOR_DT = 0.05  # s, the a_y pseudo-measurement is applied at most this often …
+NOISE_DT = 0.01  # s, … with its noise (tyre_model_noise) defined per this much time
+STANDSTILL_VARIANCE = 1e-6  # (m/s)², (rad/s)²: the car at rest neither moves sideways nor turns
+VEHICLE_SPEED_VARIANCE = 0.3**2  # (m/s)², a speed the car reports itself
+
+Row = tuple[float, float, float, float, float, float]  # H over the States
+
+
+def _row(*states: int) -> Row:
+    """H with 1 at the given states, 0 elsewhere."""
+    v = [1.0 if i in states else 0.0 for i in range(N_STATES)]
+    return v[0], v[1], v[2], v[3], v[4], v[5]
+
+
+_UNIT_ROWS = tuple(_row(i) for i in range(N_STATES))
+_GYRO_ROW = _row(States.YAW_RATE, States.GYRO_BIAS)
+
+
+class ObservationKind(Enum):
+    """The samples ``Estimator.predict_and_observe`` takes, with the layout of z."""
+
+    WHEELS = "wheels"  # z = (ω_fl, ω_fr, ω_rl, ω_rr), rad/s, nan = not measured
+    YAW_RATE = "yaw_rate"  # z = (r,), rad/s (the gyro: r + b_g)
+    STEERING = "steering"  # z = (δ,), road-wheel angle, rad (a held process input)
+    ACCELERATION = "acceleration"  # z = (a_x, a_y), m/s² (process input and a_y pseudo-measurement)
+    VEHICLE_SPEED = "vehicle_speed"  # z = (v,), m/s
+
+
+class Observation(Enum):
+    """The scalar measurements of the observation table."""
+
+    FRONT_AXLE_SPEED = "front_axle_speed"
+    REAR_AXLE_SPEED = "rear_axle_speed"
+    GYRO = "gyro"
+    LATERAL_ACCELERATION = "lateral_acceleration"
+    STANDSTILL = "standstill"
+    VEHICLE_SPEED = "vehicle_speed"
+
+
+@dataclass(frozen=True, slots=True)
+class ObservationNoise:
+    """Measurement variances from the configuration (unit² of each measurement)."""
+
+    wheel: float  # (m/s)² of one wheel's rim speed; the mean of an axle's two: half of it
+    yaw: float  # (rad/s)², the gyro
+    accel: float  # (m/s²)²
+    tyre_model: float  # m/s², σ of the tyre model's a_y per NOISE_DT of anchoring
+
+    @classmethod
+    def from_config(cls, cfg: EstimatorConfig) -> ObservationNoise:
+        """All-wheel drive: every wheel slips a little, so wheel speeds count 9× less."""
+        return cls(wheel=cfg.wheel_noise**2 * (9.0 if cfg.drive == "all" else 1.0), yaw=cfg.yaw_noise**2,
+                   accel=cfg.accel_noise**2, tyre_model=cfg.model_noise)
+
+    def axle(self, side: float) -> float:
+        """R of an axle speed: one wheel (side ≠ 0) or the mean of both (side = 0)."""
+        return self.wheel if side else 0.5 * self.wheel
+
+    def lateral(self, saturation: float, elapsed: float) -> float:
+        """R of the a_y pseudo-measurement standing for ``elapsed`` s of anchoring (m/s²)²."""
+        sig = self.tyre_model * (1.0 + SAT_GAIN * saturation)
+        return (self.accel + sig * sig) * (NOISE_DT / min(max(elapsed, NOISE_DT), 0.5))
+
+
+def front_axle_speed(x: list[float], cos_d: float, sin_d: float, side: float, a: float) -> tuple[float, Row]:
+    """m/s along the front wheels' heading at lateral offset ``side`` (m; 0: the axle's middle).
+
+    ``(v_x + side·r)·cos δ + (v_y + a·r)·sin δ``.
+    """
+    vx, vy, r = x[States.V_X], x[States.V_Y], x[States.YAW_RATE]
+    return (vx + side * r) * cos_d + (vy + a * r) * sin_d, (cos_d, sin_d, side * cos_d + a * sin_d, 0.0, 0.0, 0.0)
+
+
+def rear_axle_speed(x: list[float], side: float) -> tuple[float, Row]:
+    """m/s at the rear axle at lateral offset ``side`` (m): ``v_x + side·r``."""
+    return x[States.V_X] + side * x[States.YAW_RATE], (1.0, 0.0, side, 0.0, 0.0, 0.0)
+
+
+def gyro(x: list[float]) -> tuple[float, Row]:
+    """rad/s: ``r + b_g``."""
+    return x[States.YAW_RATE] + x[States.GYRO_BIAS], _GYRO_ROW
+
+
+def standstill(x: list[float], state: int) -> tuple[float, Row]:
+    """The state ``state`` (V_Y or YAW_RATE), observed as 0 while all wheels are at rest."""
+    return x[state], _UNIT_ROWS[state]
+
+
+def vehicle_speed(x: list[float]) -> tuple[float, Row]:
+    """m/s: ``v_x``."""
+    return x[States.V_X], _UNIT_ROWS[States.V_X]
+
+
+def lateral_acceleration(x: list[float], forces: AxleForces, cos_d: float, mass: float, k: float,
+                         d_mu: bool) -> tuple[float, Row]:
+    """m/s² the accelerometer reads by the tyre model: ``(1 + k)·(F_yf·cos δ + F_yr)/m``.
+
+    ``forces`` at x with partials; ``k``: the scale error as the filter clamps it; ``d_mu``: μ is
+    estimated (its column is filled).
+    """
+    g = 1.0 + k
+    d = forces.partials
+    ay_mod = (forces.front * cos_d + forces.rear) / mass
+    row = (g * (d[0] * cos_d + d[3]) / mass, g * (d[1] * cos_d + d[4]) / mass, g * (d[2] * cos_d + d[5]) / mass,
+           0.0, ay_mod, g * (forces.d_mu[0] * cos_d + forces.d_mu[1]) / mass if d_mu else 0.0)
+    return g * ay_mod, row
+
+
+def _gyro_variance(noise: ObservationNoise) -> float:
+    return noise.yaw
+
+
+def _standstill_variance(_noise: ObservationNoise) -> float:
+    return STANDSTILL_VARIANCE
+
+
+def _vehicle_speed_variance(_noise: ObservationNoise) -> float:
+    return VEHICLE_SPEED_VARIANCE
+
+
+@dataclass(frozen=True, slots=True)
+class ObservationModel:
+    """One row of the table: h(x) with its H, R from the noise settings, and the unit of z."""
+
+    h: Callable[..., tuple[float, Row]]
+    variance: Callable[..., float]  # (ObservationNoise, context…) -> R
+    unit: str
+
+
+OBSERVATIONS: dict[Observation, ObservationModel] = {
+    Observation.FRONT_AXLE_SPEED: ObservationModel(front_axle_speed, ObservationNoise.axle, "m/s"),
+    Observation.REAR_AXLE_SPEED: ObservationModel(rear_axle_speed, ObservationNoise.axle, "m/s"),
+    Observation.GYRO: ObservationModel(gyro, _gyro_variance, "rad/s"),
+    Observation.LATERAL_ACCELERATION: ObservationModel(lateral_acceleration, ObservationNoise.lateral, "m/s²"),
+    Observation.STANDSTILL: ObservationModel(standstill, _standstill_variance, "m/s | rad/s"),
+    Observation.VEHICLE_SPEED: ObservationModel(vehicle_speed, _vehicle_speed_variance, "m/s"),
+}
