@@ -4,7 +4,10 @@
 - ``python-can LogReader``: the bare read loop over the file (the floor for any python-can user),
 - ``LogReader + cantools``: that loop with ``decode_message`` on every frame (the naive decoder),
 - ``canlog pipeline``: ours, read + decode + monitor + events, and with the CSV and summaries written;
-  the CAN stage (read + decode into samples) is also timed alone, the rest is the monitor.
+  the CAN stage (read + decode into samples) is also timed alone, the rest is the monitor;
+- the fast paths against their references, each in the CAN stage: the format's reader against
+  python-can's (where the registry has another, candump ``.log``), and the DBC shift/mask
+  extraction against cantools' ``Message.decode`` on every mapped frame (``Decoder(fast=False)``).
 
 Run alone: ``python -m benchmarks.can [--quick] [log asc blf trc csv mf4]``.
 """
@@ -36,7 +39,7 @@ def _frames(duration: float):
 def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
     import can
 
-    from skid_monitor.can.logs import read_samples
+    from skid_monitor.can.logs import READERS, read_samples
     from skid_monitor.can.offline import process_log, write_outputs
 
     duration = 10.0 if quick else 60.0
@@ -82,6 +85,14 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
                 for _s in read_samples(path, setup.decoder()):
                     pass
 
+            def can_stage_python_can(path=path):
+                for _s in read_samples(path, setup.decoder(), fast=False):
+                    pass
+
+            def can_stage_cantools(path=path):
+                for _s in read_samples(path, setup.decoder(fast=False)):
+                    pass
+
             def ours_files(path=path, fmt=fmt):
                 write_outputs(process_log(path, setup), Path(tmp) / "out", f"o_{fmt}", setup, plot=False)
 
@@ -90,6 +101,9 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
             t_ours = best_of(ours, repeat)
             t_can = best_of(can_stage, repeat)
             t_files = best_of(ours_files, repeat)
+            has_reference = READERS[f".{fmt}"].reference is not None
+            t_can_pc = best_of(can_stage_python_can, repeat) if has_reference else None
+            t_can_ct = best_of(can_stage_cantools, repeat)
             n = len(frames)
             name = f".{fmt} {n} frames, {span:.0f} s"
             rows.append(BenchRow(AREA, f"{name}: canlog pipeline", t_ours, "s", "python-can LogReader bare loop",
@@ -98,6 +112,13 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
                                  t_naive, "< 1 (faster than the naive decode)"))
             rows.append(BenchRow(AREA, f"{name}: CAN stage only (read + decode)", t_can, "s",
                                  "python-can LogReader bare loop", t_bare, "≤ 1.5× bare LogReader"))
+            if t_can_pc is not None:
+                rows.append(BenchRow(AREA, f"{name}: CAN stage only (read + decode)", t_can, "s",
+                                     f"python-can's reader (fast=False, {READERS[f'.{fmt}'].__name__} vs its "
+                                     "reference)", t_can_pc, "< 1 (the fast reader earns its place)"))
+            rows.append(BenchRow(AREA, f"{name}: CAN stage only (read + decode)", t_can, "s",
+                                 "cantools Message.decode on every mapped frame (Decoder fast=False)", t_can_ct,
+                                 "< 1 (the bit extraction earns its place)"))
             rows.append(BenchRow(AREA, f"{name}: monitor stage (pipeline − CAN stage)", t_ours - t_can, "s"))
             rows.append(BenchRow(AREA, f"{name}: pipeline + CSV/summaries", t_files, "s",
                                  "python-can LogReader bare loop", t_bare))

@@ -4,12 +4,13 @@ Drive: the bundled sample drive (28 s; wheel speeds 50 Hz, imu and steering 100 
 10 Hz; zstd mcap), monitor at 100 Hz. Each figure is the best of ``repeat`` runs in this process:
 - baseline: ``AnyReader.messages()`` + ``deserialize`` of every input message (rosbags alone);
 - reader: the same bag → monitor samples (skid_monitor.bag.reader: read, decode, convert), with
-  the direct CDR decoder (fastcdr) and, for comparison, with rosbags' deserializer;
+  the direct CDR decoder (skid_monitor.io.cdr) and, for comparison, with rosbags' deserializer;
 - monitor: ``run_offline`` on the samples already in memory (the pipeline, no I/O);
 - plumbing: the same with the mathematics taken out (:class:`PlumbingMonitor`): the Python floor
   of the monitor stage, and from it the per-cycle budget the filter, eq. (23) and the gate would
   have for a 200× replay, next to what they take now;
-- CSV + events, output bag: each alone on the monitor's results already in memory;
+- CSV + events, output bag: each alone on the monitor's results already in memory (the output bag
+  also with every message through rosbags' ``Writer.write``, the reference of its fast path);
 - replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot), and the same
   without the output bag (``--no-bag``).
 ``python -m benchmarks.replay [--quick]``
@@ -66,8 +67,9 @@ def run(quick: bool = False) -> list[BenchRow]:
     from skid_monitor.bag.replay import replay_bag
     from skid_monitor.bag.writer import OutputBag
     from skid_monitor.core.monitor import run_offline
+    from skid_monitor.io.events import EventTracker
     from skid_monitor.io.param_files import load_params_file
-    from skid_monitor.io.results import CsvWriter, EventTracker
+    from skid_monitor.io.table import TableWriter
 
     bag = DATA / "sample_drive.mcap"
     params = load_params_file(DATA / "sample_drive.yaml")
@@ -106,7 +108,7 @@ def run(quick: bool = False) -> list[BenchRow]:
 
     def csv_events() -> None:
         with open(Path(tmp.name) / "result.csv", "w", newline="", encoding="utf-8") as f:
-            w = CsvWriter(f)
+            w = TableWriter(f)
             tracker = EventTracker()
             for r in results:
                 w.write(r)
@@ -114,6 +116,11 @@ def run(quick: bool = False) -> list[BenchRow]:
 
     def output_bag() -> None:
         with OutputBag(Path(tmp.name) / "output_bag") as out:
+            for r in results:
+                out.write(r)
+
+    def output_bag_rosbags() -> None:  # the reference: every message through rosbags' Writer.write
+        with OutputBag(Path(tmp.name) / "output_bag_rb", fast=False) as out:
             for r in results:
                 out.write(r)
 
@@ -131,6 +138,7 @@ def run(quick: bool = False) -> list[BenchRow]:
     t_plumb = best_of(plumbing, repeat)
     t_csv = best_of(csv_events, repeat)
     t_out = best_of(output_bag, repeat)
+    t_out_rb = best_of(output_bag_rosbags, repeat)
     t_rep = best_of(replay, repeat)
     t_rep_nb = best_of(replay_no_bag, repeat)
     tmp.cleanup()
@@ -142,7 +150,7 @@ def run(quick: bool = False) -> list[BenchRow]:
     return [
         BenchRow("replay", f"rosbags read+deserialize, {n_msgs} msgs", t_base * 1e3, "ms"),
         BenchRow("replay", "bag → samples (reader)", t_read * 1e3, "ms", base, t_base * 1e3, "≤ 2× baseline"),
-        BenchRow("replay", "bag → samples, rosbags deserializer (no fastcdr)", t_read_rb * 1e3, "ms", base,
+        BenchRow("replay", "bag → samples, rosbags deserializer (no io.cdr)", t_read_rb * 1e3, "ms", base,
                  t_base * 1e3),
         BenchRow("replay", "monitor alone (run_offline, samples in memory)", t_mon * 1e3, "ms"),
         BenchRow("replay", "monitor plumbing alone (no filter, no model: PlumbingMonitor)", t_plumb * 1e3, "ms"),
@@ -152,7 +160,8 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow("replay", "filter + eq. (23) + gate per cycle (monitor − plumbing)", (t_mon - t_plumb) / n * 1e6,
                  "µs", "budget at ≤ 2× rosbags (2 × rosbags − reader − CSV − bag − plumbing)", budget_2x * 1e6),
         BenchRow("replay", f"CSV + events alone ({n} cycles in memory)", t_csv * 1e3, "ms"),
-        BenchRow("replay", "output bag alone (cycles in memory, open to close)", t_out * 1e3, "ms"),
+        BenchRow("replay", "output bag alone (cycles in memory, open to close)", t_out * 1e3, "ms",
+                 "every message through rosbags' Writer.write", t_out_rb * 1e3),
         BenchRow("replay", "replay end to end (CSV + output bag)", t_rep * 1e3, "ms", base, t_base * 1e3,
                  "≤ 2× baseline"),
         BenchRow("replay", f"replay speed ({drive_s:.0f} s drive)", drive_s / t_rep, "× real time",

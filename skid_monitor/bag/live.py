@@ -118,6 +118,7 @@ class Player:
 
         def tick_until(t_ns: int) -> None:
             nonlocal k
+            assert k is not None  # set at the first message
             while k * tick_ns <= t_ns:
                 due = wall0 + (k * tick_ns - t_first) * 1e-9 / rate
                 wait = due - clock()
@@ -262,7 +263,7 @@ class Collector:
         out = []
         for t_ns, tp, data in list(self.records):
             if tp == topic:
-                msg = ts.deserialize_cdr(data, typ)
+                msg: Any = ts.deserialize_cdr(data, typ)
                 out.append((t_ns * 1e-9, msg if typ.startswith("diagnostic") else msg.data))
         return out
 

@@ -9,16 +9,16 @@ from __future__ import annotations
 
 import contextlib
 import math
+import struct
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from skid_monitor.core.params import Value
 from skid_monitor.core.samples import Sample
-from skid_monitor.errors import UserError
+from skid_monitor.errors import InputFileError, UserError
+from skid_monitor.io.text_files import load_yaml
 from skid_monitor.ros import messages as ros_io
 
 REQUIRED_INPUTS: tuple[str, ...] = ("wheel_speeds", "imu", "steering_angle")
@@ -36,16 +36,11 @@ def parse_topic_args(pairs: Sequence[str] | None, map_file: str | None) -> dict[
     """Input name → bag topic from ``--topic-map MAP.yaml`` and ``--topic NAME=/bag/topic`` (wins)."""
     out: dict[str, str] = {}
     if map_file:
-        try:
-            doc = yaml.safe_load(Path(map_file).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise UserError(f"topic map not found: {map_file}") from None
-        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-            raise UserError(f"cannot read topic map {map_file}: {str(exc).splitlines()[0]}") from None
+        doc = load_yaml(map_file, "topic map")
         if isinstance(doc, Mapping) and isinstance(doc.get("topics"), Mapping):
             doc = doc["topics"]
         if not isinstance(doc, Mapping) or not all(isinstance(v, str) for v in doc.values()):
-            raise UserError(f"topic map {map_file}: expected a mapping 'input_name: /bag/topic'")
+            raise InputFileError(f"topic map {map_file}: expected a mapping 'input_name: /bag/topic'")
         out.update({str(k).strip("/"): v for k, v in doc.items()})
     for pair in pairs or ():
         name, sep, topic = pair.partition("=")
@@ -76,7 +71,7 @@ class _Conn:
 
     topic: str
     convert: Converter
-    fast: Callable[[bytes], Any] | None = None  # direct CDR decoder (fastcdr), else rosbags
+    fast: Callable[[bytes], Any] | None = None  # direct CDR decoder (io.cdr), else rosbags
     read: int = 0
     converted: int = 0
     backwards: int = 0
@@ -104,7 +99,7 @@ class BagInput:
     def __init__(self, path: str | Path, params: Mapping[str, Value],
                  topic_map: Mapping[str, str] | None = None, fast: bool = True) -> None:
         self.path = Path(path)
-        self.fast = fast  # decode the input types directly (fastcdr) where the bag is ROS 2 CDR
+        self.fast = fast  # decode the input types directly (io.cdr) where the bag is ROS 2 CDR
         self.params = params
         self.topic_map = {k: normalize_topic(v) for k, v in (topic_map or {}).items()}
         self.reader: Any = None
@@ -128,17 +123,17 @@ class BagInput:
         from rosbags.typesys import Stores, get_typestore
 
         if not self.path.exists():
-            raise UserError(f"bag not found: {self.path}")
+            raise InputFileError(f"bag not found: {self.path}")
         paths = [self.path]
         if self.path.is_dir() and not (self.path / "metadata.yaml").exists():
             ros1 = sorted(self.path.glob("*.bag"))
             if not ros1:
-                raise UserError(f"{self.path}: neither a rosbag2 directory (no metadata.yaml) nor ROS 1 bags")
+                raise InputFileError(f"{self.path}: neither a rosbag2 directory (no metadata.yaml) nor ROS 1 bags")
             paths = ros1
         try:
             reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_KILTED))
             reader.open()
-        except Exception as exc:  # rosbags raises many kinds for broken files
+        except Exception as exc:  # rosbags' readers raise many kinds (their own, struct, zstd, yaml) on broken files
             reader = self._salvage(exc)
         self.reader = reader
         try:
@@ -156,7 +151,7 @@ class BagInput:
         if files and all(f.suffix == ".mcap" for f in files):
             try:
                 reader = SalvageReader(files)
-            except Exception:
+            except Exception:  # a file the scan cannot even start on: the error of rosbags stands
                 reader = None
             if reader is not None and reader.topics and reader.start_time:
                 self.truncated = reader.reason or why
@@ -164,7 +159,7 @@ class BagInput:
             why += " (the file is truncated: no readable messages)"
         elif "malformed" in why or "damaged" in why:
             why += " (truncated or corrupt file)"
-        raise UserError(f"cannot open bag {self.path}: {why}") from None
+        raise InputFileError(f"cannot open bag {self.path}: {why}") from None
 
     def close(self) -> None:
         if self.reader is not None:
@@ -177,7 +172,7 @@ class BagInput:
         topics = reader.topics
         total = sum(info.msgcount for info in topics.values())
         if not topics or total == 0:
-            raise UserError(f"bag {self.path} contains no messages")
+            raise InputFileError(f"bag {self.path} contains no messages")
         self.start_ns, self.end_ns = reader.start_time, reader.end_time
         names = sorted(topics)
         for name, want in ros_io.INPUT_TOPICS.items():
@@ -206,7 +201,7 @@ class BagInput:
         if not self.resolved:
             have = ", ".join(f"{t} ({topics[t].msgtype})" for t in names[:8])
             more = f" and {len(names) - 8} more" if len(names) > 8 else ""
-            raise UserError(f"bag {self.path} has none of the input topics "
+            raise InputFileError(f"bag {self.path} has none of the input topics "
                             f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
                             f"map them with --topic NAME=/bag/topic")
         from skid_monitor.io.cdr import DECODERS
@@ -263,16 +258,21 @@ class BagInput:
         for conn, t_ns, raw in self._records():
             c = conns[id(conn)]
             c.read += 1
-            try:
-                fast = c.fast is not None and raw[1] == 1  # little-endian CDR
-                msg = c.fast(raw) if fast else deserialize(raw, conn.msgtype)
-            except Exception:
-                try:  # let rosbags judge a message the direct decoder did not take
+            msg: Any = None
+            declined = False
+            decode = c.fast
+            if decode is not None and len(raw) > 1 and raw[1] == 1:  # little-endian CDR
+                try:
+                    msg = decode(raw)
+                except (struct.error, ValueError, IndexError):  # what the direct decoders raise on odd bytes
+                    declined = True  # rosbags judges it
+            if msg is None:
+                try:
                     msg = deserialize(raw, conn.msgtype)
-                    c.fallback += fast
-                except Exception:
+                except Exception:  # rosbags' deserializer on bytes that do not parse: many kinds
                     c.rejected["not_deserializable"] = c.rejected.get("not_deserializable", 0) + 1
                     continue
+                c.fallback += declined
             header = getattr(msg, "header", None)
             t = ros_io.stamp_seconds(header) if header is not None else None  # the node's rule (ros_io)
             if t is None:  # no header or a zero stamp: the record time, as the node's receive time

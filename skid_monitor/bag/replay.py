@@ -14,7 +14,8 @@ from skid_monitor.core.params import Value
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import make_output_dir
 from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
-from skid_monitor.io.results import CsvWriter, Event, EventTracker, format_events
+from skid_monitor.io.events import Event, EventTracker, format_events
+from skid_monitor.io.table import TableWriter
 
 
 @dataclass(slots=True)
@@ -103,7 +104,7 @@ def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value]
                        file=sys.stderr, leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s bag time")
         try:
             with open(csv_path, "w", newline="", encoding="utf-8") as f:
-                csv_w = CsvWriter(f)
+                csv_w = TableWriter(f)
                 cycles = run_offline(read_ahead(source.samples(), READ_BATCH), params, monitor=monitor)
                 for batch in batched(cycles, WRITE_BATCH):
                     for r in batch:

@@ -167,5 +167,5 @@ class SalvageReader:
             compression, p = _string(body, 28)
             data = _decompress(bytes(body[p + 8:]), compression, partial=True)
             self._records(memoryview(data), 0, top=False)
-        except (TruncatedError, struct.error, ValueError, UnicodeDecodeError, OSError, Exception):
-            pass  # the records before the cut are in; the caller reports the truncation
+        except Exception:  # the cut-off end (any decompressor's error): the records before it are in,
+            pass  # the caller reports the truncation

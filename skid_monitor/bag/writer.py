@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from skid_monitor.core.result import CycleResult
-from skid_monitor.errors import UserError
+from skid_monitor.errors import OutputError
 from skid_monitor.ros import messages as ros_io
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: CDR, little endian
@@ -115,9 +115,9 @@ class OutputBag:
             if self.path.is_dir() and (self.path / "metadata.yaml").exists():
                 shutil.rmtree(self.path)
             else:
-                raise UserError(f"{self.path} exists and is not a bag written by a previous replay")
+                raise OutputError(f"{self.path} exists and is not a bag written by a previous replay")
         self.typestore = typestore()
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer: Any = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         ns = namespace.strip("/")
         prefix = f"/{ns}/" if ns else "/"
@@ -127,7 +127,7 @@ class OutputBag:
         self._risk = next(conn for name, conn, _ in self._outputs if name == "skid_risk")
         self._floats = [(name, conn) for name, conn, _ in self._outputs if name != "skid_risk"]
         self._float_ids = [(name, conn.id) for name, conn in self._floats]
-        self._diag_key: tuple | None = None
+        self._diag_key: tuple[object, ...] | None = None
         self._diag_t = -math.inf
         self.messages = 0
         self.fast = fast and self._storage_is_known()

@@ -10,13 +10,16 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from skid_monitor.can.profiles import load_dbc, load_profile, resolve_dbc
 from skid_monitor.can.signal_map import SignalMap, load_signal_map
 from skid_monitor.core import params as P  # noqa: N812
 from skid_monitor.errors import ParameterError, UserError
 from skid_monitor.io.param_files import read_params_file
+
+if TYPE_CHECKING:
+    from skid_monitor.can.decoder import Decoder
 
 
 @dataclass
@@ -30,10 +33,11 @@ class CanSetup:
     source: str  # 'profile toyota' or the map's path
     warnings: list[str] = field(default_factory=list)
 
-    def decoder(self):
+    def decoder(self, *, fast: bool = True) -> Decoder:
+        """A new decoder of this setup (``fast`` False: cantools decodes every frame, the reference)."""
         from skid_monitor.can.decoder import Decoder
 
-        return Decoder(self.db, self.smap, self.params)
+        return Decoder(self.db, self.smap, self.params, fast=fast)
 
 
 def profile_overlay(profile: str) -> dict[str, Any]:
@@ -97,7 +101,8 @@ def setup_from_params(values: Mapping[str, Any]) -> CanSetup:
     The profile's overlay is NOT applied here; a caller that wants it merges ``profile_overlay``
     under the user's parameters first.
     """
-    smap, dbc_path, source = _select(*(str(values.get(name, "") or "") for name in PARAM_NAMES), PARAM_NAMES)
+    profile, dbc, signals = (str(values.get(name, "") or "") for name in PARAM_NAMES)
+    smap, dbc_path, source = _select(profile, dbc, signals, PARAM_NAMES)
     setup = CanSetup(smap, dbc_path, load_dbc(dbc_path), dict(values), source)
     setup.warnings = list(setup.decoder().warnings)
     return setup

@@ -31,7 +31,7 @@ _WHEEL_INDEX = {"wheel_fl": 0, "wheel_fr": 1, "wheel_rl": 2, "wheel_rr": 3}
 _ACCEL_INDEX = {"accel_x": 0, "accel_y": 1}
 _OWN_SAMPLE = {"yaw_rate": YawRate, "steering_angle": Steering, "steering_wheel_angle": Steering,
                "speed": VehicleSpeed}
-_TO_WHEEL, _TO_ACCEL, _TO_SAMPLE = 0, 1, 2  # where a decoded input goes (_Plan.routes)
+_TO_WHEEL, _TO_ACCEL, _TO_SAMPLE = 0, 1, 2  # where a decoded input goes (Plan.routes)
 
 
 def frame_key(arbitration_id: int, is_extended: bool) -> int:
@@ -53,9 +53,9 @@ class Accounting:
     ignored: int = 0
     error_frames: int = 0
     remote_frames: int = 0
-    rejected: Counter = field(default_factory=Counter)
-    per_id: dict[int, Counter] = field(default_factory=dict)
-    samples: Counter = field(default_factory=Counter)  # samples produced per input channel name
+    rejected: Counter[str] = field(default_factory=Counter)
+    per_id: dict[int, Counter[str]] = field(default_factory=dict)
+    samples: Counter[str] = field(default_factory=Counter)  # samples produced per input channel name
     notes: list[str] = field(default_factory=list)  # e.g. 'truncated after frame 1234'
 
     def total_rejected(self) -> int:
@@ -110,7 +110,7 @@ class _Field:
     k: float  # physical value → SI
 
 
-class _Plan:
+class Plan:
     """A precompiled mapped message."""
 
     __slots__ = ("accel", "bias", "counts", "extract", "fallback", "fields", "inputs", "key", "length", "limits",
@@ -127,11 +127,11 @@ class _Plan:
         self.bias: dict[str, float] = {}
         self.need_l = self.need_b = False
         self.fallback = bool(message.is_multiplexed())
-        self.counts: Counter = Counter()
+        self.counts: Counter[str] = Counter()
         self.wheel = False
         self.accel = False
         # filled by compile() once all fields are known: the per-frame work as flat tuples
-        self.extract: list[tuple] = []
+        self.extract: list[tuple[bool, int, int, int, int, float, float, float, str]] = []
         self.limits: list[tuple[str, float, float]] = []
         self.routes: list[tuple[str, int, Any]] = []
         self.sample_names: tuple[str, ...] = ()
@@ -176,12 +176,20 @@ def _field(sig: Any, length: int, k: float, inp: str) -> tuple[_Field, bool]:
 
 
 class Decoder:
-    """Decodes frames of the mapped ids into samples. ``params``: the validated monitor parameters."""
+    """Decodes frames of the mapped ids into samples. ``params``: the validated monitor parameters.
 
-    def __init__(self, db: Any, smap: SignalMap, params: Mapping[str, Any]) -> None:
+    ``fast`` False: every message through cantools' ``Message.decode`` (the reference of the
+    shift/mask extraction; ``python -m benchmarks.can`` times both).
+    """
+
+    def __init__(self, db: Any, smap: SignalMap, params: Mapping[str, Any], *, fast: bool = True) -> None:
+        from cantools.database.errors import Error as CantoolsError
+
+        # what cantools' Message.decode raises on a payload its layout does not fit (an unknown mux value)
+        self._decode_errors = (CantoolsError, ValueError, KeyError, IndexError)
         self.smap = smap
         self.acc = Accounting()
-        self.plans: dict[int, _Plan] = {}
+        self.plans: dict[int, Plan] = {}
         self.warnings: list[str] = []
         radius = float(params.get("vehicle.wheel_radius", 0.29))
         ratio = float(params.get("steering_ratio", 1.0))
@@ -216,7 +224,7 @@ class Decoder:
             key = msg.frame_id | (EXT_FLAG if msg.is_extended_frame else 0)
             plan = self.plans.get(key)
             if plan is None:
-                plan = self.plans[key] = _Plan(key, msg)
+                plan = self.plans[key] = Plan(key, msg)
             f, fb = _field(sig, plan.length, k, e.input)
             plan.fallback |= fb
             plan.fields.append(f)
@@ -233,10 +241,10 @@ class Decoder:
             if e.assumed:
                 self.warnings.append(f"{msg.name}.{sig.name} → {e.input}: {e.assumed}")
         for plan in self.plans.values():
+            plan.fallback |= not fast
             plan.compile()
         self._wheels = [NAN, NAN, NAN, NAN]
         self._accel = [NAN, NAN]
-        self.str_cache: dict[str, _Plan | None] = {}  # candump id text → plan (fast log path)
 
     # -- decoding -----------------------------------------------------------------------------
     def physical(self, key: int, data: bytes) -> dict[str, float]:
@@ -267,9 +275,9 @@ class Decoder:
                 c = acc.per_id[key] = Counter()
             c["ignored"] += 1
             return None
-        return self._decode(plan, t, data)
+        return self.decode(plan, t, data)
 
-    def _decode(self, plan: _Plan, t: float, data: bytes | bytearray) -> list[Sample] | None:
+    def decode(self, plan: Plan, t: float, data: bytes | bytearray) -> list[Sample] | None:
         acc = self.acc
         if len(data) != plan.length:
             acc.reject(plan.key, "length")
@@ -280,7 +288,7 @@ class Decoder:
                 d = plan.message.decode(bytes(data), decode_choices=False)
                 for f in plan.fields:
                     values[f.input] += d[f.signal] * f.k
-            except Exception:  # cantools raises several types for bad payloads
+            except self._decode_errors:
                 acc.reject(plan.key, "undecodable")
                 return None
         else:
@@ -304,7 +312,7 @@ class Decoder:
         plan.counts["decoded"] += 1
         return self._samples(plan, t, values)
 
-    def _samples(self, plan: _Plan, t: float, values: dict[str, float]) -> list[Sample]:
+    def _samples(self, plan: Plan, t: float, values: dict[str, float]) -> list[Sample]:
         out: list[Sample] = []
         for inp, kind, arg in plan.routes:
             if kind == _TO_WHEEL:

@@ -21,7 +21,7 @@ from typing import Any
 from skid_monitor.can.config import CanSetup, setup_from_params
 from skid_monitor.core.result import Level
 from skid_monitor.core.samples import Sample
-from skid_monitor.errors import UserError
+from skid_monitor.errors import SourceError
 
 LISTEN_ONLY_KWARGS: dict[str, Callable[[], dict[str, Any]]] = {
     "pcan": lambda: {"state": __import__("can").BusState.PASSIVE},
@@ -88,11 +88,11 @@ class CanInput:
         self.params = dict(params)
         interface = self.params.get("can.interface")
         if not interface:
-            raise UserError("can.interface is not set")
+            raise SourceError("can.interface is not set")
         import can
 
         if interface not in can.VALID_INTERFACES:  # a typo, not a bus that may come back: refuse at start
-            raise UserError(f"can.interface: python-can has no interface {interface!r} "
+            raise SourceError(f"can.interface: python-can has no interface {interface!r} "
                             f"(it has: {', '.join(sorted(can.VALID_INTERFACES))})")
         self.setup: CanSetup = setup_from_params(self.params)
         self.decoder = self.setup.decoder()
@@ -208,8 +208,11 @@ class CanInput:
                     self.reconnects += 1
                     continue
                 delay = self.backoff[0]
+            bus = self._bus
+            if bus is None:  # closed by stop() meanwhile
+                continue
             try:
-                msg = self._bus.recv(0.1)
+                msg = bus.recv(0.1)
             except Exception as exc:  # bus error, interface gone
                 self.bus_errors += 1
                 self._set(Level.ERROR, f"CAN receive failed: {_first_line(exc)}; reopening")

@@ -6,6 +6,7 @@ import dataclasses
 import json
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -15,9 +16,11 @@ from skid_monitor.can.config import CanSetup
 from skid_monitor.can.decoder import Accounting
 from skid_monitor.can.logs import Progress, read_samples
 from skid_monitor.core.result import CycleResult, Status
+from skid_monitor.core.samples import Sample
 from skid_monitor.errors import make_output_dir
 from skid_monitor.io.batches import read_ahead
-from skid_monitor.io.results import Event, events, format_events, write_csv
+from skid_monitor.io.events import Event, events, format_events
+from skid_monitor.io.table import write_csv
 
 
 @dataclass
@@ -86,7 +89,7 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
     monitor = Monitor(setup.params)
     n = 0
 
-    def counted():
+    def counted() -> Iterator[Sample]:
         nonlocal n
         for s in read_samples(path, dec, fast=fast, progress=progress):
             n += 1

@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 
 from skid_monitor.can.signal_map import SignalMap, parse_signal_map
-from skid_monitor.errors import UserError
+from skid_monitor.errors import InputFileError, UserError
 
 
 def profile_names() -> list[str]:
@@ -49,7 +49,7 @@ def resolve_dbc(spec: str) -> Path:
     """``opendbc:<relative path>`` → the file in the opendbc package; anything else is a path."""
     path = opendbc_dir() / spec[len("opendbc:"):] if spec.startswith("opendbc:") else Path(spec).expanduser()
     if not path.is_file():
-        raise UserError(f"DBC file not found: {path}")
+        raise InputFileError(f"DBC file not found: {path}")
     return path
 
 
@@ -60,9 +60,9 @@ def _load_dbc_cached(path: str, mtime: float) -> Any:
     try:
         # strict=False: opendbc's Toyota DBC has overlapping signals and fails strict loading
         return cantools.database.load_file(path, database_format="dbc", strict=False)
-    except Exception as exc:  # cantools raises parser-specific errors
+    except Exception as exc:  # cantools' parsers (several formats tried) raise errors of their own kinds
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise UserError(f"cannot load DBC {path}: {first}") from None
+        raise InputFileError(f"cannot load DBC {path}: {first}") from None
 
 
 def load_dbc(spec: str | Path) -> Any:

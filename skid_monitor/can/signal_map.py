@@ -23,9 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from skid_monitor.errors import UserError
+from skid_monitor.io.text_files import load_yaml
 
 # input name -> (kind, default plausibility range in SI)
 INPUTS: dict[str, tuple[str, float, float]] = {
@@ -158,13 +157,4 @@ def parse_signal_map(doc: Any, source: str = "signal map") -> SignalMap:
 
 def load_signal_map(path: str | Path) -> SignalMap:
     """Read a signal-map YAML file."""
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UserError(f"signal map not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"cannot read signal map {path}: {exc}") from None
-    except Exception:  # YAMLError, and PyYAML's constructors: ValueError (2001-13-45), AttributeError (!!timestamp x)
-        raise UserError(f"{path}: not valid YAML") from None
-    return parse_signal_map(doc, str(path))
+    return parse_signal_map(load_yaml(path, "signal map"), str(path))

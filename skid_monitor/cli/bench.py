@@ -76,7 +76,7 @@ def run_areas(areas: tuple[str, ...] | list[str], quick: bool) -> tuple[list[Any
             else:
                 notes.append(f"{area}: skipped (import failed: {exc})")
             continue
-        except Exception as exc:  # a broken area must not stop the others
+        except Exception as exc:  # deliberate: an area that fails to import is a note; the others still run
             notes.append(f"{area}: skipped (import failed: {type(exc).__name__}: {exc})")
             continue
         fn = getattr(module, "run", None)
@@ -88,7 +88,7 @@ def run_areas(areas: tuple[str, ...] | list[str], quick: bool) -> tuple[list[Any
             got = list(fn(quick=quick))
         except KeyboardInterrupt:
             raise
-        except BaseException as exc:  # SystemExit from a helper included: report, go on
+        except BaseException as exc:  # deliberate, SystemExit of a helper included: a note; the others run
             notes.append(f"{area}: failed after {time.perf_counter() - t0:.1f} s ({type(exc).__name__}: {exc})")
             continue
         bad = [r for r in got if not all(hasattr(r, k) for k in ("area", "name", "value", "unit"))]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Mapping
-from typing import Any
 
 from skid_monitor.core.params import Value, defaults, validate
 from skid_monitor.errors import UserError
@@ -63,7 +62,7 @@ def _option(dest: str) -> str:
     return "--" + dest.replace("_", "-")
 
 
-def run(args: Any) -> int:
+def run(args: argparse.Namespace) -> int:
     topic_map = topic_map_from_args(args)
     given = [d for d in (OFFLINE_ONLY if args.live else LIVE_ONLY)
              if getattr(args, d) is not None and getattr(args, d) is not False]  # 0 and "" were given

@@ -1,5 +1,5 @@
 """Direct little-endian CDR decoding of the three input types, for the hot paths: the replay's
-reader and the node's polled JointState / Imu inputs (``node_polled.PolledSubscription``).
+reader and the node's polled JointState / Imu inputs (``skid_monitor.ros.polled``).
 
 Only the fields the conversions in ``skid_monitor.ros.messages`` read are decoded, into small view
 objects with the same attribute names, so the conversion rules stay in one place. Anything else
@@ -44,14 +44,27 @@ class ImuView:
 
     __slots__ = ("angular_velocity", "angular_velocity_covariance", "header", "linear_acceleration",
                  "linear_acceleration_covariance")
+    header: Header
+    angular_velocity: Vec3  # rad/s
+    angular_velocity_covariance: tuple[float]
+    linear_acceleration: Vec3  # m/s²
+    linear_acceleration_covariance: tuple[float]
 
 
 class JointStateView:
+    """The JointState fields ros_io.wheel_speeds reads."""
+
     __slots__ = ("header", "name", "velocity")
+    header: Header
+    name: list[str]
+    velocity: tuple[float, ...]  # rad/s
 
 
 class Float64View:
+    """A std_msgs/Float64."""
+
     __slots__ = ("data",)
+    data: float
 
 
 def _after_header(raw: bytes) -> tuple[int, int, int]:

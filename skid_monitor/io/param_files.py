@@ -11,7 +11,8 @@ from typing import Any
 import yaml
 
 from skid_monitor.core.params import NODE_NAME, Value, validate
-from skid_monitor.errors import ParameterError, UserError
+from skid_monitor.errors import InputFileError, ParameterError, UserError
+from skid_monitor.io.text_files import YAML_ERRORS, read_text
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -42,7 +43,7 @@ def yaml_value(text: str, source: str) -> Any:
     """One value written as in a parameter file (``--set NAME=VALUE``); UserError if unparsable."""
     try:
         return yaml.load(text, Loader=_RosYamlLoader)  # a SafeLoader
-    except Exception:  # YAMLError, and the constructors' ValueError (2001-13-45)
+    except YAML_ERRORS:
         raise UserError(f"{source}: cannot parse value {text!r}") from None
 
 
@@ -56,9 +57,9 @@ def parse_params_yaml(text: str, source: str = "parameter file", node_name: str 
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise UserError(f"{source}: not valid YAML{where}") from None
-    except Exception as exc:  # PyYAML's constructors: ValueError (2001-13-45, !!int 0x), AttributeError
-        raise UserError(f"{source}: not valid YAML ({type(exc).__name__}: {exc})") from None  # (!!timestamp x)
+        raise InputFileError(f"{source}: not valid YAML{where}") from None
+    except YAML_ERRORS as exc:  # PyYAML's constructors
+        raise InputFileError(f"{source}: not valid YAML ({type(exc).__name__}: {exc})") from None
     if doc is None:
         return {}
     if not isinstance(doc, Mapping):
@@ -85,15 +86,8 @@ def parse_params_yaml(text: str, source: str = "parameter file", node_name: str 
 
 
 def read_params_file(path: str | Path) -> dict[str, Any]:
-    """The unchecked overrides of a ROS 2 parameter file; a missing or unreadable file is one UserError."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise UserError(f"parameter file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"cannot read parameter file {path}: {exc}") from None
-    overrides = parse_params_yaml(text, source=str(path))
+    """The unchecked overrides of a ROS 2 parameter file; a missing or unreadable file is InputFileError."""
+    overrides = parse_params_yaml(read_text(path, "parameter file"), source=str(path))
     overrides.pop("use_sim_time", None)  # a ROS parameter, not ours
     return overrides
 

@@ -192,26 +192,26 @@ def test_mutated_candump_log(profile, data, tmp_path_factory):
 
 
 def line_by_line(path, dec):
-    """The candump reader's reference: ``_candump_line`` on every line (what the fast reader must equal)."""
-    from collections import Counter
+    """The candump reader's reference: ``CandumpReader.line`` on every line (what the fast reader must equal)."""
+    from pathlib import Path
 
-    from skid_monitor.can.logs import _candump_line, _fold
+    from skid_monitor.can.logs.candump import CandumpReader
 
-    remote: Counter = Counter()
+    reader = CandumpReader(Path(path), dec)
     out = []
     with open(path, encoding="ascii", errors="replace") as f:
         for line in f:
-            out.extend(_candump_line(line, dec, remote) or [])
-    _fold(dec, dec.str_cache, remote)
+            out.extend(reader.line(line) or [])
+    reader.fold()
     return out, dec.finish().as_dict()
 
 
 def fast_candump(path, dec):
     from pathlib import Path
 
-    from skid_monitor.can.logs import _candump
+    from skid_monitor.can.logs.candump import CandumpReader
 
-    return list(_candump(Path(path), dec, None)), dec.finish().as_dict()
+    return list(CandumpReader(Path(path), dec).samples()), dec.finish().as_dict()
 
 
 def id_variants(key: int) -> list[str]:

@@ -7,15 +7,15 @@ import dataclasses
 import gc
 import math
 import sys
-from collections import Counter
 from pathlib import Path
 
 import can
 import pytest
 
-from skid_monitor.can import logs
 from skid_monitor.can.encode import Encoder, simulated_drive
-from skid_monitor.can.logs import read_samples
+from skid_monitor.can.logs import READERS, SUFFIXES, read_samples, reader_for
+from skid_monitor.can.logs.candump import CandumpReader
+from skid_monitor.can.logs.formats import CanutilsReader
 from skid_monitor.can.offline import process_log
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.samples import Steering, WheelSpeeds, YawRate
@@ -143,16 +143,30 @@ def test_decoded_values_match_the_simulator_within_one_quantisation_step(drive):
     assert checked > 1000
 
 
-@pytest.mark.parametrize("fmt", ["log", "asc", "csv"])
-def test_fast_readers_equal_python_can_logreader(drive, fmt, tmp_path):
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_each_format_s_reader_equals_python_can_logreader(drive, fmt, tmp_path):
+    """The registry's reader of every format gives the samples and counts of python-can's LogReader
+    decoded frame by frame, and of the python-can reader it is held to (``fast=False``)."""
     _, setup, _, frames = drive
     path = tmp_path / f"drive.{fmt}"
     _write(frames, path)
+    cls = READERS[f".{fmt}"]
+    assert cls.suffix == f".{fmt}" and reader_for(path) is cls
+    assert reader_for(path, fast=False) is (cls.reference or cls)
+    with can.LogReader(str(path)) as r:
+        ref, ref_acc = _decoded(setup, list(r))
     dec_fast, dec_ref = setup.decoder(), setup.decoder()
     fast = list(read_samples(path, dec_fast, fast=True))
-    ref = list(read_samples(path, dec_ref, fast=False))
-    assert fast == ref and len(fast) > 1000
-    assert dec_fast.acc.as_dict() == dec_ref.acc.as_dict()
+    slow = list(read_samples(path, dec_ref, fast=False))
+    assert fast == ref == slow and len(fast) > 1000
+    assert dec_fast.acc.as_dict() == dec_ref.acc.as_dict() == ref_acc.as_dict()
+
+
+def test_one_reader_per_format_in_the_registry():
+    assert tuple(sorted(READERS)) == tuple(sorted(SUFFIXES)) == tuple(sorted(f".{f}" for f in FORMATS))
+    assert len(set(READERS.values())) == len(READERS)
+    assert READERS[".log"] is CandumpReader and CandumpReader.reference is CanutilsReader  # the one fast reader
+    assert all(cls.reference is None for suffix, cls in READERS.items() if suffix != ".log")
 
 
 VECTOR_ASC = """\
@@ -176,7 +190,7 @@ End TriggerBlock
 
 
 @pytest.mark.parametrize("base", ["hex", "dec"])
-def test_fast_asc_reader_equals_python_can_on_a_vector_style_file(drive, base, tmp_path):
+def test_asc_reader_equals_python_can_on_a_vector_style_file(drive, base, tmp_path):
     _, setup, _, _ = drive
     (wheels,) = Encoder(setup.db, setup.smap, setup.params).encode(WheelSpeeds(0.0, 30.0, 30.1, 30.2, 30.3))
     key = wheels.arbitration_id
@@ -212,13 +226,13 @@ def test_malformed_candump_lines_are_counted_and_reading_goes_on(drive, tmp_path
 
 
 def _line_by_line(path, dec):
-    """Reference for the fast candump reader: ``_candump_line`` on every line of the file."""
-    remote: Counter = Counter()
+    """Reference for the fast candump reader: ``CandumpReader.line`` on every line of the file."""
+    reader = CandumpReader(path, dec)
     out = []
     with open(path, encoding="ascii", errors="replace") as f:
         for line in f:
-            out.extend(logs._candump_line(line, dec, remote) or [])
-    logs._fold(dec, dec.str_cache, remote)
+            out.extend(reader.line(line) or [])
+    reader.fold()
     return out, dec.finish().as_dict()
 
 
@@ -264,17 +278,17 @@ def test_fast_candump_reader_equals_reading_line_by_line(drive, tmp_path):
     raw = raw.replace(b"c!n0", b"c\xffn0") + b"\r\n" + mapped[:-3].encode()  # CR LF, then no line end
     path.write_bytes(raw)
     calls = []
-    one_line = logs._candump_line
+    one_line = CandumpReader.line
 
-    def counted(line, dec, remote):
+    def counted(self, line):
         calls.append(line)
-        return one_line(line, dec, remote)
+        return one_line(self, line)
 
     ref, ref_acc = _line_by_line(path, setup.decoder())
     dec = setup.decoder()
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(logs, "_candump_line", counted)
-        fast = list(logs._candump(path, dec, None))
+        mp.setattr(CandumpReader, "line", counted)
+        fast = list(CandumpReader(path, dec).samples())
     assert fast == ref and len(fast) > 1000
     assert dec.finish().as_dict() == ref_acc
     assert ref_acc["decoded"] > 1000 and ref_acc["remote_frames"] > 10 and ref_acc["error_frames"] > 10

@@ -1,6 +1,6 @@
 """The fast output bag (records packed straight into rosbags' pending mcap chunk, CDR packed
-by hand) writes the same files, byte for byte, as every message through rosbags; the fast CSV
-writer the same text as csv.writer; the replay's read-ahead keeps the items before an error."""
+by hand) writes the same files, byte for byte, as every message through rosbags; the result table
+the same text as before (floats with repr); the replay's read-ahead keeps the items before an error."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_diagnostic_array_cdr_is_what_rosbags_serializes():
         assert diagnostic_array_cdr(r, t_ns) == ref
 
 
-def _old_num(x: float) -> str:  # the formatting before the fast CsvWriter
+def _old_num(x: float) -> str:  # the formatting of the hand-written CsvWriter before
     if math.isnan(x):
         return "nan"
     if math.isinf(x):
@@ -65,28 +65,37 @@ def _old_num(x: float) -> str:  # the formatting before the fast CsvWriter
     return repr(float(x))
 
 
+def _old_row(r: CycleResult) -> list[str]:
+    """The row as text, as it was written before the table went through csv.writer with floats."""
+    return [_old_num(r.t), _old_num(r.v_x), _old_num(r.omega_z), _old_num(r.slip_ratio),
+            _old_num(r.front_slip_angle), _old_num(r.sideslip_angle), _old_num(r.phi), _old_num(r.epsilon_z),
+            _old_num(r.v_xstab), "1" if r.skid_risk else "0", r.status, "1" if r.raw_risk else "0",
+            _old_num(r.rear_slip_angle), r.level.name, r.message]
+
+
 def test_csv_is_what_csv_writer_writes_for_the_rows():
     import csv
     import io
 
-    from skid_monitor.io.results import COLUMNS, CsvWriter, row
+    from skid_monitor.io.table import COLUMNS, TableWriter, row
 
     res = _results(200, True)
     odd = ["a,b", 'say "x"', "line\nbreak", "cr\r", " lead", "", "ü ω_z", "tab\tx", "'"]
     res = [replace(r, message=odd[i % len(odd)], status=odd[(i + 3) % len(odd)] if i % 5 == 0 else r.status,
                    t=-0.0 if i == 7 else (-math.inf if i == 8 else r.t), phi=1 if i == 9 else r.phi)
            for i, r in enumerate(res)]
-    fast, ref = io.StringIO(), io.StringIO()
-    w = CsvWriter(fast)
+    got, ref = io.StringIO(), io.StringIO()
+    w = TableWriter(got)
     ref_w = csv.writer(ref, lineterminator="\n")
     ref_w.writerow(COLUMNS)
     for r in res:
         w.write(r)
-        ref_w.writerow(row(r))
+        ref_w.writerow(_old_row(r))
         floats = [getattr(r, c) for c in ("t", "v_x", "omega_z", "slip_ratio", "front_slip_angle",
                                           "sideslip_angle", "phi", "epsilon_z", "v_xstab")]
-        assert row(r)[:9] == [_old_num(x) for x in floats] and row(r)[12] == _old_num(r.rear_slip_angle)
-    assert fast.getvalue() == ref.getvalue()
+        assert [repr(x) for x in row(r)[:9]] == [_old_num(x) for x in floats]
+        assert repr(row(r)[12]) == _old_num(r.rear_slip_angle)
+    assert got.getvalue() == ref.getvalue()
 
 
 def test_read_ahead_keeps_the_items_before_an_error():

@@ -17,7 +17,8 @@ from skid_monitor.cli import main
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.core.samples import Steering, WheelSpeeds
-from skid_monitor.io.results import events, read_csv
+from skid_monitor.io.events import events
+from skid_monitor.io.table import read_csv
 from skid_monitor.ros import messages as ros_io
 
 T0 = 1_767_225_600.0
@@ -337,3 +338,41 @@ def test_direct_cdr_decoders_match_rosbags(frame):
         assert (m.header.stamp.sec, m.header.stamp.nanosec) == (1767225600, 123456789)
     f = T["std_msgs/msg/Float64"](data=-0.0123)
     assert decode_float64(bytes(ts.serialize_cdr(f, "std_msgs/msg/Float64"))).data == -0.0123
+
+
+def test_direct_cdr_decoders_equal_rosbags_deserializer_on_the_bundled_drive():
+    """Every input message of the bundled drive read by the direct decoders (``io.cdr``) and by
+    rosbags' ``deserialize_cdr``: the same fields, and the reader gives the same samples and counts."""
+    from rosbags.highlevel import AnyReader
+
+    import skid_monitor
+    from skid_monitor.bag.reader import BagInput
+    from skid_monitor.io.cdr import DECODERS
+    from skid_monitor.io.param_files import load_params_file
+
+    data = Path(skid_monitor.__file__).parent / "data"
+    bag, params = data / "sample_drive.mcap", load_params_file(data / "sample_drive.yaml")
+    fields = {"sensor_msgs/msg/Imu": lambda m: [float(x) for x in (
+                  m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z, m.angular_velocity_covariance[0],
+                  m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z,
+                  m.linear_acceleration_covariance[0])],
+              "sensor_msgs/msg/JointState": lambda m: (list(m.name), [float(v) for v in m.velocity]),
+              "std_msgs/msg/Float64": lambda m: [float(m.data)]}
+    checked = dict.fromkeys(DECODERS, 0)
+    with AnyReader([bag]) as reader:
+        for conn, _, raw in reader.messages():
+            decode = DECODERS.get(conn.msgtype)
+            if decode is None:
+                continue
+            ours, ref = decode(raw), reader.deserialize(raw, conn.msgtype)
+            if hasattr(ref, "header"):
+                assert (ours.header.stamp.sec, ours.header.stamp.nanosec) == (ref.header.stamp.sec,
+                                                                             ref.header.stamp.nanosec)
+            assert repr(fields[conn.msgtype](ours)) == repr(fields[conn.msgtype](ref))
+            checked[conn.msgtype] += 1
+    assert all(n > 100 for n in checked.values()), checked
+    got = {}
+    for fast in (True, False):
+        with BagInput(bag, params, fast=fast) as source:
+            got[fast] = ([repr(s) for s in source.samples()], source.counts().as_dict())
+    assert got[True] == got[False] and len(got[True][0]) > 5000

@@ -17,7 +17,7 @@ from skid_monitor.bag.inputbag import as_read_back, write_input_bag
 from skid_monitor.bag.live import live_events
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
-from skid_monitor.io.results import events
+from skid_monitor.io.events import events
 
 pytest.importorskip("rclpy")
 

@@ -1,0 +1,63 @@
+"""The result table (CSV, INTERFACE.md columns), shared by replay, canlog and scenarios.
+
+One row per cycle, written by :func:`csv.writer`; floats go to it as Python floats, which it writes
+with ``repr`` (the shortest text that reads back as the same value; ``nan``, ``inf``, ``-inf``).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from pathlib import Path
+from typing import IO
+
+from skid_monitor.core.result import CycleResult
+
+__all__ = ["COLUMNS", "TableWriter", "read_csv", "row", "write_csv"]
+
+# INTERFACE.md columns first (a contract), then extras users asked for.
+COLUMNS: tuple[str, ...] = (
+    "t", "v_x", "omega_z", "slip_ratio", "front_slip_angle", "sideslip_angle", "phi",
+    "epsilon_z", "v_xstab", "skid_risk", "status",
+    "raw_risk", "rear_slip_angle", "level", "message",
+)
+
+
+def row(r: CycleResult) -> list[float | str]:
+    """One row as :func:`csv.writer` takes it: the numbers as floats, the flags as '1'/'0', the texts."""
+    return [
+        float(r.t), float(r.v_x), float(r.omega_z), float(r.slip_ratio), float(r.front_slip_angle),
+        float(r.sideslip_angle), float(r.phi), float(r.epsilon_z), float(r.v_xstab),
+        "1" if r.skid_risk else "0", r.status,
+        "1" if r.raw_risk else "0", float(r.rear_slip_angle), r.level.name, r.message,
+    ]
+
+
+class TableWriter:
+    """Writes cycle results to ``stream`` as the result table, the header first, one row per cycle."""
+
+    def __init__(self, stream: IO[str]) -> None:
+        w = csv.writer(stream, lineterminator="\n")
+        w.writerow(COLUMNS)
+        self._writerow = w.writerow
+
+    def write(self, r: CycleResult) -> None:
+        """Append the row of cycle ``r``."""
+        self._writerow(row(r))
+
+
+def write_csv(path: str | Path, results: Iterable[CycleResult]) -> int:
+    """Write all results to ``path``; return the number of rows."""
+    n = 0
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = TableWriter(f)
+        for r in results:
+            w.write(r)
+            n += 1
+    return n
+
+
+def read_csv(path: str | Path) -> list[dict[str, str]]:
+    """Read a result table back as dicts of strings (for tests and tools)."""
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
