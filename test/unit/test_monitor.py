@@ -8,6 +8,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
+from skid_monitor.core.estimator import States
 from skid_monitor.core.monitor import Monitor, run_offline
 from skid_monitor.core.result import Level, Status
 from skid_monitor.core.samples import Acceleration, RoadFriction, Steering, WheelSpeeds, YawRate
@@ -207,7 +208,7 @@ def test_converges_from_wrong_initial_state():
     r = simrun("bend")
     m = Monitor(params_of(r))
     samples = [s for s in r.samples if s.t >= 3.0]  # join mid-bend: the filter starts with v_y = 0
-    m.est.kf.x[2] = -0.3  # and a wrong yaw rate
+    m.est.x[States.YAW_RATE] = -0.3  # and a wrong yaw rate
     res = list(run_offline(samples, None, m))
     err = beta_error(res, r.truth, 4.0, 8.0)
     assert err.max() < math.radians(0.5)

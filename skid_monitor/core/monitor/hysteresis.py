@@ -1,0 +1,45 @@
+"""The published flag: raised on the gated raw risk, held by hysteresis and min_on_time (pure)."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from skid_monitor.core.monitor.config import MonitorConfig
+
+
+class FlagState(NamedTuple):
+    """The flag and when it was last raised."""
+
+    on: bool
+    t_on: float  # s, time of the last rise (-inf: never)
+
+
+FLAG_DOWN = FlagState(False, -math.inf)
+
+
+def lowered(state: FlagState) -> FlagState:
+    """The flag forced down (the time of its last rise kept)."""
+    return FlagState(False, state.t_on) if state.on else state
+
+
+def update_flag(state: FlagState, t: float, blocked: bool, raw: bool, v: float, v_xstab: float,
+                sliding: bool, still_sliding: bool, cfg: MonitorConfig) -> FlagState:
+    """The flag at cycle time ``t`` (s).
+
+    ``blocked`` (stale input, not moving or rotating, not rear drive) forces it down. Down, it rises
+    on the raw risk ``raw`` (V > V_Xstab) while the gate says ``sliding`` (always with gate none).
+    Up, it holds for ``min_on_time`` s after its rise, and then while ``v`` ≥ ``v_xstab`` −
+    ``hysteresis`` (m/s) and the gate says ``still_sliding`` (always with gate none).
+    """
+    if blocked:
+        return lowered(state)
+    if state.on:
+        if t - state.t_on < cfg.min_on_time:
+            return state
+        if v >= v_xstab - cfg.hysteresis and (still_sliding or not cfg.gated):
+            return state
+        return FlagState(False, state.t_on)
+    if raw and (sliding or not cfg.gated):
+        return FlagState(True, t)
+    return state

@@ -1,0 +1,288 @@
+"""Monitor: buffered samples → estimator → φ in use → eq. (23), V_Xstab → gate, flag → status."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import cast
+
+from skid_monitor.core.estimator import Estimator
+from skid_monitor.core.model import StabilityModel
+from skid_monitor.core.monitor.config import MonitorConfig
+from skid_monitor.core.monitor.friction import phi_from_sliding
+from skid_monitor.core.monitor.gate import rear_sliding, sliding_threshold, slip_angle_rate
+from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, lowered, update_flag
+from skid_monitor.core.monitor.inputs import Inputs
+from skid_monitor.core.monitor.status import clamp_slip, cycle_status, stale_inputs, standstill_status
+from skid_monitor.core.params import Value, validate
+from skid_monitor.core.result import CycleResult, Level, Status
+from skid_monitor.core.samples import CHANNEL_NAMES, Channel, Sample
+
+_isfinite = math.isfinite
+_atan = math.atan
+_NAN = math.nan
+_NINF = -math.inf
+
+
+class Monitor:
+    """Estimator → ε_z, V_Xstab → gated flag with hysteresis → status, for one vehicle.
+
+    ``push`` buffers samples; ``cycle(t)`` consumes those stamped ≤ t in time order and returns one
+    CycleResult. Counts per channel: received, used, rejected_<reason> (nonfinite, implausible,
+    too_old, outlier, reset), buffered — every pushed sample is in exactly one of them.
+
+    Attributes: ``cfg`` (MonitorConfig in use), ``est`` (the Estimator), ``model`` (the StabilityModel
+    of eq. 23). The state of the filter is its state at its newest sample (≤ t), not extrapolated.
+    """
+
+    def __init__(self, params: Mapping[str, Value] | None = None) -> None:
+        p = validate(params or {})
+        self.cfg = MonitorConfig.from_params(p)
+        self._params = p
+        self.est = Estimator(self.cfg.estimator)
+        self.model = StabilityModel(self.cfg.vehicle, self.cfg.equations, self.cfg.v_lo, self.cfg.v_hi)
+        self._estimating = self.est.estimates_friction  # μ is a filter state (estimator.estimate_friction)
+        self._inputs = Inputs(self.est, self.cfg)
+        self._handlers = self._inputs.handlers()
+        self._buf: list[Sample] = []
+        self._buf_sorted = True  # the buffer is in stamp order
+        self._buf_max = _NINF  # largest stamp in the buffer
+        self._counts: dict[Channel, dict[str, int]] = {ch: {"received": 0, "used": 0} for ch in Channel}
+        self._clear_state()
+
+    # ---------------------------------------------------------------- parameters
+    def set_params(self, params: Mapping[str, Value]) -> None:
+        """Apply parameters mid-drive (the node's ros2 param set); ParameterError leaves the old ones.
+
+        The filter keeps its state (the vehicle and noise settings only change how it moves on);
+        a change of the drive layout restarts it, since the wheels it trusts change.
+        """
+        p = validate(params, self._params)
+        cfg = MonitorConfig.from_params(p)
+        model = StabilityModel(cfg.vehicle, cfg.equations, cfg.v_lo, cfg.v_hi)
+        old_drive = self.cfg.drive
+        self._params, self.cfg, self.model = p, cfg, model
+        self._inputs.cfg = cfg
+        self.est.set_config(cfg.estimator)
+        if old_drive != cfg.drive:
+            self.est.reset()
+        self._estimating = self.est.estimates_friction
+        self._gate_phi = _NAN  # φ for which _gate_threshold holds
+
+    @property
+    def params(self) -> dict[str, Value]:
+        """The parameters in use (validated, complete)."""
+        return dict(self._params)
+
+    # ---------------------------------------------------------------- state
+    def _clear_state(self) -> None:
+        self._inputs.clear()
+        self._last: dict[Channel, float] = {}  # last accepted stamp per channel, s
+        self._flag = FLAG_DOWN
+        self._angle = 0.0  # rad, |rear slip angle| at _t_angle (gate look-ahead)
+        self._t_angle: float | None = None  # s
+        self._angle_rate = 0.0  # rad/s, its low-passed rate
+        self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
+        self._t_used: float | None = None  # s
+        self._gate_phi = _NAN  # φ for which _gate_threshold holds
+        self._gate_threshold = 0.0  # rad, sliding_threshold(_gate_phi)
+        self._t_cycle: float | None = None  # s, last cycle time
+        self._t_reset = _NINF  # s, last filter reset
+        self._any = False  # any sample used yet
+
+    def reset(self) -> None:
+        """Forget the filter state and buffered samples (time jumped back, bag loop)."""
+        for s in self._buf:
+            self._count(s.channel, "rejected_reset")
+        self._buf.clear()
+        self._buf_sorted, self._buf_max = True, _NINF
+        self.est.reset()
+        self._clear_state()
+
+    def counts(self) -> dict[str, dict[str, int]]:
+        """Per channel name: {'received': n, 'used': n, 'rejected_<reason>': n, 'buffered': n}."""
+        out = {CHANNEL_NAMES[ch]: dict(c, buffered=0) for ch, c in self._counts.items()}
+        for s in self._buf:
+            out[CHANNEL_NAMES[s.channel]]["buffered"] += 1
+        return out
+
+    def buffered(self) -> int:
+        """Samples pushed and not yet consumed by a cycle."""
+        return len(self._buf)
+
+    def _count(self, ch: Channel, key: str) -> None:
+        c = self._counts[ch]
+        c[key] = c.get(key, 0) + 1
+
+    # ---------------------------------------------------------------- input
+    def push(self, sample: Sample) -> None:
+        """Buffer one sample; it is used by the first cycle whose time is ≥ its stamp."""
+        self._counts[sample.channel]["received"] += 1
+        t = sample.t
+        if not _isfinite(t):
+            self._count(sample.channel, "rejected_nonfinite")
+            return
+        if t < self._buf_max:
+            self._buf_sorted = False
+        else:
+            self._buf_max = t
+        self._buf.append(sample)
+
+    def _apply(self, s: Sample) -> str:
+        """Run one sample through the estimator; '' if used, else the rejection reason."""
+        handler = self._handlers.get(type(s))
+        return handler(s) if handler is not None else "unknown"
+
+    # ---------------------------------------------------------------- cycle
+    def cycle(self, t: float) -> CycleResult:
+        """Consume buffered samples with stamp ≤ t (s) in time order and evaluate at t."""
+        est = self.est
+        if self._t_cycle is not None and t < self._t_cycle - self.cfg.estimator.time_jump_back:
+            est.restart(None)  # time jumped back (bag loop): start again, keep the counts
+            self._last.clear()
+            self._inputs.w_rear = _NAN
+            self._flag = lowered(self._flag)
+        self._t_cycle = t
+        buf = self._buf
+        if buf:
+            if self._buf_sorted and self._buf_max <= t:
+                due, self._buf = buf, []
+                self._buf_max = _NINF
+            else:
+                due = sorted((s for s in buf if s.t <= t), key=_stamp)
+                self._buf = rest = [s for s in buf if s.t > t]
+                self._buf_sorted = True
+                self._buf_max = _NINF
+                for s in rest:
+                    if s.t < self._buf_max:
+                        self._buf_sorted = False
+                    else:
+                        self._buf_max = s.t
+            last = self._last
+            handlers = self._handlers
+            counts = self._counts
+            take_reset = est.take_reset
+            for s in due:
+                handler = handlers.get(type(s))
+                why = handler(s) if handler is not None else "unknown"
+                ch = s.channel
+                if why:
+                    self._count(ch, "rejected_" + why)
+                else:
+                    counts[ch]["used"] += 1
+                    self._any = True
+                    if s.t > last.get(ch, _NINF):
+                        last[ch] = s.t
+                if take_reset():
+                    self._t_reset = s.t
+        if est.take_reset():
+            self._t_reset = t
+        return self._evaluate(t)
+
+    def _decide_phi(self, t: float, angle: float) -> float:
+        """The φ in use at ``t`` (s), decided once per cycle and handed down to the estimator.
+
+        The road's φ (road_friction topic while fresh, else the parameter); with
+        ``estimator.estimate_friction`` the filter's μ estimated from it; then, with
+        ``monitor.phi_from_sliding`` and a rear slip angle ``angle`` (rad; nan: no state), the
+        friction in use where the sliding rear axle says the road is more slippery. The estimator
+        gets the road's φ when it estimates μ itself, else the φ in use (from the next sample on).
+        """
+        est, cfg, inputs = self.est, self.cfg, self._inputs
+        informed = t - inputs.t_friction <= cfg.friction_timeout  # the road_friction topic is fresh
+        phi = inputs.friction if informed else cfg.phi
+        estimating = self._estimating
+        if estimating:  # the filter's tyre model starts its μ from the road's φ
+            if phi != est.phi or informed != est.phi_informed:
+                est.set_phi(phi, informed)
+            phi = est.mu
+        if cfg.phi_from_sliding and angle == angle:
+            phi, mu = phi_from_sliding(phi, angle, self._flag.on, est.acceleration_in_use(), self._mu_used,
+                                       self._t_used, t, cfg)
+            self._mu_used, self._t_used = mu, (t if mu == mu else None)
+        if not estimating and (phi != est.phi or informed != est.phi_informed):
+            est.set_phi(phi, informed)
+        return phi
+
+    def _evaluate(self, t: float) -> CycleResult:
+        """The outputs at cycle time ``t`` (s) from the filter state after this cycle's samples."""
+        est, cfg = self.est, self.cfg
+        stale = stale_inputs(t, self._last, cfg.input_timeout, cfg.estimator.use_acceleration)
+        if not self._any:
+            return _invalid(t, self._decide_phi(t, _NAN), Status.NO_DATA, Level.STALE, "no input received yet",
+                            stale)
+        if not est.initialised:
+            return _invalid(t, self._decide_phi(t, _NAN), Status.STALE, Level.STALE,
+                            "waiting for wheel speeds: " + ", ".join(stale), stale)
+        vx, vy, r, bias, k_ay, _mu = est.state()
+        veh = cfg.vehicle
+        a = veh.a
+        b = veh.wheelbase - a  # veh.b
+        v_circ = veh.wheel_radius * self._inputs.w_rear
+        circ_ok = _isfinite(v_circ) and v_circ > 0.1
+        s_x = 1.0 - vx / v_circ if circ_ok else 0.0
+        est.set_drive_slip(s_x)
+        finite = _isfinite(vx) and _isfinite(vy) and _isfinite(r)
+        if not finite or vx <= 0.0:
+            phi = self._decide_phi(t, _NAN)
+            if not finite:
+                est.restart(est.t)
+                self._t_reset = t
+            if _isfinite(vx) and vx <= 0.0:
+                return self._result_standstill(t, vx, r, phi, stale)
+            return _invalid(t, phi, Status.INVALID, Level.ERROR, "estimator state not finite", stale)
+        s = 1.0 if r >= 0.0 else -1.0
+        beta = math.atan2(vy, vx)
+        delta1 = -s * _atan((vy + a * r) / vx)
+        delta2 = -s * _atan((vy - b * r) / vx)
+        s_eval, mode = clamp_slip(s_x)
+        angle = abs(delta2)
+        rate = 0.0
+        if cfg.gate_lead_time > 0.0:  # the gate looks ahead along the slip angle's rate
+            self._angle_rate = rate = slip_angle_rate(self._angle_rate, self._angle, self._t_angle, t, angle)
+            self._angle, self._t_angle = angle, t
+        phi = self._decide_phi(t, angle)
+        model = self.model
+        ev = model.evaluate(vx, r, phi, s_eval, delta1)
+        singular = bool(ev.singular)
+        moving = vx >= cfg.v_min
+        rotating = abs(r) >= cfg.omega_min
+        vxs = _NAN
+        raw = False
+        if moving and rotating:
+            vxs = model.v_xstab(r, phi, s_eval, delta1)
+            raw = vx > vxs
+        if phi != self._gate_phi:
+            self._gate_phi, self._gate_threshold = phi, sliding_threshold(phi, cfg)
+        sliding, still_sliding = rear_sliding(angle, rate, s_x, self._gate_threshold, cfg)
+        blocked = bool(stale) or not (moving and rotating) or not cfg.rear_drive
+        self._flag = flag = update_flag(self._flag, t, blocked, raw, vx, vxs, sliding, still_sliding, cfg)
+        status, level, msg = cycle_status(stale, t - self._t_reset, cfg.drive, singular, moving, rotating, mode,
+                                          vx, r, s_x)
+        vstd, beta_std, d1_std = est.stds(a)
+        # positional in CycleResult's field order (t … valid, v_x_std … sideslip_angle_std, extras)
+        return CycleResult(
+            t, vx, r, s_x, delta1, delta2, beta, phi, cast(float, ev.epsilon_z), vxs, raw, flag.on, status, level,
+            msg, stale, True, vstd, vstd / v_circ if circ_ok else _NAN, d1_std, beta_std,
+            {"v_y": vy, "gyro_bias": bias, "accel_scale": k_ay, "steering": est.steering_angle,
+             "gate_sliding": float(sliding), "v_circ": v_circ if _isfinite(v_circ) else _NAN},
+        )
+
+    def _result_standstill(self, t: float, vx: float, r: float, phi: float, stale: tuple[str, ...]) -> CycleResult:
+        status, level, msg = standstill_status(stale, vx)
+        self._flag = lowered(self._flag)
+        return CycleResult(t=t, v_x=vx, omega_z=r, slip_ratio=0.0, front_slip_angle=0.0,
+                           rear_slip_angle=0.0, sideslip_angle=0.0, phi=phi, epsilon_z=_NAN,
+                           v_xstab=_NAN, raw_risk=False, skid_risk=False, status=status, level=level,
+                           message=msg, stale=stale)
+
+
+def _stamp(s: Sample) -> tuple[float, int]:
+    return (s.t, int(s.channel))
+
+
+def _invalid(t: float, phi: float, status: str, level: Level, msg: str, stale: tuple[str, ...]) -> CycleResult:
+    return CycleResult(t=t, v_x=_NAN, omega_z=_NAN, slip_ratio=_NAN, front_slip_angle=_NAN,
+                       rear_slip_angle=_NAN, sideslip_angle=_NAN, phi=phi, epsilon_z=_NAN, v_xstab=_NAN,
+                       raw_risk=False, skid_risk=False, status=status, level=level, message=msg,
+                       stale=stale, valid=False)
