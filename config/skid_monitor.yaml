@@ -1,5 +1,5 @@
 # Parameters of the skid_monitor node (ROS 2 parameter-file form). The values are the paper's
-# vehicle (Klets; shared/docs/MODEL.md). A file that sets only some parameters keeps the defaults
+# vehicle (Klets; docs/MODEL.md). A file that sets only some parameters keeps the defaults
 # for the rest. Use:  ros2 run skid_monitor node --ros-args --params-file config/skid_monitor.yaml
 # Offline:            skid-monitor replay BAG --params config/skid_monitor.yaml
 # The key /** applies the file to the node in any namespace (launch namespace:=car1); a key
