@@ -6,7 +6,7 @@
 - ``canlog pipeline``: ours, read + decode + monitor + events, and with the CSV and summaries written;
   the CAN stage (read + decode into samples) is also timed alone, the rest is the monitor;
 - the fast paths against their references, each in the CAN stage: the format's reader against
-  python-can's (where the registry has another, candump ``.log``), and the DBC shift/mask
+  python-can's (where the registry has another: ``.log``, ``.asc``, ``.csv``), and the DBC shift/mask
   extraction against cantools' ``Message.decode`` on every mapped frame (``Decoder(fast=False)``).
 
 Run alone: ``python -m benchmarks.can [--quick] [log asc blf trc csv mf4]``.

@@ -100,9 +100,9 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-    from skid_monitor.bag.live import Collector, Player, live_events
     from skid_monitor.bag.reader import BagInput
     from skid_monitor.io.param_files import load_params_file
+    from skid_monitor.ros.playback import Collector, Player, live_events
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_LOCALHOST_ONLY", None)

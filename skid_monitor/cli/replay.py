@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{names}: only without --live (which plays the bag to a running node and writes "
                         "nothing)" if args.live else f"{names}: only with --live")
     if args.live:
-        from skid_monitor.bag.live import play_bag
+        from skid_monitor.ros.playback import play_bag
 
         rate = 1.0 if args.rate is None else args.rate
         wait = 10.0 if args.wait is None else args.wait

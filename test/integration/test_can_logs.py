@@ -14,8 +14,10 @@ import pytest
 
 from skid_monitor.can.encode import Encoder, simulated_drive
 from skid_monitor.can.logs import READERS, SUFFIXES, read_samples, reader_for
+from skid_monitor.can.logs.asc import FastAscReader
 from skid_monitor.can.logs.candump import CandumpReader
-from skid_monitor.can.logs.formats import CanutilsReader
+from skid_monitor.can.logs.csvlog import FastCsvReader
+from skid_monitor.can.logs.formats import AscReader, CanutilsReader, CsvReader
 from skid_monitor.can.offline import process_log
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.samples import Steering, WheelSpeeds, YawRate
@@ -165,8 +167,10 @@ def test_each_format_s_reader_equals_python_can_logreader(drive, fmt, tmp_path):
 def test_one_reader_per_format_in_the_registry():
     assert tuple(sorted(READERS)) == tuple(sorted(SUFFIXES)) == tuple(sorted(f".{f}" for f in FORMATS))
     assert len(set(READERS.values())) == len(READERS)
-    assert READERS[".log"] is CandumpReader and CandumpReader.reference is CanutilsReader  # the one fast reader
-    assert all(cls.reference is None for suffix, cls in READERS.items() if suffix != ".log")
+    fast = {".log": (CandumpReader, CanutilsReader), ".asc": (FastAscReader, AscReader),
+            ".csv": (FastCsvReader, CsvReader)}  # the text formats: our readers, python-can's as reference
+    assert {suffix: (cls, cls.reference) for suffix, cls in READERS.items() if cls.reference} == fast
+    assert all(cls.reference is None for suffix, cls in READERS.items() if suffix not in fast)
 
 
 VECTOR_ASC = """\
@@ -223,6 +227,39 @@ def test_malformed_candump_lines_are_counted_and_reading_goes_on(drive, tmp_path
     acc = dec.acc
     assert acc.rejected["unreadable"] == 3 and acc.balanced()
     assert acc.read == len(frames) + 3 and n > 1000  # the frames after the damage were read too
+
+
+def _damaged_lines(fmt: str, stamp: str, key: int) -> list[str]:
+    """Lines of a .asc/.csv log that cannot be read: a bad id, bad data of the mapped id ``key``, ..."""
+    if fmt == "asc":
+        return [f" {stamp} 1  ZZ9             Rx   d 8 00 01 02 03 04 05 06 07\n",
+                f" {stamp} 1  {key:X}             Rx   d 8 00 GG 02 03 04 05 06 07\n"]
+    return ["garbage\n", f"{stamp},0xZZ9,0,0,0,8,AAECAwQFBgc=\n", f"{stamp},0x{key:x},0,0,0,8,AAECA\n",
+            f"x{stamp},0x{key:x},0,0,0,8,AAECAwQFBgc=\n"]
+
+
+@pytest.mark.parametrize("fmt", ["asc", "csv"])
+def test_malformed_asc_and_csv_lines_are_counted_and_reading_goes_on(drive, fmt, tmp_path):
+    """Our .asc/.csv readers count each damaged line and read on; python-can's (``fast=False``) stop at
+    the first one, with the same samples and counts up to there."""
+    _, setup, _, frames = drive
+    path = tmp_path / f"drive.{fmt}"
+    _write(frames, path)
+    lines = path.read_text().splitlines(keepends=True)
+    mid = len(lines) // 2
+    stamp = lines[mid].split()[0] if fmt == "asc" else lines[mid].split(",")[0]
+    bad = _damaged_lines(fmt, stamp, min(k for k in setup.decoder().plans if k < 0x800))
+    lines[mid:mid] = bad
+    path.write_text("".join(lines))
+    dec, dec_ref = setup.decoder(), setup.decoder()
+    fast = list(read_samples(path, dec))
+    acc = dec.acc
+    assert acc.rejected["unreadable"] == len(bad) and acc.balanced()
+    assert acc.read == len(frames) + len(bad)  # the frames after the damage were read too
+    slow = list(read_samples(path, dec_ref, fast=False))
+    ref = dec_ref.acc
+    assert ref.rejected["unreadable"] == 1 and ref.balanced() and ref.read < 0.6 * len(frames)
+    assert 100 < len(slow) < len(fast) and fast[: len(slow)] == slow
 
 
 def _line_by_line(path, dec):

@@ -14,10 +14,10 @@ from pathlib import Path
 import pytest
 
 from skid_monitor.bag.inputbag import as_read_back, write_input_bag
-from skid_monitor.bag.live import live_events
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.io.events import events
+from skid_monitor.ros.playback import live_events
 
 pytest.importorskip("rclpy")
 
@@ -142,8 +142,8 @@ def test_ros1_messages_are_converted_to_ros2(tmp_path):
     from rosbags.typesys import Stores, get_typestore
     from sensor_msgs.msg import Imu, JointState
 
-    from skid_monitor.bag.live import _copy
     from skid_monitor.core.samples import WheelSpeeds, YawRate
+    from skid_monitor.ros.playback import _copy
 
     bag = write_input_bag(tmp_path / "d.bag", [WheelSpeeds(T0 + 1.5, 1.0, 2.0, 3.0, 4.0), YawRate(T0 + 1.6, 0.25)],
                           "ros1")

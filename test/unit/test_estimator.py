@@ -331,3 +331,45 @@ def test_switching_backend_keeps_the_state():
     np.testing.assert_array_equal(est.P, P)
     drive_straight(est, 10.0, 0.51, 0.8)
     assert est.state().v_x == pytest.approx(10.0, abs=0.05)
+
+
+def test_transition_is_identity_plus_h_jacobian_in_every_branch():
+    """F = I + h·∂f/∂x, rewritten in place on one F while the branch of the process model changes."""
+    est = make()
+    F = np.eye(6)
+    h = 0.01
+    for acc, gyro, vx in [(True, True, 12.0), (False, False, 12.0), (True, True, 12.0), (True, True, 2.0),
+                          (True, False, 12.0), (True, True, 13.0), (False, True, 1.0), (True, True, 12.0)]:
+        u = ProcessInput()
+        u.acc, u.gyro, u.a_x, u.delta, u.mu, u.capacity = acc, gyro, 0.4, 0.05, 0.6, 0.8
+        u.a_y, u.day_dk = (3.0, -3.0) if acc else (0.0, 0.0)
+        x = np.array([vx, 0.3, 0.25, 0.001, 0.05, 0.6])
+        est._process.transition(F, x, h, u)
+        want = np.eye(6)
+        want[:3, :3] += h * np.array(est._process.derivatives(vx, 0.3, 0.25, u, True)[3])
+        want[States.V_Y, States.ACCEL_SCALE] = h * u.day_dk
+        np.testing.assert_array_equal(F, want)
+
+
+def test_fast_backend_gives_the_same_on_separate_arrays():
+    """The estimator's x and P share one buffer (one subtraction updates both); separate arrays work alike."""
+    from skid_monitor.core.estimator.backends import FastBackend, state_arrays
+
+    est = make()
+    assert est._backend._joint is not None
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(6, 6))
+    P0, x0 = A @ A.T + np.eye(6), rng.normal(size=6)
+    H = np.array([0.99, 0.1, 0.8, 0.0, 0.3, 0.2])
+    x_joint, P_joint = state_arrays()
+    out = []
+    for x, P in ((x_joint, P_joint), (np.zeros(6), np.zeros((6, 6)))):
+        x[:], P[:] = x0, P0
+        b = FastBackend(x, P)
+        assert (b._joint is not None) == (x is x_joint)
+        P.dot(H, out=b.ph)
+        b.update(H, b.ph.tolist(), float(H @ P @ H) + 0.02, 10.4, 10.1, 0.02)
+        out.append((x.copy(), P.copy()))
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][1], out[1][1])
+    assert not np.array_equal(out[0][1], P0)

@@ -21,7 +21,7 @@ STDLIB = set(sys.stdlib_module_names) | {"__future__"}
 RULES: dict[str, tuple[set[str] | None, set[str] | None, bool]] = {
     "core": ({"core", "errors"}, {"numpy", "filterpy"}, False),
     "io": ({"core", "errors", "io"}, None, False),
-    "ros": ({"core", "errors", "io", "ros"}, None, True),
+    "ros": ({"core", "errors", "io", "ros", "bag", "can"}, None, True),  # adapters: the node's CAN input, bag playback
     "bag": ({"core", "errors", "io", "bag", "ros.messages"}, None, False),
     "can": ({"core", "errors", "io", "can"}, None, False),
     "sim": ({"core", "errors", "sim"}, None, False),
@@ -36,13 +36,6 @@ CLI_EAGER = {"core", "errors", "io", "cli"}
 
 # Exceptions the code has today: (file, what it imports) → why. Each is an open point.
 KNOWN: dict[tuple[str, str], str] = {
-    ("bag/live.py", "rclpy"): "DDS playback for `replay --live` and `demo` (lazy); belongs in ros/",
-    ("bag/live.py", "rosgraph_msgs"): "as above",
-    ("bag/live.py", "sensor_msgs"): "as above",
-    ("bag/live.py", "std_msgs"): "as above",
-    ("bag/live.py", "diagnostic_msgs"): "as above",
-    ("bag/live.py", "skid_monitor.ros.params"): "as above (check_domain_id, a ROS-side check)",
-    ("ros/node.py", "skid_monitor.can"): "the node's CAN input, loaded when can.interface is set",
     ("can/encode.py", "skid_monitor.sim"): "simulated_drive, a CAN drive for tests and benchmarks (lazy)",
 }
 

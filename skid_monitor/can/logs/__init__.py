@@ -1,10 +1,13 @@
 """CAN log files → monitor samples: one reader class per format behind one registry (as python-can's
 ``can.io``), and :func:`read_samples`, the one entry point.
 
-:data:`READERS` maps a file suffix to its reader. Every format is read by python-can's reader
-(:mod:`~skid_monitor.can.logs.formats`), except candump ``.log``, which has its own bulk reader
-(:mod:`~skid_monitor.can.logs.candump`; ``python -m benchmarks.can`` shows what it earns) held by
-the tests to python-can's, its :attr:`~skid_monitor.can.logs.base.LogFileReader.reference`.
+:data:`READERS` maps a file suffix to its reader. The text formats have readers of their own, each
+held by the tests to python-can's reader of the format, its
+:attr:`~skid_monitor.can.logs.base.LogFileReader.reference` (``python -m benchmarks.can`` shows what
+they earn): candump ``.log`` in bulk (:mod:`~skid_monitor.can.logs.candump`), Vector ``.asc``
+(:mod:`~skid_monitor.can.logs.asc`) and python-can's ``.csv`` (:mod:`~skid_monitor.can.logs.csvlog`);
+they count a damaged line and read on. The other formats are read by python-can's reader
+(:mod:`~skid_monitor.can.logs.formats`), which stops at a damaged record.
 A log of which nothing at all can be read raises InputFileError.
 """
 
@@ -14,8 +17,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from skid_monitor.can.decoder import Decoder
-from skid_monitor.can.logs.base import LogFileReader, Progress, PythonCanReader
+from skid_monitor.can.logs.asc import FastAscReader
+from skid_monitor.can.logs.base import LogFileReader, Progress, PythonCanReader, TextLogReader
 from skid_monitor.can.logs.candump import CandumpReader
+from skid_monitor.can.logs.csvlog import FastCsvReader
 from skid_monitor.can.logs.formats import AscReader, BlfReader, CanutilsReader, CsvReader, Mf4Reader, TrcReader
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import InputFileError
@@ -28,10 +33,13 @@ __all__ = [
     "CandumpReader",
     "CanutilsReader",
     "CsvReader",
+    "FastAscReader",
+    "FastCsvReader",
     "LogFileReader",
     "Mf4Reader",
     "Progress",
     "PythonCanReader",
+    "TextLogReader",
     "TrcReader",
     "check_log",
     "read_samples",
@@ -39,7 +47,7 @@ __all__ = [
 ]
 
 READERS: dict[str, type[LogFileReader]] = {
-    cls.suffix: cls for cls in (AscReader, BlfReader, CandumpReader, TrcReader, CsvReader, Mf4Reader)
+    cls.suffix: cls for cls in (FastAscReader, BlfReader, CandumpReader, TrcReader, FastCsvReader, Mf4Reader)
 }
 SUFFIXES: tuple[str, ...] = (".asc", ".blf", ".log", ".trc", ".csv", ".mf4")
 
@@ -72,7 +80,7 @@ def read_samples(path: str | Path, decoder: Decoder, *, fast: bool = True,
                  progress: Progress | None = None) -> Iterator[Sample]:
     """The samples of one log in file order, every frame counted in ``decoder.acc``.
 
-    ``fast`` False reads every format with python-can's reader (the candump ``.log`` too).
+    ``fast`` False reads every format with python-can's reader (``.log``, ``.asc`` and ``.csv`` too).
     ``progress`` is called with the bytes (or frames) read since its last call.
     """
     path = Path(path)

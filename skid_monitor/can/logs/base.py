@@ -2,18 +2,22 @@
 
 A reader turns one log file into monitor samples (file order) and counts every frame in its
 decoder's :class:`~skid_monitor.can.decoder.Accounting`. A damaged record (malformed line, cut-off
-file) is one ``rejected['unreadable']``; python-can's readers stop there, what came before is kept.
+file) is one ``rejected['unreadable']``; python-can's readers stop there, what came before is kept;
+our text readers (:class:`TextLogReader`: candump, ASC, CSV) count the damaged line and read on.
 """
 
 from __future__ import annotations
 
 import gc
 import sys
-from collections.abc import Callable, Iterator
+from collections import Counter
+from collections.abc import Callable, Hashable, Iterator
+from dataclasses import dataclass
+from io import BufferedReader, TextIOWrapper
 from pathlib import Path
 from typing import Any, ClassVar
 
-from skid_monitor.can.decoder import Decoder
+from skid_monitor.can.decoder import Decoder, Plan
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import InputFileError
 
@@ -97,6 +101,72 @@ class PythonCanReader(LogFileReader):
             raise
         except Exception as exc:  # python-can's readers, closing a cut-off file
             acc.notes.append(f"{name}: {first_line(exc)}")
+
+
+@dataclass(slots=True)
+class IdCount:
+    """What one id text of a text log stands for, and how many of its frames wait to be counted."""
+
+    plan: Plan | None  # the mapped message of a data frame, else None (unmapped id, not a data frame)
+    kind: str  # 'data', 'remote' (a remote frame), 'error' (a bus-error frame) or 'bad' (not an id)
+    key: int = 0  # frame key (``decoder.frame_key``) of a 'data' or 'remote' id
+    count: int = 0  # frames of it not yet in the accounting (unmapped data, remote, error, bad)
+
+
+class TextLogReader(LogFileReader):
+    """A text log read by our own code: a damaged line is counted and reading goes on; the frames of
+    unmapped ids (and remote frames) are counted per id text, added to the accounting by :meth:`fold`.
+
+    ``reference``: python-can's reader of the same format, which the tests hold this one to.
+    """
+
+    def __init__(self, path: Path, decoder: Decoder, progress: Progress | None = None) -> None:
+        super().__init__(path, decoder, progress)
+        self._ids: dict[Hashable, IdCount] = {}  # id text (and frame flags) → its entry
+        self._remote: Counter[int] = Counter()  # remote frames per frame key, not yet counted
+
+    def decoded(self, plan: Plan, frame: tuple[float, bytes] | None) -> list[Sample]:
+        """The samples of one frame of a mapped id (``frame``: stamp in s and payload), none when it is
+        rejected; a frame whose text could not be read (``frame`` None) is one ``rejected['unreadable']``."""
+        if frame is None:
+            self.decoder.acc.reject(plan.key, "unreadable")
+            return []
+        return self.decoder.decode(plan, *frame) or []
+
+    def fold(self) -> None:
+        """Add the counts kept per id text and the remote frames to the accounting."""
+        acc = self.decoder.acc
+        for ent in self._ids.values():
+            n = ent.count
+            if not n:
+                continue
+            ent.count = 0
+            acc.read += n
+            if ent.kind == "error":
+                acc.error_frames += n
+            elif ent.kind == "bad":
+                acc.rejected["unreadable"] += n
+            elif ent.kind == "remote":
+                acc.remote_frames += n
+                acc.per_id.setdefault(ent.key, Counter())["remote"] += n
+            else:
+                acc.ignored += n
+                acc.per_id.setdefault(ent.key, Counter())["ignored"] += n
+        for key, n in self._remote.items():
+            acc.read += n
+            acc.remote_frames += n
+            acc.per_id.setdefault(key, Counter())["remote"] += n
+        self._remote.clear()
+
+
+def open_text(path: Path) -> tuple[BufferedReader, TextIOWrapper]:
+    """The log as a binary file and as ASCII text on it (other bytes replaced, newlines as text mode
+    reads them); InputFileError when it cannot be opened."""
+    try:
+        raw = open(path, "rb")  # noqa: SIM115 (closed with the text file on it)
+    except OSError as exc:
+        raise InputFileError(f"cannot read {path}: {exc}") from None
+    return raw, TextIOWrapper(raw, encoding="ascii", errors="replace")
 
 
 class QuietDestructorReader(PythonCanReader):

@@ -9,19 +9,15 @@ tests hold it to reading line by line and to python-can's CanutilsLogReader (:at
 
 from __future__ import annotations
 
-from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass
-from io import BufferedReader, TextIOWrapper
 from pathlib import Path
 
 import numpy as np
 
-from skid_monitor.can.decoder import EXT_FLAG, Decoder, Plan
-from skid_monitor.can.logs.base import LogFileReader, Progress
+from skid_monitor.can.decoder import EXT_FLAG
+from skid_monitor.can.logs.base import IdCount, Progress, TextLogReader, open_text
 from skid_monitor.can.logs.formats import CanutilsReader
 from skid_monitor.core.samples import Sample
-from skid_monitor.errors import InputFileError
 
 _CAN_ERR_FLAG = 0x20000000
 _CAN_ERR_BUSERROR = 0x00000080
@@ -30,25 +26,10 @@ _MASKS = np.array([(1 << 8 * n) - 1 for n in range(9)], dtype=np.uint64)
 _PAD = b"\0" * 8
 
 
-@dataclass(slots=True)
-class _IdText:
-    """What one id text of a candump line stands for, and how many of its frames wait to be counted."""
-
-    plan: Plan | None  # the mapped message, None when the id is not mapped (or not an id)
-    kind: str  # 'data', 'error' (a bus-error frame) or 'bad' (not hex)
-    key: int = 0  # frame key (``decoder.frame_key``) of a 'data' id
-    count: int = 0  # unmapped data frames or error frames not yet in the accounting
-
-
-class CandumpReader(LogFileReader, suffix=".log"):
+class CandumpReader(TextLogReader, suffix=".log"):
     """candump ``-l`` / ``-L`` lines ``(timestamp) channel id#data`` (python-can's CanutilsLogWriter too)."""
 
     reference = CanutilsReader
-
-    def __init__(self, path: Path, decoder: Decoder, progress: Progress | None = None) -> None:
-        super().__init__(path, decoder, progress)
-        self._ids: dict[str, _IdText] = {}
-        self._remote: Counter[int] = Counter()  # remote frames per frame key, not yet counted
 
     def samples(self) -> Iterator[Sample]:
         line = self.line
@@ -100,41 +81,21 @@ class CandumpReader(LogFileReader, suffix=".log"):
             return None
         return self.decoder.decode(plan, t, data)
 
-    def fold(self) -> None:
-        """Add the counts kept per id text and the remote frames to the accounting."""
-        acc = self.decoder.acc
-        for ent in self._ids.values():
-            n = ent.count
-            if not n:
-                continue
-            ent.count = 0
-            acc.read += n
-            if ent.kind == "error":
-                acc.error_frames += n
-            else:
-                acc.ignored += n
-                acc.per_id.setdefault(ent.key, Counter())["ignored"] += n
-        for key, n in self._remote.items():
-            acc.read += n
-            acc.remote_frames += n
-            acc.per_id.setdefault(key, Counter())["remote"] += n
-        self._remote.clear()
-
-    def _id_text(self, ids: str) -> _IdText:
+    def _id_text(self, ids: str) -> IdCount:
         ent = self._ids.get(ids)
         if ent is None:
             ent = self._ids[ids] = self._classify(ids)
         return ent
 
-    def _classify(self, ids: str) -> _IdText:
+    def _classify(self, ids: str) -> IdCount:
         try:
             can_id = int(ids, 16)
         except ValueError:
-            return _IdText(None, "bad")
+            return IdCount(None, "bad")
         if can_id & _CAN_ERR_FLAG and can_id & _CAN_ERR_BUSERROR:
-            return _IdText(None, "error")
+            return IdCount(None, "error")
         key = (can_id & 0x1FFFFFFF) | (EXT_FLAG if len(ids) > 3 else 0)
-        return _IdText(self.decoder.plans.get(key), "data", key)
+        return IdCount(self.decoder.plans.get(key), "data", key)
 
     def _lines_to_read(self, text: str) -> list[str]:
         """The lines of ``text`` (whole lines, each ending in a newline) that need :meth:`line`, in
@@ -231,13 +192,3 @@ def _text_chunks(path: Path, progress: Progress | None) -> Iterator[str]:
             rest.append(block[:cut])
             yield "".join(rest)
             rest = [block[cut:]] if cut < len(block) else []
-
-
-def open_text(path: Path) -> tuple[BufferedReader, TextIOWrapper]:
-    """The log as a binary file and as ASCII text on it (other bytes replaced, newlines as text mode
-    reads them); InputFileError when it cannot be opened."""
-    try:
-        raw = open(path, "rb")  # noqa: SIM115 (closed with the text file on it)
-    except OSError as exc:
-        raise InputFileError(f"cannot read {path}: {exc}") from None
-    return raw, TextIOWrapper(raw, encoding="ascii", errors="replace")

@@ -22,9 +22,28 @@ from skid_monitor.core.estimator.config import BACKENDS
 from skid_monitor.core.estimator.states import N_STATES
 from skid_monitor.errors import ParameterError
 
-__all__ = ["Backend", "FastBackend", "FilterpyBackend", "make_backend"]
+__all__ = ["Backend", "FastBackend", "FilterpyBackend", "make_backend", "state_arrays"]
 
 Array = npt.NDArray[np.float64]
+
+
+def state_arrays() -> tuple[Array, Array]:
+    """Zero x (N_STATES) and P (N_STATES²), C-contiguous, P followed by x in one buffer (one
+    subtraction updates both in the fast backend)."""
+    n = N_STATES
+    buf = np.zeros(n * n + n)
+    return buf[n * n:], buf[:n * n].reshape(n, n)
+
+
+def _joint(x: Array, P: Array) -> Array | None:
+    """The one buffer [P | x] when x and P are the arrays of ``state_arrays``, else None."""
+    base = P.base
+    if not (isinstance(base, np.ndarray) and x.base is base and base.ndim == 1 and base.size == P.size + x.size):
+        return None
+    start = base.ctypes.data
+    if P.flags.c_contiguous and P.ctypes.data == start and x.ctypes.data == start + P.nbytes:
+        return base
+    return None
 
 
 class Backend(Protocol):
@@ -45,22 +64,23 @@ class Backend(Protocol):
 class FastBackend:
     """Preallocated numpy; one rank-2 product gives the updates of both P and x."""
 
-    __slots__ = ("P", "_B", "_T", "_T2", "_TT", "_U", "_V", "_dP", "_dx", "_k", "_w", "ph", "x")
+    __slots__ = ("P", "_B", "_D", "_T", "_TT", "_U", "_V", "_dP", "_dx", "_flat", "_joint", "_kw", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
         self.x, self.P = x, P
         n = N_STATES
         self._T = np.zeros((n, n))
         self._TT = np.zeros((n, n))
-        self._T2 = np.zeros((n, n + 1))  # [K·(P·H)ᵀ + w·Kᵀ | −K·y]
-        self._dP = self._T2[:, :n]
-        self._dx = self._T2[:, n]
-        self._B = np.zeros((3, n + 1))  # rows [P·H | −y], [K | 0], [w | 0] with w = P·H − S·K
+        self._B = np.zeros((3, n + 1))  # rows [P·H | 0], [K | 0], [w | −y] with w = P·H − S·K
         self.ph = self._B[0, :n]
-        self._k = self._B[1, :n]
-        self._w = self._B[2, :n]
-        self._U = self._B[1:3, :n].T  # columns K, w …
-        self._V = self._B[0:2]  # … times rows [P·H | −y], [K | 0]: U·V = [K·(P·H)ᵀ + w·Kᵀ | −K·y]
+        self._kw = self._B[1:].reshape(-1)  # [K | 0 | w | −y]: one contiguous run, filled at once
+        self._U = self._B[1:].T  # columns [K | 0], [w | −y] …
+        self._V = self._B[:2, :n]  # … times rows P·H, K:
+        self._D = np.zeros((n + 1, n))  # U·V = rows K_i·(P·H)ᵀ + w_i·Kᵀ (i < n), then −y·Kᵀ
+        self._dP = self._D[:n]
+        self._dx = self._D[n]
+        self._flat = self._D.reshape(-1)
+        self._joint = _joint(x, P)  # x and P in one buffer: subtract D from it at once
 
     def propagate(self, F: Array, Q: Array, n: int) -> None:
         P, T, FT = self.P, self._T, F.T
@@ -74,13 +94,16 @@ class FastBackend:
         inv = 1.0 / S
         p0, p1, p2, p3, p4, p5 = ph  # six floats: plain arithmetic beats ufunc calls
         k0, k1, k2, k3, k4, k5 = p0 * inv, p1 * inv, p2 * inv, p3 * inv, p4 * inv, p5 * inv
-        self._B[0, N_STATES] = hx - z  # −y
-        self._k[:] = k0, k1, k2, k3, k4, k5
         # Joseph form A·P·Aᵀ + var·K·Kᵀ, A = I − K·Hᵀ, expanded: P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ; x + K·y
-        self._w[:] = p0 - S * k0, p1 - S * k1, p2 - S * k2, p3 - S * k3, p4 - S * k4, p5 - S * k5
-        self._U.dot(self._V, out=self._T2)
-        self.P -= self._dP
-        self.x -= self._dx
+        self._kw[:] = (k0, k1, k2, k3, k4, k5, 0.0,
+                       p0 - S * k0, p1 - S * k1, p2 - S * k2, p3 - S * k3, p4 - S * k4, p5 - S * k5, hx - z)
+        self._U.dot(self._V, out=self._D)
+        joint = self._joint
+        if joint is not None:
+            joint -= self._flat
+        else:
+            self.P -= self._dP
+            self.x -= self._dx
 
 
 class _CovarianceEKF(ExtendedKalmanFilter):  # type: ignore[misc]

@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from skid_monitor.core.estimator.backends import FastBackend, FilterpyBackend, make_backend
+from skid_monitor.core.estimator.backends import Array, FastBackend, FilterpyBackend, make_backend, state_arrays
 from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.observations import (
     ANCHOR_DT,
@@ -86,12 +86,13 @@ class Estimator:
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         n = N_STATES
-        self.x = np.zeros(n)  # the state (States), changed in place by the backend
-        self.P = np.zeros((n, n))  # its covariance (C-contiguous: a strided view doubles the cost of P·Fᵀ)
+        # the state (States) and its covariance, changed in place by the backend (P C-contiguous: a
+        # strided view doubles the cost of P·Fᵀ)
+        self.x, self.P = state_arrays()
         self._F = np.eye(n)
         self._eye = np.eye(n)
-        self._H = np.zeros(n)  # the row of the current update …
-        self._row: Row = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # … as the tuple it was set from
+        self._H = np.zeros(n)  # the row of the current update, unless it is …
+        self._H_gyro = np.array(gyro([0.0] * n)[1])  # … the gyro's, which does not depend on x
         self._Qh = np.zeros((n, n))
         self._qh_h, self._qh_acc = -1.0, False  # step (s) and process-noise kind for which _Qh holds
         self._u = ProcessInput()
@@ -115,6 +116,7 @@ class Estimator:
         self._Q_acc = self._Q.copy()  # with the IMU as process input the velocities carry its noise only
         self._Q_acc[_VX, _VX] = self._Q_acc[_VY, _VY] = cfg.accel_noise**2
         self._qh_h = -1.0
+        self._set_mu_source()
         if cfg.backend != self._backend_name:
             self._backend = make_backend(cfg.backend, self.x, self.P)
             self._backend_name = cfg.backend
@@ -127,7 +129,7 @@ class Estimator:
         self.t: float | None = None  # filter time, s
         self._p_dt = 0.0  # s of prediction not yet applied to the covariance
         self.initialised = False
-        self.steering_angle = 0.0  # road-wheel angle, rad (held)
+        self._u.delta = 0.0  # steering_angle: road-wheel angle, rad (held)
         self._t_delta = -math.inf
         self._ax = math.nan  # accelerometer (held), m/s²
         self._ay = math.nan
@@ -162,9 +164,15 @@ class Estimator:
     @property
     def mu(self) -> float:
         """Grip coefficient the tyre model uses: the estimate (clamped), or φ when not estimated or informed."""
-        if not self.cfg.estimate_mu or self.phi_informed:
+        if not self._mu_live:
             return self.phi
-        return self._inputs().mu
+        mu = self.x.item(_MU)
+        return MU_MIN if mu < MU_MIN else (MU_MAX if mu > MU_MAX else mu)
+
+    def _set_mu_source(self) -> None:
+        """The tyre model's μ: the live estimate, or φ held in the process inputs."""
+        self._mu_live = self.cfg.estimate_mu and not self.phi_informed
+        self._u.mu = self.phi
 
     def set_phi(self, phi: float, informed: bool) -> None:
         """φ from the parameter or a fresh road_friction topic (informed); restarts the μ state
@@ -172,6 +180,7 @@ class Estimator:
         if phi == self.phi and informed == self.phi_informed:
             return
         self.phi, self.phi_informed = phi, informed
+        self._set_mu_source()
         self.x[_MU] = phi
         P = self.P
         P[_MU, :] = 0.0
@@ -181,7 +190,16 @@ class Estimator:
 
     def set_drive_slip(self, s_x: float) -> None:
         """Drive slip of the driven axle (1), fed back by the monitor: it shrinks the axle's lateral peak."""
-        self._capacity = drive_capacity(s_x, self.cfg.slip_peak)
+        self._u.capacity = drive_capacity(s_x, self.cfg.slip_peak)
+
+    @property
+    def steering_angle(self) -> float:
+        """The held road-wheel angle δ, rad."""
+        return self._u.delta
+
+    @steering_angle.setter
+    def steering_angle(self, delta: float) -> None:
+        self._u.delta = delta
 
     # ---------------------------------------------------------------- the one entry point
     def predict_and_observe(self, t: float, kind: ObservationKind, z: tuple[float, ...]) -> str:
@@ -197,7 +215,7 @@ class Estimator:
             elif t < self.t - self.cfg.max_sample_age:
                 return REJECT_TOO_OLD
             if t >= self._t_delta:
-                self.steering_angle = z[0]
+                self._u.delta = z[0]
                 self._t_delta = t
             return ACCEPTED
         if self.t is None:
@@ -239,7 +257,7 @@ class Estimator:
 
     # ---------------------------------------------------------------- time and prediction
     def _inputs(self) -> ProcessInput:
-        """The process inputs held at the filter time."""
+        """The process inputs held at the filter time (δ, capacity and a given μ are set where they change)."""
         u, cfg, t = self._u, self.cfg, self.t
         if t is None:
             u.acc = u.gyro = False
@@ -258,13 +276,9 @@ class Estimator:
             else:
                 u.a_y = u.day_dk = 0.0
             u.gyro = t - self._t_gyro <= GYRO_HOLD
-        u.delta = self.steering_angle
-        if not cfg.estimate_mu or self.phi_informed:
-            u.mu = self.phi
-        else:
-            mu = float(self.x[_MU])
+        if self._mu_live:
+            mu = self.x.item(_MU)
             u.mu = MU_MIN if mu < MU_MIN else (MU_MAX if mu > MU_MAX else mu)
-        u.capacity = self._capacity
         return u
 
     def predict(self, dt: float) -> None:
@@ -297,13 +311,14 @@ class Estimator:
             self.restart(self.t)
 
     # ---------------------------------------------------------------- measurement update
-    def _update(self, z: float, hx: float, row: Row, var: float) -> bool:
-        """Scalar update z ≈ hx with row H; False if the innovation χ² is beyond the gate."""
+    def _update(self, z: float, hx: float, row: Row, var: float, H: Array | None = None) -> bool:
+        """Scalar update z ≈ hx with row H (``row``; ``H``: the same row as a prebuilt array, if given);
+        False if the innovation χ² is beyond the gate."""
         backend = self._backend
-        H, ph = self._H, backend.ph
-        if row is not self._row:  # the constant rows (gyro, standstill, speed) are often repeated
+        ph = backend.ph
+        if H is None:
+            H = self._H
             H[:] = row
-            self._row = row
         self.P.dot(H, out=ph)
         p = ph.tolist()
         h0, h1, h2, h3, h4, h5 = row
@@ -321,18 +336,19 @@ class Estimator:
         cfg = self.cfg
         if not (self.initialised and cfg.use_acceleration and _isfinite(ay)):
             return ACCEPTED
-        x = self.x.tolist()
-        if x[_VX] < cfg.model_speed:
+        if self.x.item(_VX) < cfg.model_speed:
             return ACCEPTED
         elapsed = t - self._t_anchor
         if 0.0 <= elapsed < ANCHOR_DT:
             return ACCEPTED
         self._t_anchor = t
-        forces = self._tyres.forces(x[_VX], x[_VY], x[_R], self.steering_angle, self.mu, self._capacity, True)
+        x = self.x.tolist()
+        u = self._u
+        forces = self._tyres.forces(x[_VX], x[_VY], x[_R], u.delta, self.mu, u.capacity, True)
         est_mu = cfg.estimate_mu and not self.phi_informed
         if forces.saturation > SAT_MAX and not est_mu:  # near the peak the model says nothing about α …
             return ACCEPTED  # … but with μ estimated, exactly there it says something about μ
-        hx, row = lateral_acceleration(x, forces, math.cos(self.steering_angle), cfg.mass, _clamp_k(x[_K]), est_mu)
+        hx, row = lateral_acceleration(x, forces, math.cos(u.delta), cfg.mass, _clamp_k(x[_K]), est_mu)
         ok = self._update(ay, hx, row, self._noise.lateral(forces.saturation, elapsed))
         return ACCEPTED if ok else REJECT_OUTLIER
 
@@ -343,7 +359,7 @@ class Estimator:
         if t > self._t_gyro:
             self._t_gyro = t
         hx, row = gyro(x.tolist())
-        ok = self._update(r, hx, row, self._noise.yaw)
+        ok = self._update(r, hx, row, self._noise.yaw, self._H_gyro)
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def _vehicle_speed(self, v: float, var: float) -> str:
@@ -369,7 +385,7 @@ class Estimator:
             if side is not None:
                 tried += 1
                 z = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
-                delta = self.steering_angle
+                delta = self._u.delta
                 hx, row = front_axle_speed(self.x.tolist(), math.cos(delta), math.sin(delta), side, cfg.a)
                 accepted += self._update(z, hx, row, noise.axle(side))
         if drive != "rear":
@@ -425,10 +441,12 @@ class Estimator:
 
     def stds(self, lever: float) -> tuple[float, float, float]:
         """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad; lever in m)."""
-        vx, vy, r = self.x[States.KINEMATIC].tolist()
-        P = self.P.tolist()  # one conversion, then plain floats
-        p00, p01, p02 = P[_VX][_VX], P[_VX][_VY], P[_VX][_R]
-        p11, p12, p22 = P[_VY][_VY], P[_VY][_R], P[_R][_R]
+        x = self.x.tolist()
+        vx, vy, r = x[_VX], x[_VY], x[_R]
+        P = self.P.ravel().tolist()  # row-major: one conversion, then plain floats
+        c = N_STATES  # row length
+        p00, p01, p02 = P[_VX * c + _VX], P[_VX * c + _VY], P[_VX * c + _R]
+        p11, p12, p22 = P[_VY * c + _VY], P[_VY * c + _R], P[_R * c + _R]
         out = [math.sqrt(p00) if p00 > 0.0 else 0.0]
         for lv in (0.0, lever):
             u = vy + lv * r

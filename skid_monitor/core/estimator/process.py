@@ -29,7 +29,6 @@ GYRO_HOLD = 0.03  # s, without a gyro sample for longer r follows the tyre model
 KIN_TAU = 0.1  # s, relaxation time to the kinematic single track at low speed
 
 _VX, _VY, _R, _K = States.V_X, States.V_Y, States.YAW_RATE, States.ACCEL_SCALE
-_KIN = States.KINEMATIC
 
 Matrix = npt.NDArray[np.float64]
 Jacobian = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
@@ -62,7 +61,7 @@ class ProcessInput:
 class ProcessModel:
     """f(x, u) for v_x, v_y, r (the other states are random walks) and ∂f/∂x."""
 
-    __slots__ = ("a", "b", "i_z", "mass", "model_speed", "tyres", "wheelbase")
+    __slots__ = ("_held", "a", "b", "i_z", "mass", "model_speed", "tyres", "wheelbase")
 
     def __init__(self, tyres: TyreModel, mass: float, wheelbase: float, yaw_radius: float,
                  model_speed: float) -> None:
@@ -73,6 +72,7 @@ class ProcessModel:
         self.i_z = mass * yaw_radius**2
         self.wheelbase = wheelbase
         self.model_speed = model_speed
+        self._held: tuple[Matrix | None, tuple[float, ...]] = (None, ())  # see transition
 
     def derivatives(self, vx: float, vy: float, r: float, u: ProcessInput,
                     jac: bool = False) -> tuple[float, float, float, Jacobian | None]:
@@ -123,9 +123,14 @@ class ProcessModel:
 
     def predict(self, x: Matrix, dt: float, u: ProcessInput) -> None:
         """Move x (in place) by dt seconds: Euler sub-steps of v_x, v_y, r."""
-        vx, vy, r = x[_KIN].tolist()
-        n, h = (1, dt) if dt <= MAX_STEP else substeps(dt)
+        s = x.tolist()
+        vx, vy, r = s[_VX], s[_VY], s[_R]
         f = self.derivatives
+        if dt <= MAX_STEP:  # the common case: one step
+            dvx, dvy, dr, _j = f(vx, vy, r, u)
+            x[_VX], x[_VY], x[_R] = vx + dt * dvx, vy + dt * dvy, r + dt * dr
+            return
+        n, h = substeps(dt)
         for _ in range(n):
             dvx, dvy, dr, _j = f(vx, vy, r, u)
             vx += h * dvx
@@ -134,10 +139,18 @@ class ProcessModel:
         x[_VX], x[_VY], x[_R] = vx, vy, r
 
     def transition(self, F: Matrix, x: Matrix, h: float, u: ProcessInput) -> None:
-        """F = I + h·∂f/∂x at x for one Euler step of h seconds (entries outside rows v_x, v_y, r stay I)."""
-        _, _, _, J = self.derivatives(float(x[_VX]), float(x[_VY]), float(x[_R]), u, True)
+        """F = I + h·∂f/∂x at x for one Euler step of h seconds (entries outside rows v_x, v_y, r stay I).
+
+        F is the caller's own, written only here: the five entries that stay those of I in the pure
+        kinematics are written only when they change.
+        """
+        s = x.tolist()
+        _, _, _, J = self.derivatives(s[_VX], s[_VY], s[_R], u, True)
         assert J is not None
         (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = J
-        F[_VX, _VX], F[_VX, _VY], F[_VX, _R] = 1.0 + h * a0, h * a1, h * a2
-        F[_VY, _VX], F[_VY, _VY], F[_VY, _R], F[_VY, _K] = h * b0, 1.0 + h * b1, h * b2, h * u.day_dk
-        F[_R, _VX], F[_R, _VY], F[_R, _R] = h * c0, h * c1, 1.0 + h * c2
+        F[_VX, _VY], F[_VX, _R] = h * a1, h * a2
+        F[_VY, _VX], F[_VY, _R], F[_VY, _K] = h * b0, h * b2, h * u.day_dk
+        rest = (1.0 + h * a0, 1.0 + h * b1, h * c0, h * c1, 1.0 + h * c2)
+        if F is not self._held[0] or rest != self._held[1]:
+            F[_VX, _VX], F[_VY, _VY], F[_R, _VX], F[_R, _VY], F[_R, _R] = rest
+            self._held = (F, rest)
