@@ -1,7 +1,11 @@
 """skid_monitor: onboard skid monitor for rear-drive vehicles (Klets, eq. 23).
 
-The core (``model``, ``estimator``, ``monitor``, ``params``, ``samples``, ``result``) imports no ROS
-code. Adapters: ``node`` (rclpy), ``can`` (python-can + cantools), ``bag`` (rosbags), ``cli``.
+Rooms (docs/ARCHITECTURE.md): ``core`` (samples, parameters, the model, the estimator, the
+monitor; no ROS, no files), ``io`` (bytes and files), ``ros`` (the rclpy node), ``bag`` (rosbags),
+``can`` (python-can + cantools), ``sim`` (truth simulation), ``cli`` (``skid-monitor``). The public
+model API keeps its name: ``skid_monitor.model``.
 """
+
+__all__ = ["__version__"]
 
 __version__ = "0.1.0"

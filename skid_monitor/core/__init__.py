@@ -8,3 +8,5 @@
 
 Rule of this room: it imports numpy, filterpy and the standard library only (docs/ARCHITECTURE.md).
 """
+
+__all__ = ["estimator", "model", "monitor", "params", "result", "samples"]  # submodules, imported on use

@@ -7,3 +7,5 @@ ESC-style baseline detector the benchmark compares the monitor with.
 
 Needs the ``sim`` extra (commonroad-vehicle-models); nothing at run time imports it.
 """
+
+__all__ = ["baseline", "scenarios", "simulator"]  # submodules, imported on use
