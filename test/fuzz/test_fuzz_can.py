@@ -16,6 +16,7 @@ import can
 import pytest
 import yaml
 from bounded import bounded
+from can_reference import line_by_line
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -189,21 +190,6 @@ def test_mutated_candump_log(profile, data, tmp_path_factory):
     n_lines = sum(1 for x in as_read.split("\n") if x.split())
     assert acc.read == n_lines, (acc.read, n_lines)
     check_samples(out, ranges_of(dec))
-
-
-def line_by_line(path, dec):
-    """The candump reader's reference: ``CandumpReader.line`` on every line (what the fast reader must equal)."""
-    from pathlib import Path
-
-    from skid_monitor.can.logs.candump import CandumpReader
-
-    reader = CandumpReader(Path(path), dec)
-    out = []
-    with open(path, encoding="ascii", errors="replace") as f:
-        for line in f:
-            out.extend(reader.line(line) or [])
-    reader.fold()
-    return out, dec.finish().as_dict()
 
 
 def fast_candump(path, dec):

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import can
 import pytest
+from can_reference import line_by_line
 
 from skid_monitor.can.encode import Encoder, simulated_drive
 from skid_monitor.can.logs import READERS, SUFFIXES, read_samples, reader_for
@@ -262,17 +263,6 @@ def test_malformed_asc_and_csv_lines_are_counted_and_reading_goes_on(drive, fmt,
     assert 100 < len(slow) < len(fast) and fast[: len(slow)] == slow
 
 
-def _line_by_line(path, dec):
-    """Reference for the fast candump reader: ``CandumpReader.line`` on every line of the file."""
-    reader = CandumpReader(path, dec)
-    out = []
-    with open(path, encoding="ascii", errors="replace") as f:
-        for line in f:
-            out.extend(reader.line(line) or [])
-    reader.fold()
-    return out, dec.finish().as_dict()
-
-
 def _edge_lines(key: int, t: float, data: str) -> list[str]:
     """candump lines of a mapped standard id ``key`` that the fast reader must read as one reads a line."""
     k3, k2 = f"{key:03X}", f"{key:02X}"
@@ -321,7 +311,7 @@ def test_fast_candump_reader_equals_reading_line_by_line(drive, tmp_path):
         calls.append(line)
         return one_line(self, line)
 
-    ref, ref_acc = _line_by_line(path, setup.decoder())
+    ref, ref_acc = line_by_line(path, setup.decoder())
     dec = setup.decoder()
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(CandumpReader, "line", counted)
