@@ -16,12 +16,21 @@ if TYPE_CHECKING:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N", help="parallel processes (default 1)")
-    parser.add_argument("--out", metavar="DIR", help="write scenarios.csv (one row per scenario) here")
+    parser.add_argument("--out", metavar="DIR", help="write scenarios.csv (one row per scenario, simulator, seed "
+                        "and φ pass) and summary.md (the summary as a Markdown table) here")
     parser.add_argument("--only", metavar="PATTERN", action="append",
                         help="run only scenarios whose name matches (glob, or a substring); repeatable")
     parser.add_argument("--quick", action="store_true", help="a small subset: one scenario of each kind")
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
     parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    parser.add_argument("--seeds", metavar="N,N,...", help="several sensor-noise seeds, e.g. 0,1,2 (each scenario "
+                        "simulated once, its sensors drawn per seed; the table pools them); replaces --seed")
+    parser.add_argument("--sim", choices=("std", "mb", "both"), default="std",
+                        help="simulator: std (vehicle_dynamics_std, single-track drift; default), mb "
+                        "(vehicle_dynamics_mb, multi-body), or both side by side")
+    parser.add_argument("--phi-unknown", action="store_true",
+                        help="also a second pass with phi left at its default (not told the road's μ; "
+                        "road_friction samples dropped), side by side with the first")
     parser.add_argument("--sensors", choices=("realistic", "no-roll", "ideal"), default="realistic",
                         help="sensor model: realistic (default), no-roll (no IMU gravity leakage from body "
                         "roll/pitch), ideal (no noise, bias or quantisation)")
@@ -65,6 +74,19 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def _seeds(args: argparse.Namespace) -> list[int]:
+    """--seeds N,N,... (or --seed N): the noise seeds; UserError on a bad list."""
+    if not args.seeds:
+        return [args.seed]
+    try:
+        seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
+    except ValueError:
+        raise UserError(f"--seeds expects integers separated by commas, got {args.seeds!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise UserError(f"--seeds expects distinct non-negative integers, got {args.seeds!r}")
+    return seeds
+
+
 def run(args: argparse.Namespace) -> int:
     from skid_monitor.sim.scenarios import SENSOR_MODELS, catalogue, evaluate
 
@@ -76,6 +98,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"{s.name:40s} {s.kind:18s} {s.description}")
         return 0
     overrides = _overrides(args)
+    seeds = _seeds(args)
+    sims = ("std", "mb") if args.sim == "both" else (args.sim,)
+    passes = ("known", "unknown") if args.phi_unknown else ("known",)
     out_dir = Path(args.out) if args.out else None
     if out_dir is not None:
         make_output_dir(out_dir)
@@ -84,9 +109,10 @@ def run(args: argparse.Namespace) -> int:
     if sys.stderr.isatty():
         from tqdm import tqdm
 
-        bar = tqdm(total=len(cat), unit="scenario", file=sys.stderr, leave=False)
-    report = evaluate(cat, overrides or None, jobs=args.jobs, seed=args.seed,
-                      progress=(lambda r: bar.update(1)) if bar else None, sensors=SENSOR_MODELS[args.sensors])
+        bar = tqdm(total=len(cat) * len(sims), unit="scenario", file=sys.stderr, leave=False)
+    report = evaluate(cat, overrides or None, jobs=args.jobs, seed=seeds[0],
+                      progress=(lambda r: bar.update(1)) if bar else None, sensors=SENSOR_MODELS[args.sensors],
+                      sims=sims, seeds=seeds, passes=passes)
     if bar is not None:
         bar.close()
     if args.sensors != "realistic":
@@ -95,5 +121,6 @@ def run(args: argparse.Namespace) -> int:
     if out_dir is not None:
         path = out_dir / "scenarios.csv"
         report.write_csv(path)
-        print(f"\nwrote {path}")
+        (out_dir / "summary.md").write_text(report.summary_markdown() + "\n", encoding="utf-8")
+        print(f"\nwrote {path} and {out_dir / 'summary.md'}")
     return 0

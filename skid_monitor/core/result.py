@@ -25,10 +25,12 @@ class Status:
     NOT_ROTATING = "not_rotating"  # |ω_z| < ω_min: no risk
     BRAKING = "braking"  # S_x < 0, clamped to 0 (outside the traction model)
     WHEEL_SPIN = "wheel_spin"  # S_x clamped below 1
+    UNDERSTEER = "understeer"  # the front axle slides, the rear grips: not skid risk (flag down)
     OUTSIDE_MODEL = "outside_model"  # drive is front/all: eq. (23) assumes rear drive
     SINGULAR = "singular"  # D <= 0 at the current state
     FILTER_RESET = "filter_reset"  # the estimator diverged or time jumped back, and was reset
     INVALID = "invalid"  # the state could not be evaluated (non-finite); flag false
+    SPEED_ONLY = "speed_only"  # wheel speeds stale, V from the vehicle_speed input alone: S_x unknown (0)
 
 
 @dataclass(slots=True)

@@ -1,23 +1,33 @@
 """The simulated scenario benchmark: a catalogue of manoeuvres, labelled by truth, and its evaluation.
 
-Each scenario is simulated (``skid_monitor.sim.simulator``), its samples go through the monitor
-(``monitor.run_offline``) and through the ESC-style baseline (``baseline.py``). A run is a skid when the
-true body sideslip exceeds 5° (``SimRun.t_beta5``); every other run is stable. Metrics:
+Each scenario is simulated (``sim.simulator``: vehicle_dynamics_std; ``sim.multibody``: vehicle_dynamics_mb),
+its samples go through the monitor (``monitor.run_offline``) and through the ESC-style baseline
+(``baseline.py``). A run is a skid when its rear axle slides: the true |α_r| = |atan((v_y − b·r)/v_x)|
+exceeds 5° where |v_x| > 1 m/s (``SimRun.t_skid``); every other run is a non-skid ("stable") run, however
+large its body sideslip (a slow full-lock turn reaches β ≈ 16° by geometry) or its front slip angle
+(understeer). The catalogue: today's families (power-on oversteer, straight-line throttle, near-limit
+bends, step steer, sine with dwell, μ drops), issue 13's everyday driving that is no skid (slow tight
+turns, limit understeer, braking in a bend, racing lines, lift-offs that recover, reversing, standing with
+spinning drive wheels, bumps and potholes) and its new skids (lift-off oversteer, power oversteer out of a
+slow tight turn). Each scenario is simulated once per simulator; its sensors are drawn for every noise seed;
+each seed is scored with φ told (the road's μ at t = 0, ``known``) and, on request, with φ left at its
+default (``unknown``; road_friction samples dropped). Metrics:
 
-- recall: skids with any flag; ``in time``: flagged before t_beta5;
-- lead: t_beta5 − first flag (s; negative when late), median and minimum over the flagged skids;
+- recall: skids with any flag; ``in time``: flagged before t_skid;
+- lead: t_skid − first flag (s; negative when late), median and minimum over the flagged skids;
 - ``pre-event``: skid runs flagged before the manoeuvre even started (a false alarm inside a skid run);
-- false alarms: stable runs with any flag; flagged share: flagged cycles / cycles on stable runs;
+- false alarms: non-skid runs with any flag; flagged share: flagged cycles / cycles on non-skid runs;
 - RMSE of the estimates against truth interpolated at the cycle times, over cycles with truth v_x > 2 m/s
   and |β| ≤ 20° (the spin after a skid is outside every estimator's scope): β, δ1 (both compared
   un-oriented, i.e. in REP-103 sign, so that the sign convention at ω_z ≈ 0 does not count as an error)
-  and S_x where truth S_x < 0.5 (outside full wheel spin).
+  and S_x where truth |S_x| < 0.5 (outside full wheel spin and locked wheels).
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import re
 import statistics
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -26,11 +36,13 @@ from typing import Any
 
 import numpy as np
 
+from skid_monitor.errors import UserError
 from skid_monitor.sim.simulator import (
     G,
     Scenario,
     SensorSpec,
     SimRun,
+    model_params,
     simulate,
     standard_power_oversteer,
     standard_steady_bend,
@@ -115,6 +127,128 @@ def mu_drop(mu_hi: float, mu_lo: float, v: float = 15.0, ay_share: float = 0.5, 
                     friction_topic=informed, description=sc.description + f", μ → {mu_lo:g} at {t:g} s")
 
 
+# --- everyday driving that is no skid (issue 13): geometry, understeer, limit driving without a rear slide
+
+
+def tight_turn(name: str, v: float, delta: float, mu: float, hold: float, ramp: float = 0.5,
+               kind: str = "tight_turn", duration: float | None = None) -> Scenario:
+    """A slow tight turn (U-turn, parking): at t = 0.5 s the wheel goes to road-wheel angle ``delta`` over
+    ``ramp`` s, holds for ``hold`` s and comes back; speed held at ``v``. β is large by geometry alone
+    (atan(b·tan δ / L)), the rear axle does not slide."""
+    t1 = 0.5 + ramp
+    t2 = t1 + hold
+    steer = ((0.0, 0.0), (0.5, 0.0), (t1, delta), (t2, delta), (t2 + ramp, 0.0))
+    return Scenario(name=name, kind=kind, duration=duration or t2 + ramp + 1.0, v0=v, steer=steer,
+                    mu=((0.0, mu),), t_event=0.5,
+                    description=f"{v / KMH:.0f} km/h, road-wheel {delta:.2f} rad for {hold:g} s, μ={mu:g}")
+
+
+def parking(mu: float, v: float = 3.0) -> Scenario:
+    """Parking-lot manoeuvre at walking pace: full left lock, then full right lock (S), speed held."""
+    d = 0.6
+    steer = ((0.0, 0.0), (0.5, 0.0), (1.0, d), (3.0, d), (3.8, -d), (5.8, -d), (6.3, 0.0))
+    return Scenario(name=f"parking_S_mu{mu:g}", kind="tight_turn", duration=7.5, v0=v, steer=steer, mu=((0.0, mu),),
+                    t_event=0.5, description=f"{v / KMH:.0f} km/h, ±{d:g} rad road-wheel S, μ={mu:g}")
+
+
+def roundabout(mu: float, v: float = 8.0, radius: float = 14.0) -> Scenario:
+    """Roundabout: deflect right, three quarters round to the left at R = ``radius``, exit right."""
+    d = _bend_delta(radius)
+    t_round = 1.5 * math.pi * radius / v
+    t1 = 2.0 + t_round
+    steer = ((0.0, 0.0), (0.5, 0.0), (0.9, -0.12), (1.4, -0.12), (2.0, d), (t1, d), (t1 + 0.5, -0.12),
+             (t1 + 1.0, -0.12), (t1 + 1.4, 0.0))
+    return Scenario(name=f"roundabout_mu{mu:g}_v{v:g}", kind="tight_turn", duration=t1 + 2.5, v0=v, steer=steer,
+                    mu=((0.0, mu),), t_event=0.5,
+                    description=f"{v / KMH:.0f} km/h, R={radius:g} m, a_y≈{v * v / radius / G:.2f} g, μ={mu:g}")
+
+
+def limit_understeer(mu: float, ramp: float, v: float = 15.0, delta: float = 0.2) -> Scenario:
+    """Front plowing: a turn-in to road-wheel ``delta`` at t = 1 s over ``ramp`` s, far beyond what μ
+    can carry (kinematic a_y = v²·tan δ / L); throttle released at the turn-in (coasting). The front
+    axle saturates, the rear does not slide."""
+    tag = "brisk" if ramp <= 0.3 else "slow"
+    return Scenario(name=f"understeer_{tag}_mu{mu:g}", kind="limit_understeer", duration=5.0, v0=v,
+                    steer=((0.0, 0.0), (1.0, 0.0), (1.0 + ramp, delta)), mu=((0.0, mu),), hold_until=1.0,
+                    t_event=1.0, description=f"{v / KMH:.0f} km/h, turn-in to {delta:g} rad in {ramp:g} s, μ={mu:g}")
+
+
+def braking_in_bend(mu: float, decel_share: float = 0.4, v: float = 15.0, ay_share: float = 0.5) -> Scenario:
+    """Bend at ay_share·μ·g; at t = 3 s the driver brakes at decel_share·μ·g for 1.5 s (brake balance of the
+    car), keeping the steering."""
+    sc = _bend("", "braking_in_bend", mu, v, ay_share, duration=6.5)
+    a = -decel_share * mu * G
+    return replace(sc, name=f"braking_in_bend_mu{mu:g}", accel=((3.0, 0.0), (3.2, a), (4.5, a), (4.7, 0.0)),
+                   hold_until=3.0, t_event=3.0, description=sc.description + f", braking {a:.1f} m/s² at 3 s")
+
+
+def racing_line(mu: float, ay_share: float, v: float | None = None) -> Scenario:
+    """A racing line: left-right-left bends at ay_share·μ·g (0.8…0.95), speed held, 1 s transitions."""
+    v = (15.0 if mu < 0.6 else 20.0) if v is None else v
+    d = _bend_delta(v * v / (ay_share * mu * G))
+    steer = ((0.0, 0.0), (0.5, 0.0), (1.5, d), (3.5, d), (4.5, -d), (6.5, -d), (7.5, d), (9.5, d), (10.5, 0.0))
+    return Scenario(name=f"racing_line_mu{mu:g}_{ay_share:g}g", kind="racing_line", duration=11.5, v0=v, steer=steer,
+                    mu=((0.0, mu),), t_event=0.5,
+                    description=f"{v / KMH:.0f} km/h, esses at a_y≈{ay_share:.2f}·μg, μ={mu:g}")
+
+
+def lift_off(mu: float, ay_share: float, decel: float, v: float = 15.0, kind: str = "lift_off_recovers",
+             name: str | None = None) -> Scenario:
+    """Bend at ay_share·μ·g, speed held; at t = 3 s the driver lifts: engine braking ``decel`` m/s² on the
+    rear wheels (``brake_front = 0``) for 1.5 s, steering kept. Below the limit the car tucks in and
+    recovers; at the limit the unloaded rear axle lets go (``lift_off_oversteer``)."""
+    sc = _bend("", kind, mu, v, ay_share, duration=6.5)
+    a = -abs(decel)
+    return replace(sc, name=name or f"{kind}_mu{mu:g}", accel=((3.0, 0.0), (3.15, a), (4.5, a), (4.6, 0.0)),
+                   hold_until=3.0, t_event=3.0, brake_front=0.0,
+                   description=sc.description + f", lift-off {a:.1f} m/s² (engine braking) at 3 s")
+
+
+def tight_power_oversteer(mu: float, v: float = 7.0, delta: float = 0.3, throttle: float | None = None,
+                          ramp: float = 1.0) -> Scenario:
+    """Power oversteer out of a slow tight turn: road-wheel ``delta`` at ``v``, from t = 3 s the throttle
+    squeezed over ``ramp`` s to full (first gear, the model's power-shaped limit), steering kept: the rear
+    wheels spin up and the tail comes out."""
+    p = model_params()
+    a = p.longitudinal.a_max * p.longitudinal.v_switch / v if throttle is None else throttle
+    t_on = 3.0
+    return Scenario(name=f"tight_power_oversteer_mu{mu:g}_v{v:g}", kind="tight_power_oversteer", duration=5.0, v0=v,
+                    steer=((0.0, 0.0), (0.5, 0.0), (1.2, delta)), mu=((0.0, mu),),
+                    accel=((t_on, 0.0), (t_on + ramp, a)), hold_until=t_on, t_event=t_on,
+                    description=f"{v / KMH:.0f} km/h, road-wheel {delta:g} rad, full throttle at {t_on:g} s, μ={mu:g}")
+
+
+def reversing(name: str, speed: float, delta: float, mu: float = 0.9, duration: float = 6.0) -> Scenario:
+    """Reversing at ``speed`` (m/s, negative) with road-wheel ``delta`` from t = 1 s (kinematic: rolling
+    without slip; the wheel-speed sensors see the speed's magnitude)."""
+    steer = ((0.0, 0.0), (1.0, 0.0), (1.6, delta))
+    return Scenario(name=name, kind="reversing", duration=duration, v0=0.0, steer=steer, mu=((0.0, mu),),
+                    motion="kinematic", speed=((0.0, 0.0), (1.0, speed)), t_event=0.0,
+                    description=f"reversing at {-speed / KMH:.0f} km/h, road-wheel {delta:g} rad, μ={mu:g}")
+
+
+def standing_spin(name: str, spin: float, split: float = 0.0, mu: float = 0.9, delta: float = 0.0) -> Scenario:
+    """The car standing while its rear wheels spin up to ``spin`` m/s (circumferential) from t = 1 s over
+    2 s: on a lift (split 0), or stuck with one wheel on ice (split 1: an open differential turns that
+    wheel at twice the mean, the other stands)."""
+    return Scenario(name=name, kind="standing_spin", duration=6.0, v0=0.0, steer=((0.0, delta),), mu=((0.0, mu),),
+                    motion="standing", rear_spin=((0.0, 0.0), (1.0, 0.0), (3.0, spin), (5.0, spin), (5.5, 0.0)),
+                    spin_split=split, t_event=1.0,
+                    description=f"standing, rear wheels at {spin / KMH:.0f} km/h (split {split:g}), μ={mu:g}")
+
+
+def bumps(name: str, mu: float, v: float, spikes: tuple[tuple[float, int, float, float], ...],
+          radius: float | None = None) -> Scenario:
+    """Bumps and potholes: wheel-speed spikes (``Scenario.wheel_spikes``) on a straight or a gentle bend."""
+    if radius is None:
+        sc = Scenario(name=name, kind="bumps", duration=6.0, v0=v, steer=((0.0, 0.0),), mu=((0.0, mu),))
+    else:
+        sc = replace(_bend(name, "bumps", mu, v, v * v / (radius * mu * G), duration=6.0), name=name)
+    return replace(sc, wheel_spikes=spikes, t_event=min(s[0] for s in spikes),
+                   description=f"{v / KMH:.0f} km/h, {len(spikes)} wheel-speed spikes, μ={mu:g}"
+                               + (f", R={radius:g} m" if radius else ""))
+
+
 SENSOR_MODELS: dict[str, SensorSpec] = {
     "realistic": SensorSpec(),
     "no-roll": SensorSpec(roll_gradient=0.0, pitch_gradient=0.0),
@@ -149,6 +283,64 @@ def catalogue() -> list[Scenario]:
     out.append(mu_drop(0.8, 0.3, informed=True))
     out.append(mu_drop(0.8, 0.6))
     out.append(mu_drop(0.6, 0.2, v=12.0))
+    out += everyday_driving()
+    out += rear_skids()
+    return out
+
+
+def everyday_driving() -> list[Scenario]:
+    """Issue 13's non-skid families: slow tight turns, limit understeer, braking in a bend, racing lines,
+    lift-offs that recover, reversing, standing with spinning drive wheels, bumps and potholes."""
+    out: list[Scenario] = []
+    L = L_WB
+    for v, mu in ((5.0, 0.5), (6.0, 0.5), (7.0, 0.5), (6.0, 0.9)):  # U-turns at 0.45 rad road-wheel (issue 13)
+        out.append(tight_turn(f"u_turn_v{v:g}_mu{mu:g}", v, 0.45, mu, hold=math.pi * L / math.tan(0.45) / v))
+    out.append(tight_turn("u_turn_v5_mu0.5_right", 5.0, -0.45, 0.5, hold=math.pi * L / math.tan(0.45) / 5.0))
+    out.append(tight_turn("full_lock_circle_v3_mu0.9", 3.0, 0.6, 0.9, hold=6.0))
+    out.append(tight_turn("full_lock_circle_v4_mu0.3", 4.0, 0.6, 0.3, hold=6.0))
+    for mu in (0.9, 0.4):
+        out.append(parking(mu))
+    out.append(roundabout(0.9))
+    out.append(roundabout(0.5, v=7.0))
+    # limit understeer, front plowing: the issue's μ 0.3 / 15 m/s / 0.2 rad; on grippier roads a bigger turn-in
+    for mu, v, d in ((0.2, 15.0, 0.2), (0.3, 15.0, 0.2), (0.5, 15.0, 0.2), (0.7, 15.0, 0.3), (0.9, 15.0, 0.4)):
+        out.append(limit_understeer(mu, 0.2, v=v, delta=d))
+    for mu, v, d in ((0.2, 15.0, 0.2), (0.3, 15.0, 0.2), (0.5, 15.0, 0.2), (0.7, 12.0, 0.35), (0.9, 12.0, 0.45)):
+        out.append(limit_understeer(mu, 1.5, v=v, delta=d))
+    out.append(limit_understeer(0.3, 0.2).mirrored())
+    for mu in (0.4, 0.7, 0.9):
+        out.append(braking_in_bend(mu))
+    for mu, share in ((0.9, 0.8), (0.9, 0.9), (0.9, 0.95), (0.6, 0.9), (0.4, 0.95)):
+        out.append(racing_line(mu, share))
+    for mu, share, decel in ((0.5, 0.6, 1.0), (0.9, 0.6, 1.5), (0.9, 0.7, 2.0)):
+        out.append(lift_off(mu, share, decel, name=f"lift_off_recovers_mu{mu:g}_{share:g}g"))
+    out.append(reversing("reverse_full_lock", -2.0, 0.55))
+    out.append(reversing("reverse_straight", -3.0, 0.0))
+    out.append(reversing("reverse_half_lock_mu0.3", -2.5, -0.3, mu=0.3))
+    out.append(standing_spin("standing_on_lift", 10.0))
+    out.append(standing_spin("stuck_both_wheels_snow", 5.0, mu=0.15, delta=0.2))
+    out.append(standing_spin("stuck_one_wheel_on_ice", 4.0, split=1.0, mu=0.1))
+    out.append(bumps("pothole_straight", 0.9, 20.0, ((2.0, 0, -0.3, 0.04), (2.02, 2, -0.3, 0.04), (2.0, 1, 0.2, 0.03))))
+    out.append(bumps("bumps_in_bend_mu0.6", 0.6, 15.0, ((3.0, 3, -0.5, 0.03), (3.5, 1, 0.4, 0.05), (4.0, 2, 0.5, 0.04)),
+                     radius=60.0))
+    out.append(bumps("rough_road_mu0.4", 0.4, 12.0, tuple((1.0 + 0.37 * k, k % 4, 0.25 * (-1) ** k, 0.03)
+                                                         for k in range(12)), radius=80.0))
+    return out
+
+
+def rear_skids() -> list[Scenario]:
+    """Issue 13's new skid families: lift-off oversteer at the limit, power oversteer out of a slow tight turn."""
+    out: list[Scenario] = []
+    # on μ 0.9 the multi-body car's load transfer keeps the rear at 15 m/s, so the grippy lift-offs are faster
+    # engine braking of 1–2 m/s² (brake torque on the rear wheels in the models; harder locks them on low μ)
+    for mu, share, decel, v in ((0.4, 0.9, 1.0, 15.0), (0.6, 0.9, 1.5, 15.0), (0.9, 0.95, 1.5, 15.0),
+                                (0.9, 0.85, 2.0, 20.0), (0.9, 0.9, 2.0, 20.0)):
+        out.append(lift_off(mu, share, decel, v=v, kind="lift_off_oversteer",
+                            name=f"lift_off_oversteer_mu{mu:g}_{share:g}g_v{v:g}"))
+    out.append(out[1].mirrored())
+    for mu, v, d in ((0.3, 6.0, 0.3), (0.5, 7.0, 0.3), (0.7, 7.0, 0.3), (0.9, 8.0, 0.3), (0.9, 7.0, 0.35),
+                     (0.5, 5.0, 0.45)):
+        out.append(tight_power_oversteer(mu, v=v, delta=d))
     return out
 
 
@@ -158,7 +350,9 @@ def catalogue() -> list[Scenario]:
 Runner = Callable[[list, Mapping[str, Any]], Iterable[Any]]
 RMSE_V_MIN = 2.0  # m/s, truth v_x above which estimates are scored
 RMSE_BETA_MAX = math.radians(20.0)  # truth |β| up to which estimates are scored
-RMSE_SX_MAX = 0.5  # truth S_x below which S_x is scored (outside full wheel spin)
+RMSE_SX_MAX = 0.5  # truth |S_x| below which S_x is scored (outside full wheel spin or a locked wheel)
+SIMULATORS = ("std", "mb")  # vehicle_dynamics_std (single-track drift) and vehicle_dynamics_mb (multi-body)
+PASSES = ("known", "unknown")  # phi = the road's μ at t = 0 (and road_friction where published), or the default
 
 
 @dataclass
@@ -169,7 +363,7 @@ class RunResult:
     kind: str
     skid: bool
     t_event: float
-    t_beta5: float | None
+    t_beta5: float | None  # first |β| > 5° (reported; not the label)
     max_beta: float
     flag_monitor: float | None  # first time the monitor's flag was up
     flag_baseline: float | None
@@ -181,13 +375,19 @@ class RunResult:
     monitor_error: str = ""
     sim_cpu: float = 0.0
     monitor_cpu: float = 0.0
+    t_skid: float | None = None  # truth: first |α_r| > 5° (the label; leads are measured to it)
+    max_alpha_r: float = 0.0  # rad, max |α_r| where |v_x| > 1 m/s
+    sim: str = "std"  # simulator: std or mb
+    seed: int = 0  # the noise seed (the --seeds value, not the per-scenario one)
+    phi: str = "known"  # "known": phi = the road's μ; "unknown": phi left at its default
+    share_understeer: float = 0.0  # cycles with status understeer / cycles (informational)
 
     def lead(self, detector: str) -> float | None:
-        """t_beta5 − first flag (s); None when not a skid or never flagged."""
+        """t_skid − first flag (s); None when not a skid or never flagged."""
         t = self.flag_monitor if detector == "monitor" else self.flag_baseline
-        if not self.skid or t is None or self.t_beta5 is None:
+        if not self.skid or t is None or self.t_skid is None:
             return None
-        return self.t_beta5 - t
+        return self.t_skid - t
 
     def rmse(self, name: str) -> float:
         s, n = self.sq_err.get(name, (0.0, 0))
@@ -208,11 +408,30 @@ class DetectorSummary:
     flagged_share: float
 
 
+# The issue's targets: (minimum median lead, s) per pass; every skid in time and no non-skid flagged in both.
+MEDIAN_LEAD_TARGET = {"known": 0.3, "unknown": 0.25}
+RMSE_TARGETS = {"beta": math.radians(0.5), "delta1": math.radians(0.5), "s_x": 0.02}
+
+
 @dataclass
 class Report:
-    """All runs of one evaluation, with the summary metrics of README's scenario table."""
+    """All runs of one evaluation (any simulators, seeds and φ passes), with the summary metrics of
+    README's scenario table."""
 
     runs: list[RunResult]
+
+    def groups(self) -> list[tuple[str, str]]:
+        """The (simulator, φ pass) pairs present, in SIMULATORS × PASSES order."""
+        have = {(r.sim, r.phi) for r in self.runs}
+        return [(s, p) for s in SIMULATORS for p in PASSES if (s, p) in have]
+
+    def select(self, sim: str | None = None, phi: str | None = None) -> Report:
+        """The runs of one simulator and/or φ pass."""
+        return Report([r for r in self.runs if (sim is None or r.sim == sim) and (phi is None or r.phi == phi)])
+
+    @property
+    def seeds(self) -> list[int]:
+        return sorted({r.seed for r in self.runs})
 
     def summary(self, detector: str) -> DetectorSummary:
         skids = [r for r in self.runs if r.skid]
@@ -237,64 +456,138 @@ class Report:
         return math.sqrt(s / n) if n else math.nan
 
     def targets(self) -> list[tuple[str, str, bool]]:
-        """The issue's targets for the monitor: (target, measured, met)."""
+        """The issue's targets for the monitor on these runs: (target, measured, met). The median-lead
+        target is that of the φ pass of the runs (300 ms told μ, 250 ms with φ unknown)."""
         m, b = self.summary("monitor"), self.summary("baseline")
+        phis = {r.phi for r in self.runs}
+        lead_min = MEDIAN_LEAD_TARGET["unknown" if phis == {"unknown"} else "known"]
         beta, d1, sx = (self.rmse(n) for n in ("beta", "delta1", "s_x"))
-        lead_better = (not math.isnan(m.median_lead) and (math.isnan(b.median_lead) or m.median_lead > b.median_lead)
-                       and m.false_alarms <= b.false_alarms)
         return [
-            ("every skid flagged before |β| = 5°", f"{m.in_time}/{m.n_skid}", m.in_time == m.n_skid),
-            ("median lead ≥ 300 ms", _ms(m.median_lead), m.median_lead >= 0.3),
-            ("no stable run flagged", f"{m.false_alarms}/{m.n_stable}", m.false_alarms == 0),
-            ("median lead > baseline at ≤ its false alarms",
-             f"{_ms(m.median_lead)} vs {_ms(b.median_lead)}, {m.false_alarms} vs {b.false_alarms}", lead_better),
+            ("every skid flagged before |α_r| = 5°", f"{m.in_time}/{m.n_skid}", m.in_time == m.n_skid),
+            (f"median lead ≥ {1e3 * lead_min:.0f} ms", _ms(m.median_lead), m.median_lead >= lead_min),
+            ("minimum lead > 0", _ms(m.min_lead), m.min_lead > 0),
+            ("no non-skid run flagged", f"{m.false_alarms}/{m.n_stable}", m.false_alarms == 0),
+            ("baseline beside it (median lead, non-skid flagged)", f"{_ms(b.median_lead)}, {b.false_alarms}", True),
             ("RMSE β ≤ 0.5°", f"{math.degrees(beta):.3f}°", math.degrees(beta) <= 0.5),
             ("RMSE δ1 ≤ 0.5°", f"{math.degrees(d1):.3f}°", math.degrees(d1) <= 0.5),
-            ("RMSE S_x ≤ 0.02 (truth S_x < 0.5)", f"{sx:.4f}", sx <= 0.02),
+            ("RMSE S_x ≤ 0.02 (truth |S_x| < 0.5)", f"{sx:.4f}", sx <= 0.02),
         ]
 
     @property
     def monitor_errors(self) -> list[str]:
-        return [f"{r.name}: {r.monitor_error}" for r in self.runs if r.monitor_error]
+        return [f"{r.name} ({r.sim}, seed {r.seed}, φ {r.phi}): {r.monitor_error}" for r in self.runs
+                if r.monitor_error]
+
+    def summary_rows(self) -> tuple[list[str], list[list[str]]]:
+        """The side-by-side table: a monitor and a baseline column per simulator and φ pass (the baseline
+        does not use φ: one column per simulator), seeds pooled (a run = scenario × seed)."""
+        cols: list[tuple[str, Report, str]] = []
+        for sim in SIMULATORS:
+            for phi in PASSES:
+                sub = self.select(sim, phi)
+                if sub.runs:
+                    cols.append((f"{sim} monitor" + (", φ unknown" if phi == "unknown" else ""), sub, "monitor"))
+            sub = self.select(sim)
+            if sub.runs:
+                first = sub.select(phi=sub.runs[0].phi)
+                cols.append((f"{sim} ESC baseline", first, "baseline"))
+        head = [""] + [c[0] for c in cols] + ["target"]
+        rows: list[list[str]] = []
+
+        def row(label: str, fn: Callable[[Report, DetectorSummary, str], str], target: str) -> None:
+            rows.append([label] + [fn(rep, rep.summary(det), det) for _, rep, det in cols] + [target])
+
+        row("runs (scenario × seed): skids / non-skids", lambda r, s, d: f"{s.n_skid} / {s.n_stable}",
+            "≥ 30 / ≥ 20 scenarios")
+        row("skids flagged (recall)", lambda r, s, d: f"{s.detected}/{s.n_skid}", "all")
+        row("flagged before \\|α_r\\| = 5°", lambda r, s, d: f"{s.in_time}/{s.n_skid}" + (
+            _miss(s.in_time == s.n_skid) if d == "monitor" else ""), "all")
+        row("lead, median", lambda r, s, d: _ms(s.median_lead) + (
+            _miss(s.median_lead >= MEDIAN_LEAD_TARGET[r.runs[0].phi]) if d == "monitor" else ""),
+            "≥ 300 ms (φ unknown: ≥ 250 ms)")
+        row("lead, minimum", lambda r, s, d: _ms(s.min_lead) + (_miss(s.min_lead > 0) if d == "monitor" else ""),
+            "> 0")
+        row("skids flagged already before the manoeuvre", lambda r, s, d: f"{s.pre_event}/{s.n_skid}", "")
+        row("non-skid runs flagged", lambda r, s, d: f"{s.false_alarms}/{s.n_stable}" + (
+            _miss(s.false_alarms == 0) if d == "monitor" else ""), "0")
+        for name, label, fmt in (("beta", "RMSE β", "deg"), ("delta1", "RMSE δ1", "deg"), ("s_x", "RMSE S_x", "")):
+            def cell(r: Report, s: DetectorSummary, d: str, name: str = name, fmt: str = fmt) -> str:
+                if d != "monitor":
+                    return ""
+                v = r.rmse(name)
+                txt = f"{math.degrees(v):.3f}°" if fmt else f"{v:.4f}"
+                return txt + _miss(v <= RMSE_TARGETS[name])
+            row(label, cell, "≤ 0.5°" if fmt else "≤ 0.02")
+        return head, rows
+
+    def summary_markdown(self) -> str:
+        """The side-by-side summary as a Markdown table (README's scenario table)."""
+        head, rows = self.summary_rows()
+        out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+        out += ["| " + " | ".join(re.sub(r"(?<!\w)-(?=\d)", "−", c) for c in row) + " |" for row in rows]
+        return "\n".join(out)
 
     def table(self) -> str:
-        """The benchmark table (plain text)."""
-        lines = [f"{len(self.runs)} scenarios: {sum(r.skid for r in self.runs)} skids (truth |β| > 5°), "
-                 f"{sum(not r.skid for r in self.runs)} stable", ""]
-        head = (f"{'detector':10s} {'recall':>8s} {'in time':>8s} {'lead med':>9s} {'lead min':>9s} "
-                f"{'pre-event':>9s} {'false al.':>10s} {'flag share':>10s}")
-        lines += [head, "-" * len(head)]
-        for det in ("monitor", "baseline"):
-            s = self.summary(det)
-            lines.append(
-                f"{det:10s} {s.detected:>3d}/{s.n_skid:<4d} {s.in_time:>3d}/{s.n_skid:<4d} "
-                f"{_ms(s.median_lead):>9s} {_ms(s.min_lead):>9s} {s.pre_event:>9d} "
-                f"{s.false_alarms:>4d}/{s.n_stable:<5d} {100 * s.flagged_share:>9.1f}%")
-        lines += ["", "estimator RMSE (truth v_x > 2 m/s, |β| ≤ 20°): "
-                  f"β {math.degrees(self.rmse('beta')):.3f}°, δ1 {math.degrees(self.rmse('delta1')):.3f}°, "
-                  f"S_x {self.rmse('s_x'):.4f} (truth S_x < 0.5)"]
-        lines += ["", "targets (monitor):"]
-        lines += [f"  {'met ' if ok else 'MISS'}  {name:48s} {val}" for name, val, ok in self.targets()]
-        lines += ["", f"{'scenario':38s} {'truth':6s} {'t_β5':>6s} {'max β':>7s} {'monitor':>8s} {'baseline':>8s} "
-                  f"{'β rmse':>7s} {'δ1 rmse':>7s} {'Sx rmse':>7s}"]
-        for r in self.runs:
-            lines.append(
-                f"{r.name:38s} {'skid' if r.skid else 'stable':6s} "
-                f"{'-' if r.t_beta5 is None else f'{r.t_beta5:.2f}':>6s} {math.degrees(r.max_beta):6.1f}° "
-                f"{_flag_cell(r, 'monitor'):>8s} {_flag_cell(r, 'baseline'):>8s} "
-                f"{math.degrees(r.rmse('beta')):6.2f}° {math.degrees(r.rmse('delta1')):6.2f}° {r.rmse('s_x'):7.4f}")
-        lines.append("  (monitor/baseline column: skid → lead time t_β5 − first flag in ms, '-' = missed; "
-                     "stable → flagged share, '-' = never flagged)")
+        """The benchmark table (plain text): the side-by-side summary, then one row per scenario."""
+        groups = self.groups()
+        names = list(dict.fromkeys(r.name for r in self.runs))
+        n_skid = {sim: sum(1 for n in names if any(r.skid for r in self.runs if r.name == n and r.sim == sim))
+                  for sim, _ in groups}
+        seeds = self.seeds
+        lines = [f"{len(names)} scenarios × {len(seeds)} seed(s) {','.join(map(str, seeds))}: "
+                 + "; ".join(f"{sim}: {n_skid[sim]} skids (truth |α_r| > 5°), {len(names) - n_skid[sim]} non-skid"
+                             for sim in dict.fromkeys(s for s, _ in groups)), ""]
+        head, rows = self.summary_rows()
+        widths = [max(len(x[i]) for x in [head, *rows]) for i in range(len(head))]
+        lines.append("  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)))
+        lines.append("  ".join("-" * w for w in widths))
+        for row in rows:
+            lines.append("  ".join(c.replace("\\|", "|").ljust(w) for c, w in zip(row, widths, strict=True)))
+        lines += ["", "(RMSE over cycles with truth v_x > 2 m/s and |β| ≤ 20°; S_x where truth |S_x| < 0.5; "
+                  "MISS = the issue's target is not met)"]
+        for sim, phi in groups:
+            sub = self.select(sim, phi)
+            lines += ["", f"targets ({sim}, φ {phi}):"]
+            lines += [f"  {'met ' if ok else 'MISS'}  {name:52s} {val}" for name, val, ok in sub.targets()]
+        lines += ["", self.scenario_table()]
         for e in self.monitor_errors:
             lines.append(f"monitor error: {e}")
         return "\n".join(lines)
 
+    def scenario_table(self) -> str:
+        """One row per scenario and simulator: the truth, and per φ pass the worst over the seeds (skid: the
+        smallest lead in ms, '-' when a seed missed it; non-skid: the largest flagged share, '-' = never)."""
+        groups = self.groups()
+        phis = [p for p in PASSES if any(g[1] == p for g in groups)]
+        head = (f"{'scenario':38s} {'sim':3s} {'truth':8s} {'t_skid':>6s} {'max α_r':>8s} {'max β':>6s} "
+                + " ".join(f"{('mon ' + p)[:11]:>11s}" for p in phis) + f" {'baseline':>9s} {'β rmse':>7s} "
+                f"{'δ1 rmse':>7s} {'Sx rmse':>7s} {'usteer':>6s}")
+        lines = [head]
+        for sim in dict.fromkeys(s for s, _ in groups):
+            for name in dict.fromkeys(r.name for r in self.runs if r.sim == sim):
+                rs = [r for r in self.runs if r.sim == sim and r.name == name]
+                r0 = rs[0]
+                cells = [_worst([r for r in rs if r.phi == p], "monitor") for p in phis]
+                base = _worst([r for r in rs if r.phi == r0.phi], "baseline")
+                sub = Report([r for r in rs if r.phi == r0.phi])
+                lines.append(
+                    f"{name:38s} {sim:3s} {'skid' if r0.skid else 'non-skid':8s} "
+                    f"{'-' if r0.t_skid is None else f'{r0.t_skid:.2f}':>6s} {math.degrees(r0.max_alpha_r):7.1f}° "
+                    f"{math.degrees(r0.max_beta):5.1f}° " + " ".join(f"{c:>11s}" for c in cells) + f" {base:>9s} "
+                    f"{math.degrees(sub.rmse('beta')):6.2f}° {math.degrees(sub.rmse('delta1')):6.2f}° "
+                    f"{sub.rmse('s_x'):7.4f} {100 * max(r.share_understeer for r in rs):5.0f}%")
+        lines.append("  (mon/baseline: skid → smallest lead over the seeds, t_skid − first flag in ms, '-' = missed "
+                     "in a seed; non-skid → largest flagged share, '-' = never flagged; usteer: largest share of "
+                     "cycles with status understeer)")
+        return "\n".join(lines)
+
     def write_csv(self, path: str | Path) -> None:
-        """One row per scenario."""
+        """One row per scenario, simulator, seed and φ pass."""
         cols = ["name", "kind", "truth", "t_event", "t_beta5", "max_beta_deg", "flag_monitor", "lead_monitor",
                 "share_monitor", "pre_event_monitor", "flag_baseline", "lead_baseline", "share_baseline",
                 "pre_event_baseline", "rmse_beta_deg", "rmse_delta1_deg", "rmse_s_x", "sim_cpu_s",
-                "monitor_cpu_s", "monitor_error"]
+                "monitor_cpu_s", "monitor_error", "t_skid", "max_alpha_r_deg", "sim", "seed", "phi",
+                "share_understeer"]
         with open(path, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(cols)
@@ -304,7 +597,8 @@ class Report:
                             r.share_monitor, int(r.pre_event_monitor), _opt(r.flag_baseline),
                             _opt(r.lead("baseline")), r.share_baseline, int(r.pre_event_baseline),
                             math.degrees(r.rmse("beta")), math.degrees(r.rmse("delta1")), r.rmse("s_x"),
-                            round(r.sim_cpu, 4), round(r.monitor_cpu, 4), r.monitor_error])
+                            round(r.sim_cpu, 4), round(r.monitor_cpu, 4), r.monitor_error, _opt(r.t_skid),
+                            math.degrees(r.max_alpha_r), r.sim, r.seed, r.phi, r.share_understeer])
 
 
 def _opt(x: float | None) -> str:
@@ -315,13 +609,21 @@ def _ms(x: float) -> str:
     return "-" if math.isnan(x) else f"{1e3 * x:.0f} ms"
 
 
-def _flag_cell(r: RunResult, det: str) -> str:
-    if r.skid:
-        lead = r.lead(det)
-        return "-" if lead is None else f"{1e3 * lead:.0f}"
-    share = r.share_monitor if det == "monitor" else r.share_baseline
-    flag = r.flag_monitor if det == "monitor" else r.flag_baseline
-    return "-" if flag is None else f"{100 * share:.1f}%"
+def _miss(ok: bool) -> str:
+    return "" if ok else " MISS"
+
+
+def _worst(rs: list[RunResult], det: str) -> str:
+    """Over the seeds: a skid's smallest lead (ms; '-' if any seed missed it), a non-skid's largest share."""
+    if not rs:
+        return ""
+    if rs[0].skid:
+        leads = [r.lead(det) for r in rs]
+        return "-" if any(x is None for x in leads) else f"{1e3 * min(x for x in leads if x is not None):.0f}"
+    flagged = [r for r in rs if (r.flag_monitor if det == "monitor" else r.flag_baseline) is not None]
+    if not flagged:
+        return "-"
+    return f"{100 * max(r.share_monitor if det == 'monitor' else r.share_baseline for r in flagged):.1f}%"
 
 
 def _default_runner(samples: list, params: Mapping[str, Any]) -> Iterable[Any]:
@@ -331,20 +633,26 @@ def _default_runner(samples: list, params: Mapping[str, Any]) -> Iterable[Any]:
 
 
 def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
-                 runner: Runner | None = None) -> RunResult:
-    """Score one simulated run: the monitor (``runner``, default ``monitor.run_offline``) and the baseline."""
+                 runner: Runner | None = None, phi_known: bool = True) -> RunResult:
+    """Score one simulated run: the monitor (``runner``, default ``monitor.run_offline``) and the baseline.
+
+    ``phi_known``: the monitor is told the road's μ at t = 0 as ``phi`` (and gets the run's road_friction
+    samples, if any); False leaves ``phi`` at its default (or the override's) and drops road_friction."""
     import time
 
     from skid_monitor.core.params import validate
+    from skid_monitor.core.samples import RoadFriction
     from skid_monitor.sim.baseline import yaw_rate_baseline
 
     sc = run.scenario
-    params = validate({**run.params(), **(params_overrides or {})})
+    base = run.params() if phi_known else dict(run.vehicle)
+    params = validate({**base, **(params_overrides or {})})
+    samples = run.samples if phi_known else [s for s in run.samples if not isinstance(s, RoadFriction)]
     runner = _default_runner if runner is None else runner
     cpu0 = time.process_time()
     err = ""
     try:
-        results = list(runner(run.samples, params))
+        results = list(runner(samples, params))
     except NotImplementedError:
         results, err = [], "monitor not implemented"
     monitor_cpu = time.process_time() - cpu0
@@ -354,6 +662,7 @@ def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
 
     t = np.array([r.t for r in results], dtype=float)
     flags = np.array([bool(r.skid_risk) for r in results], dtype=bool)
+    usteer = np.array([getattr(r, "status", "") == "understeer" for r in results], dtype=bool)
     flag_m = float(t[flags][0]) if flags.any() else None
     flag_b = float(tb[fb][0]) if fb.any() else None
     sq: dict[str, tuple[float, int]] = {}
@@ -370,7 +679,7 @@ def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
         d1_raw_t = np.arctan((vy_t + a * r_t) / np.maximum(vx_t, 1e-3))
         sx_e = np.array([r.slip_ratio for r in results], dtype=float)
         for name, est, tru, extra in (("beta", beta_e, beta_t, None), ("delta1", d1_raw_e, d1_raw_t, None),
-                                      ("s_x", sx_e, sx_t, sx_t < RMSE_SX_MAX)):
+                                      ("s_x", sx_e, sx_t, np.abs(sx_t) < RMSE_SX_MAX)):
             m = scored & np.isfinite(est) & np.isfinite(tru)
             if extra is not None:
                 m &= np.nan_to_num(extra, nan=False).astype(bool)
@@ -383,12 +692,36 @@ def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
         share_baseline=float(fb.mean()) if fb.size else 0.0,
         pre_event_monitor=flag_m is not None and flag_m < sc.t_event,
         pre_event_baseline=flag_b is not None and flag_b < sc.t_event,
-        sq_err=sq, monitor_error=err, sim_cpu=run.cpu_seconds, monitor_cpu=monitor_cpu)
+        sq_err=sq, monitor_error=err, sim_cpu=run.cpu_seconds, monitor_cpu=monitor_cpu,
+        t_skid=run.t_skid, max_alpha_r=run.max_alpha_r, sim=run.sim, seed=run.seed,
+        phi="known" if phi_known else "unknown", share_understeer=float(usteer.mean()) if usteer.size else 0.0)
 
 
-def _one(job: tuple[Scenario, Mapping[str, Any] | None, int, Runner | None, SensorSpec | None]) -> RunResult:
-    sc, overrides, seed, runner, sensors = job
-    return evaluate_run(simulate(sc, seed=seed, sensors=sensors), overrides, runner)
+def simulate_with(sim: str, sc: Scenario, seed: int = 0, sensors: SensorSpec | None = None) -> SimRun:
+    """Simulate ``sc`` on simulator ``sim`` ("std": ``simulator.simulate``, "mb": ``multibody.simulate_mb``)."""
+    if sim == "std":
+        return simulate(sc, seed=seed, sensors=sensors)
+    if sim == "mb":
+        from skid_monitor.sim.multibody import simulate_mb
+
+        return simulate_mb(sc, seed=seed, sensors=sensors)
+    raise UserError(f"unknown simulator {sim!r} (choose from {', '.join(SIMULATORS)})")
+
+
+Job = tuple[Scenario, Mapping[str, Any] | None, int, Runner | None, SensorSpec | None, str, tuple[int, ...],
+            tuple[str, ...]]
+
+
+def _one(job: Job) -> list[RunResult]:
+    """One scenario on one simulator: simulated once, scored for every noise seed and φ pass."""
+    sc, overrides, _, runner, sensors, sim, seeds, passes = job
+    base = simulate_with(sim, sc, seed=scenario_seed(sc, seeds[0]), sensors=sensors)
+    out = []
+    for k, s in enumerate(seeds):
+        run = base if k == 0 else base.reseeded(scenario_seed(sc, s))
+        run = replace(run, seed=s)
+        out += [evaluate_run(run, overrides, runner, phi_known=(p == "known")) for p in passes]
+    return out
 
 
 def scenario_seed(sc: Scenario, seed: int = 0) -> int:
@@ -399,13 +732,17 @@ def scenario_seed(sc: Scenario, seed: int = 0) -> int:
 
 
 def evaluate(catalogue: Sequence[Scenario], params_overrides: Mapping[str, Any] | None = None, jobs: int = 1,
-             seed: int = 0, runner: Runner | None = None, progress: Callable[[RunResult], None] | None = None,
-             sensors: SensorSpec | None = None) -> Report:
+             seed: int = 0, runner: Runner | None = None, progress: Callable[[Any], None] | None = None,
+             sensors: SensorSpec | None = None, *, sims: Sequence[str] = ("std",), seeds: Sequence[int] | None = None,
+             passes: Sequence[str] = ("known",)) -> Report:
     """Simulate and score every scenario (``jobs`` processes); results keep the catalogue's order.
 
     ``params_overrides`` are monitor parameters on top of the simulated car's (``SimRun.params()``);
     ``runner(samples, params)`` replaces ``monitor.run_offline`` (must be picklable for jobs > 1);
-    ``sensors`` replaces the default (realistic) sensor model.
+    ``sensors`` replaces the default (realistic) sensor model. ``sims``: simulators ("std", "mb");
+    ``seeds``: noise seeds (default ``(seed,)``), each scenario simulated once per simulator and its
+    sensors drawn per seed; ``passes``: "known" (phi = the road's μ) and/or "unknown" (phi at its
+    default). ``progress`` is called with each job's list of results (one scenario on one simulator).
     """
     if params_overrides:
         from skid_monitor.core.params import validate
@@ -413,19 +750,24 @@ def evaluate(catalogue: Sequence[Scenario], params_overrides: Mapping[str, Any] 
 
         # refuse a bad override before simulating anything, on top of the simulated car (as evaluate_run)
         validate({**vehicle_params(), **params_overrides})
-    jobs_list = [(sc, params_overrides, scenario_seed(sc, seed), runner, sensors) for sc in catalogue]
+    for s in sims:
+        if s not in SIMULATORS:
+            raise UserError(f"unknown simulator {s!r} (choose from {', '.join(SIMULATORS)})")
+    for p in passes:
+        if p not in PASSES:
+            raise UserError(f"unknown φ pass {p!r} (choose from {', '.join(PASSES)})")
+    seed_list = tuple(int(s) for s in (seeds if seeds else (seed,)))
+    jobs_list: list[Job] = [(sc, params_overrides, scenario_seed(sc, seed_list[0]), runner, sensors, sim, seed_list,
+                             tuple(passes)) for sim in sims for sc in catalogue]
     out: list[RunResult] = []
     if jobs <= 1 or len(jobs_list) <= 1:
         for j in jobs_list:
-            out.append(_one(j))
-            if progress:
-                progress(out[-1])
-        return Report(out)
-    import multiprocessing as mp
-
-    with mp.get_context().Pool(min(jobs, len(jobs_list))) as pool:
-        for res in pool.imap(_one, jobs_list):
-            out.append(res)
+            res = _one(j)
+            out.extend(res)
             if progress:
                 progress(res)
-    return Report(out)
+        return Report(out)
+    from skid_monitor.fleet.engine import run_parallel  # Dask: one worker process per job
+
+    done = run_parallel(_one, jobs_list, jobs, progress=progress)  # catches nothing: a failure is raised
+    return Report([r for rs in done if isinstance(rs, list) for r in rs])

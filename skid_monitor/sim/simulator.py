@@ -31,9 +31,26 @@ m·R_w·a, so a large command on low μ spins the rear wheels). Optionally (``Sc
 catches a slide: once |β| > 4° it lifts and counter-steers on β and yaw rate after a 0.1 s reaction,
 then blends back to the reference and holds the speed it has.
 
-API: ``simulate(scenario, seed=0, sensors=SensorSpec()) -> SimRun``; ``Recovery``; ``standard_power_oversteer()``,
+Truth label (``SimRun.skid``): the rear axle slides, |α_r| = |atan((v_y − b·r)/v_x)| > 5° (``ALPHA_SKID``; b: CG
+to rear axle; v_y, r at the CG), counted only where |v_x| > ``V_TRUTH_MIN`` (1 m/s: standing and creeping
+have no slip angle). ``SimRun.t_skid`` is its first moment (1 ms resolution). A large body sideslip in a
+slow tight turn is geometry (β ≈ atan(b·tan δ / L) with no tyre sliding) and a sliding front axle is
+understeer: neither is a skid. ``t_beta5`` (first |β| > 5°) stays a reported value.
+
+Kinematic runs (``Scenario.motion``): the dynamic models do not reverse, and below ~0.2 m/s they blend into
+a kinematic model that ties the wheels to the road, so reversing (``"kinematic"``: tyres rolling without
+slip along a prescribed signed speed ``Scenario.speed``) and a standing car with spinning drive wheels
+(``"standing"``: the body at rest, the rear wheels' circumferential speed ``Scenario.rear_spin``) are
+generated kinematically, with the same sensor models. Wheel-speed sensors report the speed's magnitude
+(no direction), as most ABS sensors (the dynamic models never turn a wheel backwards: a hub sliding
+backwards in a spin reads 0). ``Scenario.wheel_spikes`` adds bumps and potholes to the wheel-speed
+signals (a wheel's speed briefly off by a share), not to the body.
+
+API: ``simulate(scenario, seed=0, sensors=SensorSpec()) -> SimRun``; ``SimRun.reseeded(seed)`` (the same
+trajectory, the sensors of another noise seed); ``Recovery``; ``standard_power_oversteer()``,
 ``standard_steady_bend()``; ``SimRun.samples`` (time-ordered monitor samples), ``SimRun.truth``
-(``Truth``, 100 Hz arrays), ``SimRun.t_beta5``, ``SimRun.params()``.
+(``Truth``, 100 Hz arrays), ``SimRun.t_skid``, ``SimRun.t_beta5``, ``SimRun.params()``; ``rear_slip_angle()``,
+``skid_onset()`` (the truth criterion on any trajectory, also used by ``sim.multibody``).
 """
 
 from __future__ import annotations
@@ -54,7 +71,9 @@ TRUTH_DT = 0.01  # s, truth arrays at 100 Hz
 MU_NOMINAL = 1.0489  # lateral peak friction of the dry CommonRoad tyre (p_dy1)
 STEER_RATE_MAX = 1.5  # rad/s road-wheel, raised from the stock 0.4 rad/s
 P_MAX = 110e3  # W, drive power limit at the rear wheels (BMW 320i)
-BETA_SKID = math.radians(5.0)  # truth label: |β| above this is a skid
+ALPHA_SKID = math.radians(5.0)  # truth label: |α_r| above this is a skid (the rear axle slides)
+V_TRUTH_MIN = 1.0  # m/s: α_r is judged only where |v_x| exceeds this (no slip angle when standing)
+BETA_SKID = math.radians(5.0)  # reported only: t_beta5 is the first |β| above this (no longer the label)
 # Asymmetric terms of the ADAMS tyre (side force from drive slip, slip-angle offsets of the combined-slip
 # reductions) are zeroed: a mirrored manoeuvre then gives exactly mirrored truth, and a straight run with
 # the wheel held straight stays straight even with the rear wheels spinning.
@@ -170,6 +189,13 @@ class Scenario:
     parameter is μ at t = 0. ``a_drive_max``: the engaged gear's drive force limit / mass (the model's
     own limit is its power-shaped a_max·v_switch / v). ``recovery``: a driver that counter-steers and
     lifts when the car slides (``Recovery``); None (default) keeps to the reference and the command.
+    ``brake_front``: front share of the torque of a negative command (None: the car's brake balance
+    ``T_sb``; 0: engine braking on the rear wheels only, a lift-off). ``motion``: ``"dynamic"`` (the
+    vehicle model), ``"kinematic"`` (rolling without slip at the signed ``speed`` profile, m/s: reversing)
+    or ``"standing"`` (the body at rest, the rear wheels at circumferential speed ``rear_spin``, m/s, left
+    = mean·(1 + ``spin_split``), right = mean·(1 − ``spin_split``): an open differential). ``wheel_spikes``:
+    bumps and potholes in the wheel-speed signals, (t s, wheel 0..3 = FL FR RL RR, share, duration s):
+    that wheel's signal is off by ``share`` of its speed over the duration (half a sine).
     """
 
     name: str
@@ -186,6 +212,12 @@ class Scenario:
     a_drive_max: float = math.inf  # m/s², drive force limit of the engaged gear (/ mass)
     description: str = ""
     recovery: Recovery | None = None  # a driver that catches a slide (None: keeps to the reference)
+    brake_front: float | None = None  # front share of braking (None: the car's T_sb; 0: engine braking)
+    motion: str = "dynamic"  # "dynamic", "kinematic" (reversing, rolling without slip) or "standing"
+    speed: Knots = ()  # m/s, signed speed of a kinematic run (negative: reversing)
+    rear_spin: Knots = ()  # m/s, rear wheels' mean circumferential speed of a standing run
+    spin_split: float = 0.0  # standing: left/right rear = mean·(1 ± spin_split)
+    wheel_spikes: tuple[tuple[float, int, float, float], ...] = ()  # (t, wheel, share, duration)
 
     def mirrored(self, suffix: str = "_right") -> Scenario:
         """The same manoeuvre to the other side (steering negated)."""
@@ -284,8 +316,9 @@ class Truth:
     """True state at 100 Hz (arrays of equal length), SI, REP-103 signs.
 
     ``s_x``: rear-axle drive slip, MODEL.md eq. (3), 1 − v_x / (R_w·ω_rear). ``delta1``: front-axle drift
-    angle, −s·atan((v_y + a·r)/v_x) with s = sign(r); ``alpha_r``: the rear axle's, −s·atan((v_y − b·r)/v_x).
-    ``delta``: road-wheel angle; ``a_x``, ``a_y``: body accelerations; ``mu``: road friction.
+    angle, −s·atan((v_y + a·r)/v_x) with s = sign(r); ``alpha_r``: the rear axle's, −s·atan((v_y − b·r)/v_x)
+    (both NaN where |v_x| ≤ ``V_TRUTH_MIN``; the skid label is |alpha_r| > 5°). ``delta``: road-wheel angle;
+    ``a_x``, ``a_y``: body accelerations; ``mu``: road friction.
     """
 
     t: np.ndarray
@@ -308,28 +341,141 @@ class Truth:
 
 
 @dataclass
+class Trace:
+    """The 1 kHz trajectory the sensors are sampled from (SI, REP-103). ``wheels``: the four wheels'
+    circumferential speeds (FL, FR, RL, RR, m/s) when the model has them (multi-body), else None (the
+    front wheels then roll at the kinematic speed of their hubs, the rear ones at R_w·ω_r ∓ r·T_r/2).
+    ``leak``: the accelerometer's gravity leakage from the model's own pitch and roll (multi-body), else
+    None (then ``SensorSpec.roll_gradient``/``pitch_gradient`` make it)."""
+
+    t: np.ndarray
+    delta: np.ndarray
+    v_x: np.ndarray
+    v_y: np.ndarray
+    r: np.ndarray
+    omega_r: np.ndarray
+    a_x: np.ndarray
+    a_y: np.ndarray
+    mu: np.ndarray
+    wheels: np.ndarray | None = None
+    spin_split: float = 0.0  # standing runs: left/right rear = mean·(1 ± spin_split)
+    leak: np.ndarray | None = None  # (n, 2) gravity through the body's own pitch and roll into the IMU's x, y, m/s²
+    reverses: bool = False  # the wheels may turn backwards (kinematic runs); else, as in the models, never
+    beta: np.ndarray | None = None  # the model's own sideslip state (std), else atan2(v_y, |v_x|)
+
+
+@dataclass
 class SimRun:
     """One simulated drive: the monitor's input samples and the truth they came from."""
 
     scenario: Scenario
     samples: list[Sample]
     truth: Truth
-    t_beta5: float | None  # first time |β| > 5° (1 ms resolution), None if never
+    t_beta5: float | None  # first time |β| > 5° (1 ms resolution), None if never; reported, not the label
     mu: float  # μ at t = 0 (the monitor's phi)
     vehicle: dict[str, float | str]
     seed: int = 0
     max_beta: float = 0.0  # rad, max |β| over the run
     cpu_seconds: float = 0.0
     notes: dict[str, float] = field(default_factory=dict)
+    t_skid: float | None = None  # first time |α_r| > 5° with |v_x| > V_TRUTH_MIN (1 ms), None if never
+    max_alpha_r: float = 0.0  # rad, max |α_r| where |v_x| > V_TRUTH_MIN
+    sim: str = "std"  # which simulator: "std" (single-track drift) or "mb" (multi-body)
+    trace: Trace | None = field(default=None, repr=False, compare=False)  # 1 kHz, for reseeded()
+    sensors: SensorSpec | None = field(default=None, repr=False)
 
     @property
     def skid(self) -> bool:
-        """Truth label: the body sideslip exceeded 5° at some time."""
-        return self.t_beta5 is not None
+        """Truth label: the rear axle slid, |α_r| > 5° at some time with |v_x| > 1 m/s."""
+        return self.t_skid is not None
 
     def params(self) -> dict[str, float | str]:
         """skid_monitor parameter overrides for the simulated car (vehicle.*, drive, phi = μ at t = 0)."""
         return {**self.vehicle, "phi": float(self.mu)}
+
+    def reseeded(self, seed: int, sensors: SensorSpec | None = None) -> SimRun:
+        """The same trajectory with the sensor samples of noise seed ``seed`` (bit-identical to
+        simulating again with that seed)."""
+        if self.trace is None:
+            raise ValueError("this SimRun has no trace to resample")
+        sp = (self.sensors or SensorSpec()) if sensors is None else sensors
+        samples = sensor_samples(sp, np.random.default_rng(seed), self.trace, _geometry(self.vehicle),
+                                 self.scenario.friction_topic, self.scenario.wheel_spikes)
+        return replace(self, samples=samples, seed=seed, sensors=sp)
+
+
+# ----------------------------------------------------------------------------------------------------
+# The truth criterion
+
+
+def rear_slip_angle(v_x: np.ndarray, v_y: np.ndarray, r: np.ndarray, b: float) -> np.ndarray:
+    """The rear axle's slip angle atan((v_y − b·r)/v_x), rad (REP-103 sign, not oriented), from the CG's
+    velocity and yaw rate; NaN where |v_x| ≤ ``V_TRUTH_MIN`` (standing or creeping: no slip angle). For a
+    car reversing (v_x < 0) it is the angle between the rear axle's velocity and the car's axis, the same
+    magnitude as driving forward along that velocity."""
+    v_x, v_y, r = np.asarray(v_x, float), np.asarray(v_y, float), np.asarray(r, float)
+    ok = np.abs(v_x) > V_TRUTH_MIN
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, np.arctan((v_y - b * r) / np.where(ok, v_x, 1.0)), np.nan)
+
+
+def skid_onset(t: np.ndarray, v_x: np.ndarray, v_y: np.ndarray, r: np.ndarray, b: float) -> float | None:
+    """First time the rear axle slides, |α_r| > ``ALPHA_SKID`` (where |v_x| > ``V_TRUTH_MIN``); None if never."""
+    a = np.abs(rear_slip_angle(v_x, v_y, r, b))
+    over = np.flatnonzero(np.nan_to_num(a, nan=0.0) > ALPHA_SKID)
+    return float(t[over[0]]) if over.size else None
+
+
+def make_truth(tt: np.ndarray, delta: np.ndarray, v_x: np.ndarray, v_y: np.ndarray, r: np.ndarray,
+               omega_r: np.ndarray, a_x: np.ndarray, a_y: np.ndarray, mu: np.ndarray, R: float, a: float,
+               b: float, beta: np.ndarray | None = None) -> tuple[Truth, dict[str, float | None]]:
+    """Truth at 100 Hz from a 1 kHz trajectory, and the run's labels: t_skid, t_beta5, max_alpha_r, max_beta.
+    ``beta``: the model's sideslip state if it has one, else atan2(v_y, |v_x|) (a reversing car's
+    relative to its direction of travel)."""
+    if beta is None:
+        beta = np.arctan2(v_y, np.abs(v_x))
+    s = np.where(r >= 0.0, 1.0, -1.0)
+    ok = np.abs(v_x) > V_TRUTH_MIN
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vx_ok = np.where(ok, v_x, 1.0)
+        delta1 = np.where(ok, -s * np.arctan((v_y + a * r) / vx_ok), np.nan)
+        alpha_r = np.where(ok, -s * np.arctan((v_y - b * r) / vx_ok), np.nan)
+        v_circ = R * omega_r
+        s_x = np.where(v_circ > 0.1, 1.0 - v_x / v_circ, np.nan)
+    over = np.flatnonzero(np.abs(beta) > BETA_SKID)
+    a_abs = np.abs(np.nan_to_num(alpha_r, nan=0.0))
+    labels: dict[str, float | None] = {
+        "t_skid": skid_onset(tt, v_x, v_y, r, b),
+        "t_beta5": float(tt[over[0]]) if over.size else None,
+        "max_alpha_r": float(np.max(a_abs)) if a_abs.size else 0.0,
+        "max_beta": float(np.max(np.abs(beta))),
+        "max_s_x": float(np.nanmax(s_x)) if np.isfinite(s_x).any() else math.nan,
+    }
+    k = round(TRUTH_DT / STEP)
+    sl = slice(0, len(tt), k)
+    truth = Truth(t=tt[sl], v_x=v_x[sl], v_y=v_y[sl], r=r[sl], beta=beta[sl], s_x=s_x[sl], delta1=delta1[sl],
+                  alpha_r=alpha_r[sl], delta=delta[sl], a_x=a_x[sl], a_y=a_y[sl], omega_r=omega_r[sl],
+                  mu=mu[sl])
+    return truth, labels
+
+
+def finish_run(sc: Scenario, seed: int, sensors: SensorSpec, trace: Trace, p, sim: str, cpu0: float,
+               notes: dict[str, float] | None = None) -> SimRun:
+    """Truth, labels and the sensor samples of a simulated trajectory (shared by both simulators)."""
+    import time
+
+    tr = trace
+    truth, lab = make_truth(tr.t, tr.delta, tr.v_x, tr.v_y, tr.r, tr.omega_r, tr.a_x, tr.a_y, tr.mu,
+                            float(p.R_w), float(p.a), float(p.b), tr.beta)
+    veh = vehicle_params(p)
+    samples = sensor_samples(sensors, np.random.default_rng(seed), tr, _geometry(veh, p), sc.friction_topic,
+                             sc.wheel_spikes)
+    max_s_x = lab["max_s_x"]
+    all_notes = {"max_s_x": math.nan if max_s_x is None else float(max_s_x), **(notes or {})}
+    return SimRun(scenario=sc, samples=samples, truth=truth, t_beta5=lab["t_beta5"], mu=float(tr.mu[0]),
+                  vehicle=veh, seed=seed, max_beta=float(lab["max_beta"] or 0.0),
+                  cpu_seconds=time.process_time() - cpu0, notes=all_notes, t_skid=lab["t_skid"],
+                  max_alpha_r=float(lab["max_alpha_r"] or 0.0), sim=sim, trace=trace, sensors=sensors)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -368,13 +514,23 @@ def _recovery_steer(rec: Recovery, t: float, x: list[float], d_ref: float, dd_re
     return dd_ref * (1.0 - w) + k_steer * (d_cmd - x[2]), w, t_notice, released
 
 
+MOTIONS = ("dynamic", "kinematic", "standing")
+
+
 def check_scenario(sc: Scenario) -> None:
     """Raise UserError when the scenario cannot be simulated (one line, with the reason)."""
     if not (0.0 < sc.duration <= 600.0):
         raise UserError(f"scenario {sc.name!r}: duration must be in (0, 600] s, got {sc.duration:g}")
-    if not (3.0 <= sc.v0 <= 50.0):  # below ~3 m/s the stiff wheel dynamics need a smaller step
+    if sc.motion not in MOTIONS:
+        raise UserError(f"scenario {sc.name!r}: motion must be one of {', '.join(MOTIONS)}, got {sc.motion!r}")
+    if sc.motion == "dynamic" and not (3.0 <= sc.v0 <= 50.0):  # below ~3 m/s the stiff wheels need a smaller step
         raise UserError(f"scenario {sc.name!r}: v0 must be in [3, 50] m/s, got {sc.v0:g}")
-    for label, knots in (("steer", sc.steer), ("mu", sc.mu), ("accel", sc.accel)):
+    profiles = [("steer", sc.steer), ("mu", sc.mu), ("accel", sc.accel)]
+    if sc.motion == "kinematic":
+        profiles.append(("speed", sc.speed))
+    if sc.motion == "standing":
+        profiles.append(("rear_spin", sc.rear_spin))
+    for label, knots in profiles:
         if not knots:
             raise UserError(f"scenario {sc.name!r}: {label} profile is empty")
         ts = [k[0] for k in knots]
@@ -384,6 +540,15 @@ def check_scenario(sc: Scenario) -> None:
             raise UserError(f"scenario {sc.name!r}: {label} profile has a non-finite value")
     if any(not (0.05 <= m <= 1.5) for _, m in sc.mu):
         raise UserError(f"scenario {sc.name!r}: μ must be in [0.05, 1.5]")
+    if sc.motion == "kinematic" and any(abs(v) > 8.0 for _, v in sc.speed):
+        raise UserError(f"scenario {sc.name!r}: a kinematic run's |speed| must be ≤ 8 m/s (no tyre slip modelled)")
+    if sc.motion == "standing" and (any(v < 0.0 for _, v in sc.rear_spin) or not (0.0 <= sc.spin_split <= 1.0)):
+        raise UserError(f"scenario {sc.name!r}: rear_spin must be ≥ 0 and spin_split in [0, 1]")
+    for t, wheel, share, dur in sc.wheel_spikes:
+        if wheel not in (0, 1, 2, 3) or not (dur > 0.0) or not (-1.0 <= share <= 1.0) or not math.isfinite(t):
+            raise UserError(f"scenario {sc.name!r}: a wheel spike is (t, wheel 0..3, share in [-1, 1], duration > 0)")
+    if sc.brake_front is not None and not (0.0 <= sc.brake_front <= 1.0):
+        raise UserError(f"scenario {sc.name!r}: brake_front must be in [0, 1]")
 
 
 def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = None) -> SimRun:
@@ -391,12 +556,14 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
     import time
 
     check_scenario(scenario)
+    sensors = SensorSpec() if sensors is None else sensors
+    if scenario.motion != "dynamic":
+        return simulate_kinematic(scenario, seed, sensors, sim="std")
 
     from vehiclemodels.init_std import init_std
     from vehiclemodels.vehicle_dynamics_std import vehicle_dynamics_std
 
     cpu0 = time.process_time()
-    sensors = SensorSpec() if sensors is None else sensors
     sc = scenario
     n = round(sc.duration / STEP)
     tt = np.arange(n + 1) * STEP
@@ -409,6 +576,7 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
     p = model_params(float(mu_t[0]))
     lf, lr, R, m = p.a, p.b, p.R_w, p.m
     L = lf + lr
+    T_sb = float(p.T_sb)
     d0 = float(d_ref[0])
     x = init_std([0.0, 0.0, d0, sc.v0, 0.0, sc.v0 * math.tan(d0) / L, 0.0], p)
     x = [float(v) for v in x]
@@ -437,7 +605,8 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
             if released:  # drive on at the speed the car has now
                 hold_after, v_tgt = float(tt[i]), x[3] * math.cos(x[6])
                 integ = 0.0
-        if tt[i] < sc.hold_until or tt[i] >= hold_after:
+        commanded = not (tt[i] < sc.hold_until or tt[i] >= hold_after)
+        if not commanded:
             err = v_tgt - x[3] * math.cos(x[6])
             integ = min(max(integ + ki * err * STEP, -3.0), 3.0)
             u_a = kp * err + integ
@@ -447,6 +616,8 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
             u_a = min(u_a, rec.accel)  # lift
         if u_a > 0.0:  # engine power at the rear wheels: T·ω ≤ P_MAX
             u_a = min(u_a, sc.a_drive_max, P_MAX / (m * R * max(x[8], 1.0)))
+        if sc.brake_front is not None:  # the scenario's own braking split while its command applies
+            p.T_sb = sc.brake_front if commanded else T_sb
         U[i] = u_a
         if i == n:
             F[i] = vehicle_dynamics_std(list(x), [u_s, u_a], p)
@@ -454,35 +625,57 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
         x, F[i] = _rk4_step(vehicle_dynamics_std, x, [u_s, u_a], p, STEP)
         if not all(math.isfinite(v) for v in x):
             raise UserError(f"simulation of {sc.name!r} diverged at t = {tt[i]:.3f} s")
+    p.T_sb = T_sb
 
     delta, v, r, beta, om_r = X[:, 2], X[:, 3], X[:, 5], X[:, 6], X[:, 8]
     v_x, v_y = v * np.cos(beta), v * np.sin(beta)
     d_v, d_beta = F[:, 3], F[:, 6]
     a_x = d_v * np.cos(beta) - v * np.sin(beta) * (d_beta + r)
     a_y = d_v * np.sin(beta) + v * np.cos(beta) * (d_beta + r)
-    s = np.where(r >= 0.0, 1.0, -1.0)
-    vx_safe = np.maximum(v_x, 1e-3)
-    delta1 = -s * np.arctan((v_y + lf * r) / vx_safe)
-    alpha_r = -s * np.arctan((v_y - lr * r) / vx_safe)
-    v_circ = R * om_r
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_x = np.where(v_circ > 0.1, 1.0 - v_x / v_circ, np.nan)
+    trace = Trace(t=tt, delta=delta, v_x=v_x, v_y=v_y, r=r, omega_r=om_r, a_x=a_x, a_y=a_y, mu=mu_t, beta=beta)
+    return finish_run(sc, seed, sensors, trace, p, "std", cpu0, {"max_u": float(np.max(U))})
 
-    over = np.flatnonzero(np.abs(beta) > BETA_SKID)
-    t_beta5 = float(tt[over[0]]) if over.size else None
 
-    k = round(TRUTH_DT / STEP)
-    sl = slice(0, n + 1, k)
-    truth = Truth(t=tt[sl], v_x=v_x[sl], v_y=v_y[sl], r=r[sl], beta=beta[sl], s_x=s_x[sl],
-                  delta1=delta1[sl], alpha_r=alpha_r[sl], delta=delta[sl], a_x=a_x[sl], a_y=a_y[sl],
-                  omega_r=om_r[sl], mu=mu_t[sl])
+def simulate_kinematic(sc: Scenario, seed: int = 0, sensors: SensorSpec | None = None, sim: str = "std") -> SimRun:
+    """A kinematic run (``Scenario.motion``): reversing or slow rolling without tyre slip (the rear axle's
+    velocity along the car: v_y = b·r, r = v·tan δ / L, so α_r = 0 while β = atan(b·tan δ / L)), or a car
+    standing with its rear wheels spinning (v = 0, ω_r = ``rear_spin`` / R_w). The road-wheel angle follows
+    the steering reference through the same rate limit as the driver of the dynamic model."""
+    import time
 
-    rng = np.random.default_rng(seed)
-    samples = _sensor_samples(sensors, rng, tt, p, delta, v_x, v_y, r, om_r, a_x, a_y, mu_t, sc.friction_topic)
-    return SimRun(scenario=sc, samples=samples, truth=truth, t_beta5=t_beta5, mu=float(mu_t[0]),
-                  vehicle=vehicle_params(p), seed=seed, max_beta=float(np.max(np.abs(beta))),
-                  cpu_seconds=time.process_time() - cpu0,
-                  notes={"max_s_x": float(np.nanmax(s_x)), "max_u": float(np.max(U))})
+    check_scenario(sc)
+    sensors = SensorSpec() if sensors is None else sensors
+    cpu0 = time.process_time()
+    n = round(sc.duration / STEP)
+    tt = np.arange(n + 1) * STEP
+    p = model_params(float(_interp(sc.mu, np.array([0.0]))[0]))
+    L, b, R = float(p.a + p.b), float(p.b), float(p.R_w)
+    d_ref = _interp(sc.steer, tt)
+    delta = np.empty(n + 1)
+    d = float(d_ref[0])
+    for i in range(n + 1):  # rate-limited tracking of the reference
+        delta[i] = d
+        d += float(np.clip(d_ref[min(i + 1, n)] - d, -STEER_RATE_MAX * STEP, STEER_RATE_MAX * STEP))
+    mu_t = _interp(sc.mu, tt)
+    if sc.motion == "standing":
+        v = np.zeros(n + 1)
+        om_r = _interp(sc.rear_spin, tt) / R
+    else:
+        v = _interp(sc.speed, tt)
+        om_r = v / R  # signed: a reversing car's wheels turn backwards (its S_x truth is NaN)
+    r = v * np.tan(delta) / L
+    v_x, v_y = v, b * r
+    a_x = np.gradient(v_x, STEP) - r * v_y
+    a_y = np.gradient(v_y, STEP) + r * v_x
+    trace = Trace(t=tt, delta=delta, v_x=v_x, v_y=v_y, r=r, omega_r=om_r, a_x=a_x, a_y=a_y, mu=mu_t,
+                  spin_split=sc.spin_split if sc.motion == "standing" else 0.0, reverses=True)
+    return finish_run(sc, seed, sensors, trace, p, sim, cpu0)
+
+
+def _geometry(veh: dict[str, float | str], p=None) -> tuple[float, float, float, float]:
+    """(R_w, a, T_f, T_r) of the simulated car for the wheel-speed sensors."""
+    p = _base_params() if p is None else p
+    return float(veh["vehicle.wheel_radius"]), float(veh["vehicle.a"]), float(p.T_f), float(p.T_r)
 
 
 def _grid(rate: float, phase: float, tt: np.ndarray) -> np.ndarray:
@@ -491,30 +684,45 @@ def _grid(rate: float, phase: float, tt: np.ndarray) -> np.ndarray:
     return np.clip(np.round(times / STEP).astype(int), 0, len(tt) - 1)
 
 
-def _sensor_samples(sp: SensorSpec, rng: np.random.Generator, tt, p, delta, v_x, v_y, r, om_r, a_x, a_y,
-                    mu_t, friction_topic: bool) -> list[Sample]:
-    R, lf = p.R_w, p.a
+def sensor_samples(sp: SensorSpec, rng: np.random.Generator, tr: Trace, geometry: tuple[float, float, float, float],
+                   friction_topic: bool, spikes: tuple[tuple[float, int, float, float], ...] = ()) -> list[Sample]:
+    """The monitor's input samples from a 1 kHz trajectory (``SensorSpec`` rates, noise, biases, phases)."""
+    R, lf, T_f, T_r = geometry
+    tt = tr.t
     out: list[tuple[float, int, Sample]] = []
 
     # wheel speeds (circumferential speeds, m/s, then the CAN signal, then rad/s with the nominal radius)
     i = _grid(sp.wheel_rate, sp.wheel_phase, tt)
-    d, vx, vy, w = delta[i], v_x[i], v_y[i], r[i]
-    c, s = np.cos(d), np.sin(d)
-    front_lat = vy + lf * w
-    v_fl = (vx - w * p.T_f / 2) * c + front_lat * s
-    v_fr = (vx + w * p.T_f / 2) * c + front_lat * s
-    v_rl = R * om_r[i] - w * p.T_r / 2
-    v_rr = R * om_r[i] + w * p.T_r / 2
+    if tr.wheels is not None:
+        wheels = tr.wheels[i].copy()
+    else:
+        d, vx, vy, w = tr.delta[i], tr.v_x[i], tr.v_y[i], tr.r[i]
+        c, s = np.cos(d), np.sin(d)
+        front_lat = vy + lf * w
+        v_fl = (vx - w * T_f / 2) * c + front_lat * s
+        v_fr = (vx + w * T_f / 2) * c + front_lat * s
+        v_circ = R * tr.omega_r[i]
+        v_rl = v_circ * (1.0 + tr.spin_split) - w * T_r / 2
+        v_rr = v_circ * (1.0 - tr.spin_split) + w * T_r / 2
+        wheels = np.stack([v_fl, v_fr, v_rl, v_rr], axis=1)
+    for t0, k, share, dur in spikes:  # bumps and potholes: half a sine of ``share`` on one wheel's signal
+        ti = tt[i]
+        m = (ti >= t0) & (ti <= t0 + dur)
+        wheels[m, k] *= 1.0 + share * np.sin(math.pi * (ti[m] - t0) / dur)
     scale = 1.0 + sp.wheel_radius_tol * rng.standard_normal(4)
-    wheels = np.stack([v_fl, v_fr, v_rl, v_rr], axis=1) * scale
+    wheels = wheels * scale
     wheels = wheels + sp.wheel_noise * rng.standard_normal(wheels.shape)
-    wheels = np.maximum(_quant(wheels, sp.wheel_quant), 0.0) / R
+    wheels = _quant(wheels, sp.wheel_quant)
+    # the sensors report the speed, not its direction; the dynamic models forbid a wheel turning backwards
+    # (a hub moving backwards in a spin reads 0), a reversing car's wheels do turn backwards
+    wheels = (np.abs(wheels) if tr.reverses else np.maximum(wheels, 0.0)) / R
     for k, idx in enumerate(i):
         fl, fr, rl, rr = wheels[k]
         t = float(tt[idx])
         out.append((t, 0, WheelSpeeds(t, float(fl), float(fr), float(rl), float(rr))))
 
     # yaw rate
+    r = tr.r
     i = _grid(sp.yaw_rate, sp.yaw_phase, tt)
     bias = sp.yaw_bias * (1.0 if rng.random() < 0.5 else -1.0)
     gyro = _quant(r[i] + bias + sp.yaw_noise * rng.standard_normal(i.size), sp.yaw_quant)
@@ -522,20 +730,25 @@ def _sensor_samples(sp: SensorSpec, rng: np.random.Generator, tt, p, delta, v_x,
 
     # steering (road-wheel angle)
     i = _grid(sp.steer_rate, sp.steer_phase, tt)
-    st = _quant(delta[i] + sp.steer_noise * rng.standard_normal(i.size), sp.steer_quant)
+    st = _quant(tr.delta[i] + sp.steer_noise * rng.standard_normal(i.size), sp.steer_quant)
     out.extend((float(tt[idx]), 2, Steering(float(tt[idx]), float(a))) for idx, a in zip(i, st, strict=False))
 
     # IMU: body acceleration + gravity through roll/pitch + bias + noise
+    a_x, a_y = tr.a_x, tr.a_y
     i = _grid(sp.imu_rate, sp.imu_phase, tt)
     bx, by = sp.accel_bias * rng.standard_normal(2)
-    ax = a_x[i] + G * np.sin(sp.pitch_gradient * a_x[i]) + bx + sp.accel_noise * rng.standard_normal(i.size)
-    ay = a_y[i] + G * np.sin(sp.roll_gradient * a_y[i]) + by + sp.accel_noise * rng.standard_normal(i.size)
+    if tr.leak is not None:
+        leak_x, leak_y = tr.leak[i, 0], tr.leak[i, 1]
+    else:
+        leak_x, leak_y = G * np.sin(sp.pitch_gradient * a_x[i]), G * np.sin(sp.roll_gradient * a_y[i])
+    ax = a_x[i] + leak_x + bx + sp.accel_noise * rng.standard_normal(i.size)
+    ay = a_y[i] + leak_y + by + sp.accel_noise * rng.standard_normal(i.size)
     out.extend((float(tt[idx]), 3, Acceleration(float(tt[idx]), float(x), float(y)))
                for idx, x, y in zip(i, ax, ay, strict=False))
 
     if friction_topic:
         i = _grid(sp.friction_rate, 0.0, tt)
-        out.extend((float(tt[idx]), 4, RoadFriction(float(tt[idx]), float(mu_t[idx]))) for idx in i)
+        out.extend((float(tt[idx]), 4, RoadFriction(float(tt[idx]), float(tr.mu[idx]))) for idx in i)
 
     out.sort(key=lambda e: (e[0], e[1]))
     return [e[2] for e in out]

@@ -65,13 +65,13 @@ def test_catalogue_holds_real_skids_and_demanding_stable_runs() -> None:
     assert np.max(np.abs(stable.truth.a_y)) > 0.5 * 0.9 * 9.81  # demanding: over half the grip
 
 
-def test_lead_time_is_t_beta5_minus_first_flag(skid_run: SimRun) -> None:
+def test_lead_time_is_t_skid_minus_first_flag(skid_run: SimRun) -> None:
     t_on = 3.1
     r = evaluate_run(skid_run, runner=_flag_from(t_on))
     assert r.skid and r.flag_monitor == pytest.approx(t_on, abs=1e-9)
-    assert r.lead("monitor") == pytest.approx(skid_run.t_beta5 - t_on, abs=1e-9)
+    assert r.lead("monitor") == pytest.approx(skid_run.t_skid - t_on, abs=1e-9)
     assert not r.pre_event_monitor  # t_on is after the throttle (t_event = 3 s)
-    late = evaluate_run(skid_run, runner=_flag_from(skid_run.t_beta5 + 0.2))
+    late = evaluate_run(skid_run, runner=_flag_from(skid_run.t_skid + 0.2))
     assert late.lead("monitor") == pytest.approx(-0.2, abs=0.011)  # a late flag counts negative
     early = evaluate_run(skid_run, runner=_flag_from(1.0))
     assert early.pre_event_monitor
@@ -87,7 +87,7 @@ def test_false_alarms_and_flagged_share_on_stable_runs(skid_run: SimRun, stable_
     assert (s.n_stable, s.false_alarms, s.n_skid, s.detected) == (2, 1, 1, 1)
     assert s.flagged_share == pytest.approx(0.1, abs=0.01)
     text = rep.table()
-    assert "monitor" in text and "baseline" in text and "lead med" in text
+    assert "monitor" in text and "baseline" in text and "lead, median" in text
 
 
 def test_rmse_against_truth(stable_run: SimRun) -> None:
@@ -142,7 +142,7 @@ def test_scenarios_command_prints_its_table(tmp_path, capsys) -> None:
                "--jobs", "2", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     assert rc == 0
-    assert "2 scenarios: 1 skids" in out
+    assert "2 scenarios × 1 seed(s) 0: std: 1 skids" in out
     assert "monitor" in out and "baseline" in out and "RMSE" in out
     with open(tmp_path / "scenarios.csv", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
@@ -163,3 +163,105 @@ def test_scenarios_command_refuses_bad_input(capsys) -> None:
     capsys.readouterr()
     assert main(["scenarios", "--list"]) == 0
     assert "power_oversteer_mu0.2" in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------------------------------------------
+# Issue 13: the everyday-driving families are no skids, the new skid families are (truth |α_r| > 5°)
+
+
+def _short(sc, duration: float):
+    return replace(sc, duration=min(sc.duration, duration))
+
+
+def test_catalogue_has_the_everyday_families() -> None:
+    from skid_monitor.sim.scenarios import everyday_driving, rear_skids
+
+    cat = catalogue()
+    kinds = {s.kind for s in cat}
+    assert {"tight_turn", "limit_understeer", "braking_in_bend", "racing_line", "lift_off_recovers", "reversing",
+            "standing_spin", "bumps", "lift_off_oversteer", "tight_power_oversteer"} <= kinds
+    assert len(cat) >= 80 and len(everyday_driving()) >= 20
+    names = {s.name for s in cat}
+    assert {s.name for s in everyday_driving() + rear_skids()} <= names
+    mus = {s.mu0 for s in cat if s.kind == "limit_understeer"}
+    assert min(mus) == pytest.approx(0.2) and max(mus) == pytest.approx(0.9)
+
+
+@pytest.mark.parametrize("name, duration", [
+    ("u_turn_v6_mu0.5", 5.0), ("parking_S_mu0.4", 7.5), ("understeer_brisk_mu0.3", 3.5),
+    ("understeer_slow_mu0.9", 4.0), ("braking_in_bend_mu0.9", 5.0), ("racing_line_mu0.9_0.95g", 5.0),
+    ("lift_off_recovers_mu0.9_0.7g", 5.0), ("reverse_full_lock", 4.0), ("stuck_one_wheel_on_ice", 4.0),
+    ("bumps_in_bend_mu0.6", 4.5)])
+def test_everyday_driving_is_no_skid(name: str, duration: float) -> None:
+    sc = next(s for s in catalogue() if s.name == name)
+    run = simulate(_short(sc, duration))
+    assert not run.skid and run.max_alpha_r < math.radians(5.0)
+    if name == "u_turn_v6_mu0.5":  # issue 13's U-turn: big sideslip by geometry, the rear axle ≤ 1.8°
+        assert run.max_beta > math.radians(5.0) and run.max_alpha_r <= math.radians(1.8)
+    if name == "understeer_brisk_mu0.3":  # issue 13's plowing front: the front axle far past the rear
+        T = run.truth
+        front_slip = np.abs(T.delta - np.arctan((T.v_y + 1.156 * T.r) / T.v_x))
+        assert np.max(front_slip) > 3 * run.max_alpha_r and run.max_alpha_r <= math.radians(1.6)
+
+
+@pytest.mark.parametrize("name", ["lift_off_oversteer_mu0.6_0.9g_v15", "tight_power_oversteer_mu0.5_v7"])
+def test_new_skid_families_slide_at_the_rear(name: str) -> None:
+    sc = next(s for s in catalogue() if s.name == name)
+    run = simulate(_short(sc, sc.t_event + 1.5))
+    assert run.skid and sc.t_event < run.t_skid < sc.t_event + 1.5
+    assert run.max_alpha_r > math.radians(5.0)
+
+
+def test_scenarios_command_sims_seeds_and_phi_pass(tmp_path, capsys) -> None:
+    rc = main(["scenarios", "--only", "sine_dwell_mu0.9_1deg", "--only", "reverse_straight", "--sim", "both",
+               "--seeds", "0,1", "--phi-unknown", "--jobs", "1", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "2 scenarios × 2 seed(s) 0,1: std: 0 skids" in out and "mb: 0 skids" in out
+    for col in ("std monitor", "std monitor, φ unknown", "std ESC baseline", "mb monitor", "mb monitor, φ unknown",
+                "mb ESC baseline"):
+        assert col in out
+    with open(tmp_path / "scenarios.csv", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    got = {(r["name"], r["sim"], r["seed"], r["phi"]) for r in rows}
+    assert len(rows) == len(got) == 2 * 2 * 2 * 2
+    assert ("reverse_straight", "mb", "1", "unknown") in got
+    # the seeds differ in the sensors only: the truth is the same, the noise is not
+    sd = [r for r in rows if r["name"] == "sine_dwell_mu0.9_1deg" and r["sim"] == "std" and r["phi"] == "known"]
+    assert sd[0]["max_alpha_r_deg"] == sd[1]["max_alpha_r_deg"] and sd[0]["rmse_beta_deg"] != sd[1]["rmse_beta_deg"]
+
+
+def test_phi_unknown_pass_leaves_phi_at_its_default(stable_run: SimRun) -> None:
+    seen: list[float] = []
+
+    def spy(samples: list, params: Mapping[str, Any]) -> list[CycleResult]:
+        seen.append(params["phi"])
+        return [_cycle(0.0, False)]
+
+    evaluate_run(stable_run, runner=spy)
+    evaluate_run(stable_run, runner=spy, phi_known=False)
+    assert seen == [pytest.approx(stable_run.mu), pytest.approx(0.8)]
+    assert stable_run.mu != pytest.approx(0.8)
+
+
+def test_scenarios_command_refuses_bad_seeds(capsys) -> None:
+    assert main(["scenarios", "--only", "sine_dwell_mu0.9_1deg", "--seeds", "0,x"]) == 2
+    assert "--seeds expects integers" in capsys.readouterr().err
+    assert main(["scenarios", "--only", "sine_dwell_mu0.9_1deg", "--seeds", "1,1"]) == 2
+    assert "distinct" in capsys.readouterr().err
+
+
+def test_targets_are_marked_missed_where_they_are(skid_run: SimRun, stable_run: SimRun) -> None:
+    late = evaluate_run(skid_run, runner=_flag_from(skid_run.t_skid + 0.1))
+    early = evaluate_run(skid_run, runner=_flag_from(skid_run.t_skid - 0.4))
+    noisy = evaluate_run(stable_run, runner=_flag_from(4.0))
+    bad, good = Report([late, noisy]), Report([early, evaluate_run(stable_run, runner=_flag_from(math.inf))])
+    met = {name: ok for name, _, ok in bad.targets()}
+    assert not met["every skid flagged before |α_r| = 5°"] and not met["no non-skid run flagged"]
+    assert not met["minimum lead > 0"]
+    assert all(ok for _, _, ok in good.targets()[:4])
+    assert good.summary("monitor").median_lead == pytest.approx(0.4, abs=0.011)  # flags on a 10 ms grid
+    md = bad.summary_markdown().splitlines()
+    row = next(r for r in md if r.startswith("| flagged before"))
+    assert "0/1 MISS" in row
+    assert "MISS" not in next(r for r in good.summary_markdown().splitlines() if r.startswith("| non-skid"))

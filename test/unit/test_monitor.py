@@ -197,6 +197,18 @@ def test_flag_rises_before_beta5_in_power_oversteer():
     assert flagged and r.scenario.t_event <= flagged[0] < r.t_beta5
 
 
+def test_drive_slip_opens_the_gate_only_on_two_wheel_samples_in_a_row():
+    """A bump's one-sample spike of the rear wheel speeds is no spinning axle; a held spin is."""
+    base = circle(0.0, 3.0, v=10.0, r=0.3)
+    spiked = [WheelSpeeds(s.t, s.fl, s.fr, s.rl * 1.25, s.rr * 1.25) if isinstance(s, WheelSpeeds)
+              and abs(s.t - 2.0) < 1e-9 else s for s in base]
+    res = run(spiked)
+    assert any(r.slip_ratio > 0.15 for r in res)  # the spike shows in S_x ...
+    assert not any(r.skid_risk for r in res)  # ... but does not open the gate
+    spinning = run(circle(0.0, 3.0, v=10.0, r=0.3, s_x=0.2))
+    assert any(r.skid_risk for r in spinning)
+
+
 def test_flag_stays_down_in_steady_bend():
     r = simrun("bend")
     res = run(r.samples, **params_of(r))

@@ -116,6 +116,9 @@ def test_gate_opens_on_the_looked_ahead_slip_angle():
     assert rear_sliding(thr - 0.01, -1.0, 0.0, thr, DEFAULT)[0] is False  # a falling angle is not looked back
     no_lead = cfg_of(monitor__gate_lead_time=0.0)
     assert rear_sliding(thr - 0.01, 10.0, 0.0, thr, no_lead)[0] is False
+    # the look-ahead waits until the axle is GATE_KEEP of the way up: a jump near zero is noise
+    assert rear_sliding(0.9 * GATE_KEEP * thr, 10.0, 0.0, thr, DEFAULT)[0] is False
+    assert rear_sliding(1.1 * GATE_KEEP * thr, 10.0, 0.0, thr, DEFAULT)[0] is True
 
 
 def test_gate_keeps_a_raised_flag_at_gate_keep_of_its_thresholds():

@@ -86,8 +86,10 @@ def test_mirrored_manoeuvre_gives_mirrored_truth(oversteer: SimRun, oversteer_ri
     assert np.allclose(a.a_y, -b.a_y, atol=1e-9)
     assert np.allclose(a.v_x, b.v_x, atol=1e-9)
     assert np.allclose(a.s_x, b.s_x, atol=1e-9, equal_nan=True)
-    assert np.allclose(a.delta1, b.delta1, atol=1e-9)  # oriented: identical for either direction
-    assert np.allclose(a.alpha_r, b.alpha_r, atol=1e-9)
+    # oriented: identical for either direction (NaN where the spun car's |v_x| ≤ 1 m/s)
+    assert np.allclose(a.delta1, b.delta1, atol=1e-9, equal_nan=True)
+    assert np.allclose(a.alpha_r, b.alpha_r, atol=1e-9, equal_nan=True)
+    assert oversteer.t_skid == pytest.approx(oversteer_right.t_skid, abs=1e-9)
 
 
 def _times(run: SimRun, kind: type) -> np.ndarray:
@@ -196,3 +198,82 @@ def test_recovery_is_off_by_default_and_idle_without_a_slide(bend: SimRun, overs
     on = simulate(replace(bend.scenario, recovery=Recovery()), seed=1)
     assert on.samples == bend.samples
     assert np.array_equal(on.truth.beta, bend.truth.beta) and np.array_equal(on.truth.delta, bend.truth.delta)
+
+
+# ----------------------------------------------------------------------------------------------------
+# The truth criterion: the rear axle sliding, |α_r| = |atan((v_y − b·r)/v_x)| > 5° where |v_x| > 1 m/s
+
+
+def test_rear_slip_angle_geometry() -> None:
+    from skid_monitor.sim.simulator import rear_slip_angle
+
+    b = 1.42
+    # rolling without slip: the rear axle's velocity along the car (v_y = b·r) is no slip angle, forward or back
+    assert rear_slip_angle(np.array([10.0, -2.0]), np.array([b * 0.3, b * -0.4]), np.array([0.3, -0.4]), b) == \
+        pytest.approx([0.0, 0.0], abs=1e-12)
+    # the rear axle drifting sideways at 1 m/s at 10 m/s: atan(0.1), in REP-103 sign (to the right: negative)
+    assert float(rear_slip_angle(np.array(10.0), np.array(-1.0), np.array(0.0), b)) == pytest.approx(-math.atan(0.1))
+    # standing or creeping: no slip angle at all
+    assert np.isnan(rear_slip_angle(np.array([0.0, 0.9, -1.0]), np.ones(3), np.ones(3), b)).all()
+
+
+def test_skid_onset_is_the_first_rear_slide() -> None:
+    from skid_monitor.sim.simulator import ALPHA_SKID, skid_onset
+
+    b, t = 1.42, np.arange(5) * 0.1
+    v_x = np.array([10.0, 10.0, 0.5, 10.0, 10.0])
+    # sample 2 slides sideways at 0.5 m/s (|α_r| huge) but creeps: not judged; sample 3 is just over 5°
+    v_y = np.array([0.0, 10.0 * math.tan(ALPHA_SKID) * 0.99, 2.0, -10.0 * math.tan(ALPHA_SKID) * 1.01, 0.0])
+    assert skid_onset(t, v_x, v_y, np.zeros(5), b) == pytest.approx(0.3)
+    assert skid_onset(t[:3], v_x[:3], v_y[:3], np.zeros(3), b) is None
+
+
+def test_slow_full_lock_turn_has_big_sideslip_but_no_rear_slide() -> None:
+    from skid_monitor.sim.scenarios import tight_turn
+
+    run = simulate(tight_turn("full_lock", 3.0, 0.6, 0.9, hold=2.5), seed=1)
+    late = run.truth.t > 1.5
+    assert np.min(np.abs(run.truth.beta[late & (run.truth.t < 3.5)])) > math.radians(12.0)  # β by geometry
+    assert run.t_beta5 is not None  # the old |β| > 5° label would have called it a skid
+    assert run.max_alpha_r < math.radians(2.0) and not run.skid and run.t_skid is None
+
+
+def test_reversing_is_kinematic_with_unsigned_wheel_speeds() -> None:
+    from skid_monitor.sim.scenarios import reversing
+
+    run = simulate(reversing("rev", -2.0, 0.5, duration=4.0), seed=3)
+    T, m = run.truth, run.truth.t > 2.5
+    assert np.allclose(T.v_x[m], -2.0) and np.all(T.r[m] < 0)  # backwards, left lock: the car yaws clockwise
+    assert np.nanmax(np.abs(T.alpha_r)) < 1e-9 and np.max(np.abs(T.beta[m])) > math.radians(10.0)
+    assert not run.skid
+    ws = np.array([[s.fl, s.fr, s.rl, s.rr] for s in run.samples if isinstance(s, WheelSpeeds) and s.t > 2.5])
+    assert np.all(ws > 0) and np.mean(ws[:, 2:]) * 0.344 == pytest.approx(2.0, rel=0.02)  # magnitudes only
+    gyro = np.array([s.r for s in run.samples if isinstance(s, YawRate) and s.t > 2.5])
+    assert gyro.mean() < -0.2
+
+
+def test_standing_with_spinning_wheels() -> None:
+    from skid_monitor.sim.scenarios import standing_spin
+
+    run = simulate(standing_spin("lift", 8.0, split=1.0), seed=4)  # one wheel spins, the other stands
+    T = run.truth
+    assert np.all(T.v_x == 0.0) and not run.skid and run.max_alpha_r == 0.0
+    assert np.nanmax(T.s_x) == pytest.approx(1.0)  # eq. (3) with the body at rest: full spin
+    ws = np.array([[s.fl, s.fr, s.rl, s.rr] for s in run.samples if isinstance(s, WheelSpeeds) and 3.2 < s.t < 4.8])
+    assert np.allclose(ws[:, 2] * 0.344, 16.0, rtol=0.01) and np.all(ws[:, [0, 1, 3]] * 0.344 < 0.1)
+
+
+def test_wheel_spikes_hit_only_the_named_wheel() -> None:
+    sc = replace(standard_steady_bend(), duration=3.0)
+    plain = simulate(sc, seed=5, sensors=SensorSpec.ideal())
+    bumpy = simulate(replace(sc, wheel_spikes=((2.0, 1, -0.4, 0.05),)), seed=5, sensors=SensorSpec.ideal())
+    a = np.array([[s.fl, s.fr, s.rl, s.rr] for s in plain.samples if isinstance(s, WheelSpeeds)])
+    b = np.array([[s.fl, s.fr, s.rl, s.rr] for s in bumpy.samples if isinstance(s, WheelSpeeds)])
+    diff = np.abs(b - a) / a
+    assert diff[:, 1].max() > 0.3 and np.all(diff[:, [0, 2, 3]] == 0.0)
+    assert np.array_equal(plain.truth.beta, bumpy.truth.beta)  # the body does not notice
+
+
+def test_reseeded_is_simulating_with_that_seed(bend: SimRun) -> None:
+    assert bend.reseeded(11).samples == simulate(bend.scenario, seed=11).samples
+    assert bend.reseeded(bend.seed).samples == bend.samples

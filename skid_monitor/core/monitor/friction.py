@@ -21,7 +21,8 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     hypot(a_x·L, a_y·a) / (g·a + a_x·h), low-passed over ``phi_sliding_tau`` from ``mu`` (seen at
     ``t_mu``; None: never); nan without a measurement or braking hard (load below a tenth of the
     static one: not eq. (21)'s traction case). It replaces ``phi`` when it is below it (and ≥
-    MU_USED_MIN) and the present |rear slip angle| ``angle`` (rad) is beyond
+    MU_USED_MIN) and the rear slip angle ``angle`` (rad; the monitor hands the gate's looked-ahead
+    value, ≥ 0) is beyond
     max(gate_slip_angle, gate_peak_share · α_peak(μ)) — the axle is at the top of its tyre curve on a
     road of that grip — or, ``flagged``, beyond GATE_KEEP of that.
     """

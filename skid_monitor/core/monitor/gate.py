@@ -1,13 +1,17 @@
 """The rear-sliding gate (pure functions): eq. (23) assumes the rear axle slides at the friction
-limit (eq. 21), so with ``monitor.gate = rear_sliding`` the raw risk counts only while it does."""
+limit (eq. 21), so with ``monitor.gate = rear_sliding`` the raw risk counts only while it does;
+a sliding front axle with a gripping rear one is understeer, never skid risk (``understeer``)."""
 
 from __future__ import annotations
+
+import math
 
 from skid_monitor.core.estimator.tyre import peak_slip_angle
 from skid_monitor.core.monitor.config import MonitorConfig
 
 RATE_TAU = 0.05  # s, low-pass time constant of the rear slip angle's rate (look-ahead)
 GATE_KEEP = 0.5  # once up, the flag holds while the gate holds at this share of its thresholds
+FRONT_PLOW = 1.5  # the front axle plows beyond this multiple of its tyre curve's peak slip angle
 
 
 def slip_angle_rate(rate: float, angle0: float, t0: float | None, t: float, angle: float) -> float:
@@ -34,11 +38,47 @@ def sliding_threshold(phi: float, cfg: MonitorConfig) -> float:
 def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: MonitorConfig) -> tuple[bool, bool]:
     """(sliding, still sliding) of the rear axle.
 
-    Sliding: the slip angle looked ahead by ``gate_lead_time`` s along its rate, ``angle`` +
-    lead·max(``rate``, 0) (rad, rad/s), above ``threshold`` (sliding_threshold), or the drive slip
-    ``s_x`` above ``gate_slip_ratio``. Still sliding (what holds a raised flag): the present
+    Sliding: the slip angle above ``threshold`` (sliding_threshold), or, once it is past GATE_KEEP
+    of it, looked ahead by ``gate_lead_time`` s along its rate, ``angle`` + lead·max(``rate``, 0)
+    (rad, rad/s), above it; or the drive slip ``s_x`` above ``gate_slip_ratio``. (A slip angle near
+    zero that jumps by the estimate's noise is no slide running away: the look-ahead waits until
+    the axle is half way up its curve.) Still sliding (what holds a raised flag): the present
     ``angle`` or ``s_x`` above GATE_KEEP of those thresholds.
     """
     ratio = cfg.gate_slip_ratio
-    return (angle + cfg.gate_lead_time * max(rate, 0.0) > threshold or s_x > ratio,
-            angle > GATE_KEEP * threshold or s_x > GATE_KEEP * ratio)
+    keep = angle > GATE_KEEP * threshold
+    return (angle > threshold or (keep and angle + cfg.gate_lead_time * max(rate, 0.0) > threshold) or s_x > ratio,
+            keep or s_x > GATE_KEEP * ratio)
+
+
+def front_tyre_slip(vx: float, vy: float, r: float, delta: float, a: float) -> float:
+    """|α_f| (rad): the angle between the front wheels' heading, road-wheel angle ``delta`` (rad), and
+    the front axle's velocity (v_x, v_y + a·r) (m/s, rad/s, m; v_x > 0)."""
+    return abs(delta - math.atan((vy + a * r) / vx))
+
+
+def front_sliding_threshold(phi: float, mu_front: float, cfg: MonitorConfig) -> float:
+    """Front slip angle (rad) beyond which the front axle plows: FRONT_PLOW times the tyre curve's peak
+    slip angle α_peak(min(``phi``, ``mu_front``)), at least ``gate_slip_angle``. (Between one and
+    FRONT_PLOW times the peak the axle is at the flat top of its curve, at the limit with the rear in
+    a neutral car; beyond it the front's force no longer follows the steering.)
+
+    ``mu_front`` is the friction the front axle uses, |a_y|/g (nan: unknown, then φ alone). A tyre
+    that delivers μ_used at a slip angle beyond α_peak(μ_used) is at or past the top of its curve on
+    any road (in its linear range it needs only about a third of that angle for μ_used), so a φ
+    told too high does not hide a plowing front axle.
+    """
+    mu = phi if not mu_front < phi else mu_front  # nan keeps φ
+    est = cfg.estimator
+    return max(cfg.gate_slip_angle, FRONT_PLOW * peak_slip_angle(mu, est.shape, est.c_norm))
+
+
+def understeer(front_slip: float, front_threshold: float, rear_angle: float, s_x: float, rear_threshold: float,
+               cfg: MonitorConfig) -> bool:
+    """The front axle slides while the rear one grips: |α_f| ``front_slip`` beyond ``front_threshold``
+    (front_sliding_threshold), and neither the present |rear slip angle| ``rear_angle`` beyond
+    ``rear_threshold`` (sliding_threshold) nor the drive slip ``s_x`` beyond ``gate_slip_ratio``
+    (rad, rad, rad, -, rad). While it holds the gate does not look ahead: a front axle past its peak
+    limits the yaw moment, so the rear slip angle's rise is the approach to its steady state in the
+    bend, not a slide running away; only the rear axle itself sliding can raise the flag."""
+    return front_slip > front_threshold and rear_angle <= rear_threshold and s_x <= cfg.gate_slip_ratio

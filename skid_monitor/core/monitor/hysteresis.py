@@ -23,11 +23,20 @@ def lowered(state: FlagState) -> FlagState:
     return FlagState(False, state.t_on) if state.on else state
 
 
+def flag_blocked(stale: bool, moving: bool, rotating: bool, rear_drive: bool, epsilon_z: float) -> bool:
+    """Whether the flag is forced down this cycle: an input ``stale``, the car not ``moving`` or not
+    ``rotating``, not ``rear_drive``, or the singular rule (MODEL.md): ε_z (rad/s²) not finite, which
+    the model gives where D ≤ 0 — a state in which the rear axle rolls along its path instead of
+    sliding (tan Θ_B < (a·b − i_z²)·ω / (a·V)), outside eq. (21)'s assumption."""
+    return stale or not (moving and rotating) or not rear_drive or not math.isfinite(epsilon_z)
+
+
 def update_flag(state: FlagState, t: float, blocked: bool, raw: bool, v: float, v_xstab: float,
                 sliding: bool, still_sliding: bool, cfg: MonitorConfig) -> FlagState:
     """The flag at cycle time ``t`` (s).
 
-    ``blocked`` (stale input, not moving or rotating, not rear drive) forces it down. Down, it rises
+    ``blocked`` (flag_blocked: stale input, not moving or rotating, not rear drive, ε_z not
+    finite) forces it down. Down, it rises
     on the raw risk ``raw`` (V > V_Xstab) while the gate says ``sliding`` (always with gate none).
     Up, it holds for ``min_on_time`` s after its rise, and then while ``v`` ≥ ``v_xstab`` −
     ``hysteresis`` (m/s) and the gate says ``still_sliding`` (always with gate none).

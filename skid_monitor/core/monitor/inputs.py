@@ -34,6 +34,7 @@ class Inputs:
     def clear(self) -> None:
         """Forget the kept values."""
         self.w_rear = _NAN  # rad/s, mean angular speed of the rear wheels last used
+        self.w_rear_prev = _NAN  # rad/s, the one before (the gate's drive slip needs two in a row)
         self.friction = _NAN  # road_friction's φ, newest stamp
         self.t_friction = -math.inf  # s, its stamp
 
@@ -52,6 +53,7 @@ class Inputs:
             return REJECT_IMPLAUSIBLE
         why = self.est.wheels(s.t, fl, fr, rl, rr)
         if not why and (frl or frr):
+            self.w_rear_prev = self.w_rear
             self.w_rear = 0.5 * (rl + rr) if frl and frr else (rl if frl else rr)
         return why
 

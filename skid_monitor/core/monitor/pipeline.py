@@ -10,10 +10,26 @@ from skid_monitor.core.estimator import Estimator
 from skid_monitor.core.model import StabilityModel
 from skid_monitor.core.monitor.config import MonitorConfig
 from skid_monitor.core.monitor.friction import phi_from_sliding
-from skid_monitor.core.monitor.gate import rear_sliding, sliding_threshold, slip_angle_rate
-from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, lowered, update_flag
+from skid_monitor.core.monitor.gate import (
+    GATE_KEEP,
+    front_sliding_threshold,
+    front_tyre_slip,
+    rear_sliding,
+    sliding_threshold,
+    slip_angle_rate,
+    understeer,
+)
+from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, flag_blocked, lowered, update_flag
 from skid_monitor.core.monitor.inputs import Inputs
-from skid_monitor.core.monitor.status import clamp_slip, cycle_status, stale_inputs, standstill_status
+from skid_monitor.core.monitor.status import (
+    UNDERSTEER_OVER,
+    clamp_slip,
+    cycle_status,
+    speed_only,
+    stale_inputs,
+    standstill_status,
+    understeer_status,
+)
 from skid_monitor.core.params import Value, validate
 from skid_monitor.core.result import CycleResult, Level, Status
 from skid_monitor.core.samples import CHANNEL_NAMES, Channel, Sample
@@ -22,6 +38,7 @@ _isfinite = math.isfinite
 _atan = math.atan
 _NAN = math.nan
 _NINF = -math.inf
+_UNDERSTEER_OVER = UNDERSTEER_OVER
 
 
 class Monitor:
@@ -140,7 +157,7 @@ class Monitor:
         if self._t_cycle is not None and t < self._t_cycle - self.cfg.estimator.time_jump_back:
             est.restart(None)  # time jumped back (bag loop): start again, keep the counts
             self._last.clear()
-            self._inputs.w_rear = _NAN
+            self._inputs.w_rear = self._inputs.w_rear_prev = _NAN
             self._flag = lowered(self._flag)
         self._t_cycle = t
         buf = self._buf
@@ -218,7 +235,8 @@ class Monitor:
         veh = cfg.vehicle
         a = veh.a
         b = veh.wheelbase - a  # veh.b
-        v_circ = veh.wheel_radius * self._inputs.w_rear
+        no_wheels = speed_only(t, self._last, cfg.input_timeout)  # V from vehicle_speed alone
+        v_circ = _NAN if no_wheels else veh.wheel_radius * self._inputs.w_rear
         circ_ok = _isfinite(v_circ) and v_circ > 0.1
         s_x = 1.0 - vx / v_circ if circ_ok else 0.0
         est.set_drive_slip(s_x)
@@ -236,12 +254,20 @@ class Monitor:
         delta1 = -s * _atan((vy + a * r) / vx)
         delta2 = -s * _atan((vy - b * r) / vx)
         s_eval, mode = clamp_slip(s_x)
-        angle = abs(delta2)
+        # the gate watches the rear axle sliding outwards (δ2 > 0, the paper's skid; MODEL.md); below
+        # estimator.model_speed the filter follows the kinematic single track: its slip angles are the
+        # geometry's, not measured, so the gate and the understeer test see none (drive slip still counts)
+        kinematic = vx < cfg.estimator.model_speed
+        angle = 0.0 if kinematic or delta2 < 0.0 else delta2
         rate = 0.0
         if cfg.gate_lead_time > 0.0:  # the gate looks ahead along the slip angle's rate
             self._angle_rate = rate = slip_angle_rate(self._angle_rate, self._angle, self._t_angle, t, angle)
             self._angle, self._t_angle = angle, t
-        phi = self._decide_phi(t, angle)
+        # the friction in use replaces φ when the rear axle is, or within the gate's look-ahead will be, at
+        # the top of its curve for that friction (the same look-ahead as the gate's)
+        ahead = (angle + cfg.gate_lead_time * rate if rate > 0.0 and angle > GATE_KEEP * self._gate_threshold
+                 else angle)
+        phi = self._decide_phi(t, ahead)
         model = self.model
         ev = model.evaluate(vx, r, phi, s_eval, delta1)
         singular = bool(ev.singular)
@@ -254,18 +280,34 @@ class Monitor:
             raw = vx > vxs
         if phi != self._gate_phi:
             self._gate_phi, self._gate_threshold = phi, sliding_threshold(phi, cfg)
-        sliding, still_sliding = rear_sliding(angle, rate, s_x, self._gate_threshold, cfg)
-        blocked = bool(stale) or not (moving and rotating) or not cfg.rear_drive
+        # the gate's drive slip: the smaller of the last two wheel samples' (a wheel-speed spike from a
+        # bump lasts one sample; a rear axle spinning up cannot drop back within one)
+        v_prev = veh.wheel_radius * self._inputs.w_rear_prev
+        s_gate = min(s_x, 1.0 - vx / v_prev) if circ_ok and _isfinite(v_prev) and v_prev > 0.1 else s_x
+        sliding, still_sliding = rear_sliding(angle, rate, s_gate, self._gate_threshold, cfg)
+        # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then
+        front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, a)
+        acc = est.acceleration_in_use()
+        mu_front = abs(acc[1]) / veh.gravity if acc is not None else _NAN
+        front_threshold = front_sliding_threshold(phi, mu_front, cfg)
+        plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, self._gate_threshold, cfg)
+        if plowing:
+            sliding = False
+        eps = cast(float, ev.epsilon_z)
+        blocked = flag_blocked(bool(stale), moving, rotating, cfg.rear_drive, eps)  # incl. the singular rule
         self._flag = flag = update_flag(self._flag, t, blocked, raw, vx, vxs, sliding, still_sliding, cfg)
         status, level, msg = cycle_status(stale, t - self._t_reset, cfg.drive, singular, moving, rotating, mode,
-                                          vx, r, s_x)
+                                          vx, r, s_x, no_wheels)
+        if plowing and not flag.on and status in _UNDERSTEER_OVER:
+            status, level, msg = understeer_status(front_slip, front_threshold, angle)
         vstd, beta_std, d1_std = est.stds(a)
         # positional in CycleResult's field order (t … valid, v_x_std … sideslip_angle_std, extras)
         return CycleResult(
-            t, vx, r, s_x, delta1, delta2, beta, phi, cast(float, ev.epsilon_z), vxs, raw, flag.on, status, level,
+            t, vx, r, s_x, delta1, delta2, beta, phi, eps, vxs, raw, flag.on, status, level,
             msg, stale, True, vstd, vstd / v_circ if circ_ok else _NAN, d1_std, beta_std,
             {"v_y": vy, "gyro_bias": bias, "accel_scale": k_ay, "steering": est.steering_angle,
-             "gate_sliding": float(sliding), "v_circ": v_circ if _isfinite(v_circ) else _NAN},
+             "gate_sliding": float(sliding), "v_circ": v_circ if _isfinite(v_circ) else _NAN,
+             "front_tyre_slip": front_slip},
         )
 
     def _result_standstill(self, t: float, vx: float, r: float, phi: float, stale: tuple[str, ...]) -> CycleResult:

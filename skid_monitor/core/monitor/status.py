@@ -12,22 +12,32 @@ RESET_HOLD = 0.5  # s, the filter_reset status is shown this long after a reset
 SPIN_CLAMP = 0.99  # S_x is clamped to this for eq. (23)
 BRAKE_DEADBAND = 0.01  # S_x below −this is reported as braking (always clamped to 0 for eq. 23)
 REQUIRED = (Channel.WHEELS, Channel.YAW_RATE, Channel.STEERING)
+UNDERSTEER_OVER = (Status.OK, Status.BRAKING)  # the statuses that understeer replaces
 _NINF = -math.inf
 
 
 def stale_inputs(t: float, last: Mapping[Channel, float], timeout: float, acceleration: bool) -> tuple[str, ...]:
     """Names of the required inputs silent for longer than ``timeout`` s at ``t`` (s), from the last
-    accepted stamp per channel ``last``: wheel speeds, yaw rate, steering, and the acceleration once
-    it has been received if ``acceleration`` (imu.use_acceleration)."""
+    accepted stamp per channel ``last``: wheel speeds (unless a vehicle speed is fresh: it stands in
+    for them, see ``speed_only``), yaw rate, steering, and the acceleration once it has been received
+    if ``acceleration`` (imu.use_acceleration)."""
     get = last.get
     if (t - get(Channel.WHEELS, _NINF) <= timeout and t - get(Channel.YAW_RATE, _NINF) <= timeout
             and t - get(Channel.STEERING, _NINF) <= timeout
             and not (acceleration and t - get(Channel.ACCEL, t) > timeout)):
         return ()  # the common case, without building the list
-    names = [CHANNEL_NAMES[ch] for ch in REQUIRED if t - get(ch, _NINF) > timeout]
+    names = [CHANNEL_NAMES[ch] for ch in REQUIRED if t - get(ch, _NINF) > timeout
+             and not (ch is Channel.WHEELS and speed_only(t, last, timeout))]
     if acceleration and Channel.ACCEL in last and t - last[Channel.ACCEL] > timeout:
         names.append(CHANNEL_NAMES[Channel.ACCEL])
     return tuple(names)
+
+
+def speed_only(t: float, last: Mapping[Channel, float], timeout: float) -> bool:
+    """The wheel speeds are silent for longer than ``timeout`` s at ``t`` (s) and a vehicle speed is
+    fresh: V comes from it alone and the drive slip S_x is unknown (taken as 0)."""
+    get = last.get
+    return t - get(Channel.WHEELS, _NINF) > timeout and t - get(Channel.SPEED, _NINF) <= timeout
 
 
 def clamp_slip(s_x: float) -> tuple[float, str]:
@@ -46,15 +56,19 @@ def stale_status(stale: tuple[str, ...]) -> tuple[str, Level, str]:
 
 
 def cycle_status(stale: tuple[str, ...], since_reset: float, drive: str, singular: bool, moving: bool,
-                 rotating: bool, mode: str, v: float, omega_z: float, s_x: float) -> tuple[str, Level, str]:
+                 rotating: bool, mode: str, v: float, omega_z: float, s_x: float,
+                 no_wheels: bool = False) -> tuple[str, Level, str]:
     """(status, level, message) of an evaluated cycle, the first that applies:
-    stale > filter_reset (``since_reset`` ≤ RESET_HOLD s) > outside_model (``drive`` not rear) >
-    singular (D ≤ 0) > not_moving > not_rotating > wheel_spin / braking (``mode`` of clamp_slip) > ok.
+    stale > filter_reset (``since_reset`` ≤ RESET_HOLD s) > speed_only (``no_wheels``: see
+    ``speed_only``) > outside_model (``drive`` not rear) > singular (D ≤ 0) > not_moving >
+    not_rotating > wheel_spin / braking (``mode`` of clamp_slip) > ok.
     ``v`` m/s, ``omega_z`` rad/s and ``s_x`` go into the message."""
     if stale:
         return stale_status(stale)
     if since_reset <= RESET_HOLD:
         return Status.FILTER_RESET, Level.WARN, "estimator was reset (diverged or time jump)"
+    if no_wheels:
+        return Status.SPEED_ONLY, Level.WARN, "wheel speeds stale: V from vehicle_speed, S_x unknown (0)"
     if drive != "rear":
         return Status.OUTSIDE_MODEL, Level.WARN, f"drive = {drive}: eq. (23) assumes rear-wheel drive"
     if singular:
@@ -68,6 +82,15 @@ def cycle_status(stale: tuple[str, ...], since_reset: float, drive: str, singula
     if mode == Status.BRAKING:
         return mode, Level.OK, f"braking (S_x = {s_x:.3f}) clamped to 0"
     return Status.OK, Level.OK, ""
+
+
+def understeer_status(front_slip: float, front_threshold: float, rear_angle: float) -> tuple[str, Level, str]:
+    """(status, level, message) of a cycle in understeer (gate.understeer; it replaces ``ok`` and
+    ``braking``): level OK, since the monitor works as designed and the car is not at skid risk;
+    the slip angles (rad) go into the message in degrees."""
+    return (Status.UNDERSTEER, Level.OK,
+            f"understeer: front slip angle {math.degrees(front_slip):.1f}° beyond "
+            f"{math.degrees(front_threshold):.1f}°, rear {math.degrees(rear_angle):.1f}°: not skid risk")
 
 
 def standstill_status(stale: tuple[str, ...], v: float) -> tuple[str, Level, str]:
