@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from skid_monitor.can.dbc_cache import DbcLayout, load_layout
 from skid_monitor.can.profiles import load_dbc, load_profile, resolve_dbc
 from skid_monitor.can.signal_map import SignalMap, load_signal_map
 from skid_monitor.core import params as P  # noqa: N812
@@ -24,20 +25,29 @@ if TYPE_CHECKING:
 
 @dataclass
 class CanSetup:
-    """A resolved CAN input: signal map, DBC, effective (validated) parameters and warnings."""
+    """A resolved CAN input: signal map, DBC, effective (validated) parameters and warnings.
+
+    ``layout`` is what the decoder reads of the DBC (cached on disk, no cantools import:
+    :mod:`skid_monitor.can.dbc_cache`); ``db``, the full cantools database, is loaded on first use.
+    """
 
     smap: SignalMap
     dbc_path: Path
-    db: Any
+    layout: DbcLayout
     params: dict[str, P.Value]
     source: str  # 'profile toyota' or the map's path
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def db(self) -> Any:
+        """The cantools ``Database`` of the DBC (parsed on first use, then cached in the process)."""
+        return load_dbc(self.dbc_path)
 
     def decoder(self, *, fast: bool = True) -> Decoder:
         """A new decoder of this setup (``fast`` False: cantools decodes every frame, the reference)."""
         from skid_monitor.can.decoder import Decoder
 
-        return Decoder(self.db, self.smap, self.params, fast=fast)
+        return Decoder(self.layout, self.smap, self.params, fast=fast)
 
 
 def profile_overlay(profile: str) -> dict[str, Any]:
@@ -90,7 +100,7 @@ def resolve(profile: str = "", dbc: str = "", signals: str = "", params_file: st
         values = P.validate(layered)
     except ParameterError as exc:
         raise ParameterError(f"{source} with your parameters: {exc}") from None
-    setup = CanSetup(smap, dbc_path, load_dbc(dbc_path), values, source)
+    setup = CanSetup(smap, dbc_path, load_layout(dbc_path), values, source)
     setup.warnings = list(setup.decoder().warnings)  # also checks the map against the DBC
     return setup
 
@@ -103,6 +113,6 @@ def setup_from_params(values: Mapping[str, Any]) -> CanSetup:
     """
     profile, dbc, signals = (str(values.get(name, "") or "") for name in PARAM_NAMES)
     smap, dbc_path, source = _select(profile, dbc, signals, PARAM_NAMES)
-    setup = CanSetup(smap, dbc_path, load_dbc(dbc_path), dict(values), source)
+    setup = CanSetup(smap, dbc_path, load_layout(dbc_path), dict(values), source)
     setup.warnings = list(setup.decoder().warnings)
     return setup

@@ -178,15 +178,16 @@ def _field(sig: Any, length: int, k: float, inp: str) -> tuple[_Field, bool]:
 class Decoder:
     """Decodes frames of the mapped ids into samples. ``params``: the validated monitor parameters.
 
+    ``db``: a cantools ``Database`` or the cached :class:`~skid_monitor.can.dbc_cache.DbcLayout`
+    (the same lookups; cantools is then imported only for a message it has to decode itself).
     ``fast`` False: every message through cantools' ``Message.decode`` (the reference of the
     shift/mask extraction; ``python -m benchmarks.can`` times both).
     """
 
     def __init__(self, db: Any, smap: SignalMap, params: Mapping[str, Any], *, fast: bool = True) -> None:
-        from cantools.database.errors import Error as CantoolsError
-
-        # what cantools' Message.decode raises on a payload its layout does not fit (an unknown mux value)
-        self._decode_errors = (CantoolsError, ValueError, KeyError, IndexError)
+        # what cantools' Message.decode raises on a payload its layout does not fit (an unknown mux
+        # value); cantools' own Error is added below when a message is decoded by cantools
+        self._decode_errors: tuple[type[Exception], ...] = (ValueError, KeyError, IndexError)
         self.smap = smap
         self.acc = Accounting()
         self.plans: dict[int, Plan] = {}
@@ -243,6 +244,13 @@ class Decoder:
         for plan in self.plans.values():
             plan.fallback |= not fast
             plan.compile()
+        if any(plan.fallback for plan in self.plans.values()):
+            from cantools.database.errors import Error as CantoolsError
+
+            self._decode_errors = (CantoolsError, *self._decode_errors)
+            for plan in self.plans.values():
+                if plan.fallback and hasattr(plan.message, "cantools_message"):  # a cached layout (dbc_cache)
+                    plan.message = plan.message.cantools_message()
         self._wheels = [NAN, NAN, NAN, NAN]
         self._accel = [NAN, NAN]
 

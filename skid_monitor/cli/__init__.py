@@ -14,7 +14,15 @@ import sys
 
 from skid_monitor.errors import UserError
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "OPTIONAL_MODULES", "build_parser", "main"]
+
+# Imports of optional features → the setup.py extra that installs them (package.xml: test_depend).
+# A command that needs a missing one says so in one line (exit 2) instead of a traceback.
+OPTIONAL_MODULES: dict[str, str] = {
+    "vehiclemodels": "sim", "asammdf": "mf4",
+    "dask": "fleet", "distributed": "fleet", "pyarrow": "fleet", "duckdb": "fleet", "fsspec": "fleet",
+    "bokeh": "fleet",
+}
 
 COMMANDS: dict[str, str] = {
     "demo": "replay the bundled sample drive through the node and print the skid-risk events",
@@ -22,12 +30,17 @@ COMMANDS: dict[str, str] = {
     "canlog": "run CAN logs (.asc .blf .log .trc .csv .mf4) through the monitor pipeline",
     "fig2": "draw the paper's Fig. 2 (a-f) and the V_Xstab curves from the model as PNG",
     "scenarios": "run the simulated scenario benchmark and print its table",
+    "fleet": "run many CAN logs and bags on Dask into a Parquet dataset (cycles, events, drives)",
     "bench": "print the performance figures of the README",
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of every subcommand; a command whose module is missing from this build has none."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand; a command whose module is missing from this build has none.
+
+    ``command``: only that subcommand's module is imported and its options added (the others are
+    listed, without options): what ``main`` does when the command line names one, so that a command
+    does not pay for importing every other one."""
     parser = argparse.ArgumentParser(
         prog="skid-monitor",
         description="Skid monitor for rear-drive vehicles (Klets, eq. 23): V > V_Xstab means skid risk.",
@@ -35,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
+        if command is not None and name != command:
+            continue
         try:
             module = importlib.import_module(f"{__name__}.{name}")
         except ModuleNotFoundError as exc:
@@ -49,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``skid-monitor`` with ``argv`` (default: sys.argv[1:]); returns the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     args = parser.parse_args(argv)
     if args._module is None:
         print(f"skid-monitor: error: command {args.command!r} is not available in this build", file=sys.stderr)
@@ -62,6 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"skid-monitor {args.command}: interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as exc:
+        top = (exc.name or "").split(".")[0]
+        if top not in OPTIONAL_MODULES:
+            raise
+        extra = OPTIONAL_MODULES[top]
+        print(f"skid-monitor {args.command}: error: needs {top}, which is not installed: pip install "
+              f"'.[{extra}]' in the checkout (setup.py's extra {extra!r})", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         return 0
     except OSError as exc:

@@ -17,7 +17,7 @@ from typing import Any
 
 from skid_monitor.errors import UserError
 
-AREAS: tuple[str, ...] = ("model", "estimator", "can", "replay", "node", "soak")
+AREAS: tuple[str, ...] = ("model", "estimator", "can", "replay", "node", "soak", "fleet")
 
 # distribution names shown in the header (import name in brackets where it differs)
 VERSIONS: tuple[str, ...] = ("numpy", "scipy", "filterpy", "cantools", "python-can", "rosbags", "rclpy")

@@ -24,7 +24,9 @@ RULES: dict[str, tuple[set[str] | None, set[str] | None, bool]] = {
     "ros": ({"core", "errors", "io", "ros", "bag", "can"}, None, True),  # adapters: the node's CAN input, bag playback
     "bag": ({"core", "errors", "io", "bag", "ros.messages"}, None, False),
     "can": ({"core", "errors", "io", "can"}, None, False),
-    "sim": ({"core", "errors", "sim"}, None, False),
+    "sim": ({"core", "errors", "sim", "fleet.engine"}, None, False),  # fleet.engine: scenarios --jobs on Dask
+    # fleet: canlog's and replay's code (can, bag) on many drives; its records carry the package's version
+    "fleet": ({"core", "errors", "io", "can", "bag", "fleet", "__version__"}, None, False),
     "cli": (None, None, True),
     "errors": (set(), set(), False),
     "model": ({"core"}, set(), False),

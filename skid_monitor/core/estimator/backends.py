@@ -12,11 +12,11 @@ estimator and changed in place; the estimator predicts the state, builds F, Q, H
 
 from __future__ import annotations
 
-from typing import Protocol
+import functools
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
-from filterpy.kalman import ExtendedKalmanFilter
 
 from skid_monitor.core.estimator.config import BACKENDS
 from skid_monitor.core.estimator.states import N_STATES
@@ -106,12 +106,20 @@ class FastBackend:
             self.x -= self._dx
 
 
-class _CovarianceEKF(ExtendedKalmanFilter):  # type: ignore[misc]
+@functools.cache
+def _covariance_ekf() -> type[Any]:
     """filterpy's EKF whose predict moves P only: the state is predicted to each sample's stamp
-    by the process model before (filterpy: override predict_x to compute the next state yourself)."""
+    by the process model before (filterpy: override predict_x to compute the next state yourself).
 
-    def predict_x(self, u: object = 0) -> None:
-        return None
+    Built on first use: filterpy imports scipy.stats (about 1 s), which only ``estimator.backend:
+    filterpy`` needs."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    class _CovarianceEKF(ExtendedKalmanFilter):  # type: ignore[misc]
+        def predict_x(self, u: object = 0) -> None:
+            return None
+
+    return _CovarianceEKF
 
 
 class FilterpyBackend:
@@ -122,7 +130,7 @@ class FilterpyBackend:
     def __init__(self, x: Array, P: Array) -> None:
         self.x, self.P = x, P
         self.ph = np.zeros(N_STATES)
-        self.kf = _CovarianceEKF(dim_x=N_STATES, dim_z=1)
+        self.kf = _covariance_ekf()(dim_x=N_STATES, dim_z=1)
         self.kf.x, self.kf.P = x, P
 
     def _take_back(self) -> None:
