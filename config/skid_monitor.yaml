@@ -31,3 +31,36 @@
       fr: wheel_fr
       rl: wheel_rl
       rr: wheel_rr
+      steering: steering           # the steering joint, with steering.msg_type JointState
+    steering:
+      msg_type: std_msgs/msg/Float64   # or sensor_msgs/msg/JointState (read-only)
+    vehicle_speed:
+      msg_type: geometry_msgs/msg/TwistStamped   # or nav_msgs/msg/Odometry (read-only); optional input
+      frame_id: ""                 # e.g. base_link: a speed in another frame is refused; "": not checked
+    imu:
+      frame_id: ""                 # e.g. imu_link: an Imu in another frame is refused; "": not checked
+      mounting_roll: 0.0           # rad, IMU orientation in the body frame (static transform rpy);
+      mounting_pitch: 0.0          # rad   upside down: mounting_roll 3.14159
+      mounting_yaw: 0.0            # rad
+      lever_arm_x: 0.0             # m, IMU position from the centre of mass (forward, left, up)
+      lever_arm_y: 0.0             # m
+      lever_arm_z: 0.0             # m
+    # Outputs and /diagnostics (docs/INTERFACE.md, "Outputs", "/diagnostics"); the defaults:
+    outputs:
+      frame_id: base_link          # velocity_estimate's header.frame_id
+    diagnostics:
+      hardware_id: skid_monitor    # hardware_id of the /diagnostics statuses
+      rate_tolerance: 0.1          # share of the expected rate (FrequencyStatus)
+      rate_window: 5.0             # s
+      rate:                        # expected input rates, Hz; 0: measured, not checked
+        wheel_speeds: 0.0
+        imu: 0.0
+        steering_angle: 0.0
+        road_friction: 0.0
+        vehicle_speed: 0.0
+        can: 0.0
+    # QoS of a topic, over qos.inputs and the defaults (rclpy's QoSOverridingOptions), e.g.:
+    # qos_overrides:
+    #   /wheel_speeds:
+    #     subscription:
+    #       reliability: reliable

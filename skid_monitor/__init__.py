@@ -2,7 +2,8 @@
 
 Rooms (docs/ARCHITECTURE.md): ``core`` (samples, parameters, the model, the estimator, the
 monitor; no ROS, no files), ``io`` (bytes and files), ``ros`` (the rclpy node), ``bag`` (rosbags),
-``can`` (python-can + cantools), ``sim`` (truth simulation), ``cli`` (``skid-monitor``). The public
+``can`` (python-can + cantools), ``sim`` (truth simulation), ``fleet`` (many drives on Dask into a
+Parquet dataset), ``cli`` (``skid-monitor``). The public
 model API keeps its name: ``skid_monitor.model``.
 """
 

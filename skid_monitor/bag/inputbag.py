@@ -2,8 +2,9 @@
 
 Topics and types are those the node subscribes to (``ros_io.INPUT_TOPICS``): WheelSpeeds →
 sensor_msgs/JointState (velocity, rad/s), YawRate (+ an Acceleration at the same stamp) →
-sensor_msgs/Imu, Steering → std_msgs/Float64, RoadFriction → std_msgs/Float64. Header stamps and
-record times are the sample times (ns); Float64 has no header, so its record time is its time.
+sensor_msgs/Imu, Steering → std_msgs/Float64, RoadFriction → std_msgs/Float64, VehicleSpeed →
+geometry_msgs/TwistStamped (twist.linear.x, frame base_link). Header stamps and record times are the
+sample times (ns); Float64 has no header, so its record time is its time.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from skid_monitor.core.samples import Acceleration, RoadFriction, Sample, Steering, WheelSpeeds, YawRate
+from skid_monitor.core.samples import Acceleration, RoadFriction, Sample, Steering, VehicleSpeed, WheelSpeeds, YawRate
 
 FORMATS = ("mcap", "sqlite3", "ros1")
 JOINTS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
@@ -60,6 +61,8 @@ def _messages(samples: Sequence[Sample]) -> list[tuple[str, int, Sample, Acceler
             out.append(("steering_angle", ns, s, None))
         elif isinstance(s, RoadFriction):
             out.append(("road_friction", ns, s, None))
+        elif isinstance(s, VehicleSpeed):
+            out.append(("vehicle_speed", ns, s, None))
     return out
 
 
@@ -105,6 +108,11 @@ class _Builder:
                 angular_velocity_covariance=zero.copy() if isinstance(s, YawRate) else absent.copy(),
                 linear_acceleration=lin,
                 linear_acceleration_covariance=zero.copy() if acc is not None else absent.copy())
+        if topic == "vehicle_speed":
+            assert isinstance(s, VehicleSpeed)
+            V3 = T["geometry_msgs/msg/Vector3"]
+            twist = T["geometry_msgs/msg/Twist"](linear=V3(x=s.v, y=0.0, z=0.0), angular=V3(x=0.0, y=0.0, z=0.0))
+            return T["geometry_msgs/msg/TwistStamped"](header=self.header(ns, "base_link"), twist=twist)
         value = s.angle if isinstance(s, Steering) else s.phi  # type: ignore[union-attr]
         return T["std_msgs/msg/Float64"](data=float(value))
 

@@ -175,7 +175,7 @@ class BagInput:
             raise InputFileError(f"bag {self.path} contains no messages")
         self.start_ns, self.end_ns = reader.start_time, reader.end_time
         names = sorted(topics)
-        for name, want in ros_io.INPUT_TOPICS.items():
+        for name in ros_io.INPUT_TOPICS:
             if name in self.topic_map:
                 topic = self.topic_map[name]
                 if topic not in topics:
@@ -193,38 +193,32 @@ class BagInput:
                 topic = found[0]
             info = topics[topic]
             msgtype = info.msgtype or "(mixed types)"
-            if msgtype != want:
+            if msgtype not in ros_io.accepted_types(name):
+                want = " or ".join(ros_io.accepted_types(name))
                 self.problems.append(f"{name}: topic {topic} has type {msgtype}, expected {want}; "
                                      f"skipped {info.msgcount} message(s)")
                 continue
             self.resolved[name] = Resolved(name, topic, msgtype, list(info.connections), info.msgcount)
+        if "vehicle_speed" in self.resolved and "wheel_speeds" not in self.resolved:
+            self.problems.append("wheel_speeds: none read; V comes from vehicle_speed alone and the drive "
+                                 "slip S_x is unknown (taken as 0), status speed_only")
         if not self.resolved:
             have = ", ".join(f"{t} ({topics[t].msgtype})" for t in names[:8])
             more = f" and {len(names) - 8} more" if len(names) > 8 else ""
+            can = sorted(t for t in names if topics[t].msgtype == "can_msgs/msg/Frame")  # raw CAN (ros2_socketcan)
+            hint = (f"; {', '.join(can)} is raw CAN: decode it with --profile NAME or --dbc FILE --signals MAP"
+                    if can else "")
             raise InputFileError(f"bag {self.path} has none of the input topics "
                             f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
-                            f"map them with --topic NAME=/bag/topic")
+                            f"map them with --topic NAME=/bag/topic{hint}")
         from skid_monitor.io.cdr import DECODERS
 
         self._conns = {}
         for res in self.resolved.values():
-            convert = self._converter(res.name)
+            convert = ros_io.input_converter(res.name, res.msgtype, self.params)
             for conn in res.connections:
                 fast = DECODERS.get(res.msgtype) if self.fast and reader.is2 else None
                 self._conns[id(conn)] = _Conn(res.topic, convert, fast)
-
-    def _converter(self, name: str) -> Converter:
-        p = self.params
-        if name == "wheel_speeds":
-            index = ros_io.WheelJointIndex(str(p["joints.fl"]), str(p["joints.fr"]),
-                                           str(p["joints.rl"]), str(p["joints.rr"]))
-            return lambda msg, t: ros_io.wheel_speeds(msg, t, index)
-        if name == "imu":
-            imu = ros_io.ImuReader(bool(p["imu.use_acceleration"]))
-            return lambda msg, t: imu(msg, t) or "no_yaw_rate"
-        if name == "steering_angle":
-            return ros_io.steering
-        return ros_io.road_friction
 
     # -- reading -----------------------------------------------------------------------------
     @property

@@ -14,7 +14,7 @@ from skid_monitor.core.params import Value
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import make_output_dir
 from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
-from skid_monitor.io.events import Event, EventTracker, format_events
+from skid_monitor.io.events import Episode, Event, EventTracker, format_events
 from skid_monitor.io.table import TableWriter
 
 
@@ -28,6 +28,7 @@ class ReplayReport:
     t_last: float = math.nan
     t0: float = 0.0  # s, bag start (record time of the first message)
     events: list[Event] = field(default_factory=list)
+    understeer: list[Episode] = field(default_factory=list)  # status understeer spans (not skid risk)
     input_lines: list[str] = field(default_factory=list)
     monitor_counts: dict[str, dict[str, int]] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
@@ -42,7 +43,8 @@ class ReplayReport:
                f"in {self.wall_s:.2f} s" + (" (interrupted)" if self.interrupted else "")]
         out.append(f"skid-risk events (times from the bag start, t0 = {self.t0:.3f} s bag time):")
         shifted = [replace(e, start=e.start - self.t0, end=e.end - self.t0) for e in self.events]
-        out.extend("  " + s for s in format_events(shifted))
+        us = [replace(e, start=e.start - self.t0, end=e.end - self.t0) for e in self.understeer]
+        out.extend("  " + s for s in format_events(shifted, us))
         out.append("inputs:")
         out.extend(self.input_lines)
         if self.monitor_counts:
@@ -136,6 +138,7 @@ def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value]
         if bag_out is not None:
             report.files["output bag"] = bag_out.path
         report.events = tracker.events
+        report.understeer = tracker.understeer
         report.input_lines = source.report_lines()
         report.monitor_counts = monitor.counts()
     if plot and report.interrupted:

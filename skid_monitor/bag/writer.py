@@ -1,10 +1,12 @@
 """Write the monitor's outputs as a rosbag2 (mcap): the node's output topics and /diagnostics.
 
-What the node publishes, recorded at the cycle's time on the input clock: every cycle
-``skid_risk`` (std_msgs/Bool) and each Float64 output whose value exists (a ``nan`` is not sent,
-as in the node); /diagnostics (DiagnosticArray, ros_io's status and key values) at the first cycle,
-whenever level, status or the stale inputs change, and otherwise once per second of input time
-(the node: 1 Hz and at once on a change).
+What the node publishes, recorded at the cycle's time on the input clock (``skid_monitor.io.outputs``
+decides each message, for the node and this bag alike): ``skid_risk`` (std_msgs/Bool) every valid
+cycle; each Float64 output every cycle, NaN while blind, not sent when its value does not exist in a
+valid cycle; ``skid_state`` (DiagnosticArray) and ``velocity_estimate`` (TwistStamped) every
+cycle, stamped with the cycle's time; /diagnostics (DiagnosticArray, ros_io's status and key
+values) at the first cycle, whenever level, status or the stale inputs change, and otherwise once
+per second of input time (the node: 1 Hz and at once on a change).
 
 All messages are packed directly as little-endian CDR (the bytes rosbags' serializer gives,
 checked by the tests). rosbags' Writer opens the bag, registers the connections and closes it
@@ -24,65 +26,38 @@ from typing import Any
 
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import OutputError
+from skid_monitor.io import outputs
+from skid_monitor.io.outputs import BOOL_CDR, CDR_LE, float64_cdr
 from skid_monitor.ros import messages as ros_io
 
-CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: CDR, little endian
-BOOL_CDR = (CDR_LE + b"\x00", CDR_LE + b"\x01")
+__all__ = ["BOOL_CDR", "CDR_LE", "OutputBag", "diagnostic_array", "diagnostic_array_cdr", "float64_cdr",
+           "typestore"]
+
 DIAG_PERIOD = 1.0  # s of input time between /diagnostics without a change
 DIAG_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
-_pack_double = struct.Struct("<d").pack
-_pack_u32 = struct.Struct("<I").pack
 _MCAP_CHUNK_LIMIT = 2**20  # McapWriter closes the pending chunk once it is larger
 # mcap Message record: opcode, record length, channel id, sequence, log time, publish time, data
 _MSG_HEAD = struct.Struct("<BQHIQQ")
-_MSG_F64 = struct.Struct("<BQHIQQ4sd")  # ... with Float64 CDR as the data
 _MSG_HEAD_LEN = 2 + 4 + 8 + 8
 _typestore: Any = None
 
 
-def float64_cdr(x: float) -> bytes:
-    """std_msgs/Float64 serialized (CDR, little endian)."""
-    return CDR_LE + _pack_double(x)
-
-
-def _cdr_string(buf: bytearray, s: str) -> None:
-    """Append a CDR string (4-aligned uint32 length incl. the NUL, bytes, NUL); ``buf`` starts at
-    the encapsulation header, which is 4 bytes, so alignment from the buffer start is the same."""
-    data = s.encode()
-    buf += b"\x00" * (-len(buf) % 4)
-    buf += _pack_u32(len(data) + 1)
-    buf += data
-    buf += b"\x00"
-
-
-def diagnostic_array_cdr(r: CycleResult, t_ns: int) -> bytes:
+def diagnostic_array_cdr(r: CycleResult, t_ns: int, name: str = ros_io.DIAGNOSTIC_NAME,
+                         hardware_id: str = ros_io.HARDWARE_ID) -> bytes:
     """The DiagnosticArray of :func:`diagnostic_array`, serialized (CDR, little endian)."""
-    buf = bytearray(CDR_LE)
-    buf += struct.pack("<iI", t_ns // 1_000_000_000, t_ns % 1_000_000_000)
-    _cdr_string(buf, "")  # header.frame_id
-    buf += b"\x00" * (-len(buf) % 4)
-    buf += _pack_u32(1)  # one status
-    buf.append(int(r.level))
-    _cdr_string(buf, ros_io.DIAGNOSTIC_NAME)
-    _cdr_string(buf, ros_io.diagnostic_message(r))
-    _cdr_string(buf, ros_io.HARDWARE_ID)
-    values = ros_io.diagnostic_values(r)
-    buf += b"\x00" * (-len(buf) % 4)
-    buf += _pack_u32(len(values))
-    for k, v in values:
-        _cdr_string(buf, k)
-        _cdr_string(buf, v)
-    return bytes(buf)
+    return outputs.diagnostic_array_cdr(t_ns, [(int(r.level), name, ros_io.diagnostic_message(r), hardware_id,
+                                                ros_io.diagnostic_values(r))])
 
 
-def diagnostic_array(types: dict[str, Any], r: CycleResult, t_ns: int) -> Any:
+def diagnostic_array(types: dict[str, Any], r: CycleResult, t_ns: int, name: str = ros_io.DIAGNOSTIC_NAME,
+                     hardware_id: str = ros_io.HARDWARE_ID) -> Any:
     """The DiagnosticArray the node publishes for cycle ``r`` (rosbags message classes)."""
     Time = types["builtin_interfaces/msg/Time"]
     Header = types["std_msgs/msg/Header"]
     Status = types["diagnostic_msgs/msg/DiagnosticStatus"]
     KeyValue = types["diagnostic_msgs/msg/KeyValue"]
-    status = Status(level=int(r.level), name=ros_io.DIAGNOSTIC_NAME, message=ros_io.diagnostic_message(r),
-                    hardware_id=ros_io.HARDWARE_ID,
+    status = Status(level=int(r.level), name=name, message=ros_io.diagnostic_message(r),
+                    hardware_id=hardware_id,
                     values=[KeyValue(key=k, value=v) for k, v in ros_io.diagnostic_values(r)])
     stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
     return types[DIAG_TYPE](header=Header(stamp=stamp, frame_id=""), status=[status])
@@ -101,13 +76,16 @@ def typestore() -> Any:
 class OutputBag:
     """An mcap rosbag2 being written; :meth:`close` (or the context manager) finalises it.
 
-    ``namespace`` is prefixed to the relative output topic names ('' → '/skid_risk', ...).
-    An existing output bag at ``path`` (a directory with metadata.yaml) is replaced.
-    ``fast`` False: every message through rosbags (``serialize_cdr`` for /diagnostics and
-    ``Writer.write``) — the reference the tests compare the fast path with.
+    ``namespace`` is prefixed to the relative output topic names ('' → '/skid_risk', ...) and names
+    the node in the status names ('/skid_monitor: skid risk'); ``hardware_id`` and ``frame_id`` are
+    the node's ``diagnostics.hardware_id`` and ``outputs.frame_id``. An existing output bag at
+    ``path`` (a directory with metadata.yaml) is replaced. ``fast`` False: every message through
+    rosbags (``serialize_cdr`` for /diagnostics and ``Writer.write``) — the reference the tests
+    compare the fast path with.
     """
 
-    def __init__(self, path: str | Path, namespace: str = "", *, fast: bool = True) -> None:
+    def __init__(self, path: str | Path, namespace: str = "", *, fast: bool = True,
+                 hardware_id: str = ros_io.HARDWARE_ID, frame_id: str = "base_link") -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -121,9 +99,17 @@ class OutputBag:
         self._writer.open()
         ns = namespace.strip("/")
         prefix = f"/{ns}/" if ns else "/"
-        self._outputs = [(name, self._writer.add_connection(prefix + name, typ, typestore=self.typestore), typ)
+        fqn = outputs.node_fqn(ns)
+        self.diag_name = outputs.status_name(fqn, outputs.RISK_TASK)
+        self.state_name = outputs.status_name(fqn, outputs.STATE_TASK)
+        self.hardware_id, self.frame_id = hardware_id, frame_id
+        add = self._writer.add_connection
+        self._outputs = [(name, add(prefix + name, typ, typestore=self.typestore), typ)
                          for name, typ in ros_io.OUTPUT_TOPICS.items()]
-        self._diag = self._writer.add_connection(ros_io.DIAGNOSTICS_TOPIC, DIAG_TYPE, typestore=self.typestore)
+        self._diag = add(ros_io.DIAGNOSTICS_TOPIC, DIAG_TYPE, typestore=self.typestore)
+        self._state = add(prefix + "skid_state", outputs.STAMPED_TOPICS["skid_state"], typestore=self.typestore)
+        self._twist = add(prefix + "velocity_estimate", outputs.STAMPED_TOPICS["velocity_estimate"],
+                          typestore=self.typestore)
         self._risk = next(conn for name, conn, _ in self._outputs if name == "skid_risk")
         self._floats = [(name, conn) for name, conn, _ in self._outputs if name != "skid_risk"]
         self._float_ids = [(name, conn.id) for name, conn in self._floats]
@@ -132,6 +118,29 @@ class OutputBag:
         self.messages = 0
         self.fast = fast and self._storage_is_known()
         self._last_ns: int | None = None
+
+    def _cycle_records(self, r: CycleResult, t_ns: int, diag: bool) -> list[tuple[Any, bytes]]:
+        """(connection, CDR) of every message of cycle ``r``, in the order the node publishes them."""
+        out: list[tuple[Any, bytes]] = []
+        if outputs.is_valid(r):
+            out.append((self._risk, BOOL_CDR[bool(r.skid_risk)]))
+        for name, conn in self._floats:
+            x = outputs.float_output(r, name)
+            if x is not None:
+                out.append((conn, float64_cdr(x)))
+        out.append((self._state, outputs.diagnostic_array_cdr(t_ns, [(
+            int(r.level), self.state_name, ros_io.diagnostic_message(r), self.hardware_id,
+            outputs.state_values(r))])))
+        vx, vy, wz = outputs.velocity(r)
+        out.append((self._twist, outputs.twist_stamped_cdr(t_ns, self.frame_id, (vx, vy, 0.0), (0.0, 0.0, wz))))
+        if diag:
+            if self.fast:
+                data = diagnostic_array_cdr(r, t_ns, self.diag_name, self.hardware_id)
+            else:
+                data = bytes(self.typestore.serialize_cdr(
+                    diagnostic_array(self.typestore.types, r, t_ns, self.diag_name, self.hardware_id), DIAG_TYPE))
+            out.append((self._diag, data))
+        return out
 
     def _storage_is_known(self) -> bool:
         """Whether the writer's storage is the rosbags McapWriter this module packs records for."""
@@ -160,24 +169,16 @@ class OutputBag:
         diag = key != self._diag_key or r.t - self._diag_t >= DIAG_PERIOD or r.t < self._diag_t
         if diag:
             self._diag_key, self._diag_t = key, r.t
+        recs = self._cycle_records(r, t_ns, diag)
         if self.fast:
-            self._write_fast(r, t_ns, diag)
-            return
-        w = self._writer.write
-        w(self._risk, t_ns, BOOL_CDR[bool(r.skid_risk)])
-        n = 1
-        for name, conn in self._floats:
-            x = getattr(r, name)
-            if not math.isnan(x):
-                w(conn, t_ns, float64_cdr(x))
-                n += 1
-        if diag:
-            w(self._diag, t_ns, self.typestore.serialize_cdr(diagnostic_array(self.typestore.types, r, t_ns),
-                                                             DIAG_TYPE))
-            n += 1
-        self.messages += n
+            self._write_fast(recs, t_ns)
+        else:
+            w = self._writer.write
+            for conn, data in recs:
+                w(conn, t_ns, data)
+        self.messages += len(recs)
 
-    def _write_fast(self, r: CycleResult, t_ns: int, diag: bool) -> None:
+    def _write_fast(self, messages: list[tuple[Any, bytes]], t_ns: int) -> None:
         """What ``Writer.write`` does for each message of the cycle (all at ``t_ns``), in bulk."""
         wr = self._writer
         st = wr.storage
@@ -190,16 +191,9 @@ class OutputBag:
             st.message_start_time = min(t_ns, st.message_start_time)
             st.message_end_time = max(t_ns, st.message_end_time)
         # (channel id, mcap Message record) in the order Writer.write would get them
-        risk = self._risk.id
-        recs = [(risk, _MSG_HEAD.pack(5, _MSG_HEAD_LEN + 5, risk, 0, t_ns, t_ns) + BOOL_CDR[bool(r.skid_risk)])]
-        for name, cid in self._float_ids:
-            x = getattr(r, name)
-            if x == x:  # not nan
-                recs.append((cid, _MSG_F64.pack(5, _MSG_HEAD_LEN + 12, cid, 0, t_ns, t_ns, CDR_LE, x)))
-        if diag:
-            data = diagnostic_array_cdr(r, t_ns)
-            cid = self._diag.id
-            recs.append((cid, _MSG_HEAD.pack(5, _MSG_HEAD_LEN + len(data), cid, 0, t_ns, t_ns) + data))
+        pack = _MSG_HEAD.pack
+        recs = [(conn.id, pack(5, _MSG_HEAD_LEN + len(data), conn.id, 0, t_ns, t_ns) + data)
+                for conn, data in messages]
         chunk = st.chunk
         bio = chunk.bio
         pos = bio.tell()
@@ -227,7 +221,6 @@ class OutputBag:
                 stats[cid] += 1
                 if chunk.bio.tell() > _MCAP_CHUNK_LIMIT:
                     st.close_chunk()
-        self.messages += len(recs)
 
     def close(self) -> None:
         if self._writer is not None:

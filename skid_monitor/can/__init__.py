@@ -3,6 +3,7 @@
 - ``config``: which DBC and signal map, with their parameters (:class:`CanSetup`, :func:`resolve`);
 - ``signal_map``, ``profiles``: the YAML signal map and the shipped profiles (``profiles/*.yaml``);
 - ``decoder``: frames → samples, with exact frame accounting (:class:`Decoder`, :class:`Accounting`);
+- ``dbc_cache``: the parsed DBC as the decoder reads it, cached on disk (no cantools import);
 - ``logs``: one reader class per log format behind one registry (:func:`read_samples`);
 - ``offline``: one log through the monitor (``canlog``: :func:`process_log`, :func:`write_outputs`);
 - ``live``: the node's receive-only bus reader (:class:`CanInput`); ``encode``: samples → frames (tests).

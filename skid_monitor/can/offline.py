@@ -19,7 +19,7 @@ from skid_monitor.core.result import CycleResult, Status
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import make_output_dir
 from skid_monitor.io.batches import read_ahead
-from skid_monitor.io.events import Event, events, format_events
+from skid_monitor.io.events import Event, events, format_events, understeer_episodes
 from skid_monitor.io.table import write_csv
 
 
@@ -52,12 +52,14 @@ class LogRun:
             out.append("  note: drive is not 'rear': the paper's model does not apply (status outside_model), "
                        "the skid-risk flag stays false")
         evts = self.events
+        us = understeer_episodes(self.results)  # status understeer: listed beside, never skid risk
         t0 = self.results[0].t if self.results else 0.0
-        if evts and abs(t0) > 1e6:  # epoch stamps: say when, then count from the first cycle
+        if (evts or us) and abs(t0) > 1e6:  # epoch stamps: say when, then count from the first cycle
             start = datetime.fromtimestamp(t0, timezone.utc)
             out.append(f"  event times in s from the first cycle at {start:%Y-%m-%d %H:%M:%S.%f} UTC (t = {t0:.3f})")
             evts = [dataclasses.replace(e, start=e.start - t0, end=e.end - t0) for e in evts]
-        out.extend("  " + line for line in format_events(evts))
+            us = [dataclasses.replace(e, start=e.start - t0, end=e.end - t0) for e in us]
+        out.extend("  " + line for line in format_events(evts, us))
         return out
 
     def summary_dict(self, setup: CanSetup | None = None) -> dict[str, Any]:
@@ -80,8 +82,9 @@ class LogRun:
 
 
 def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
-                progress: Progress | None = None) -> LogRun:
-    """Run one log through a fresh Monitor with ``setup.params`` (same code as the node)."""
+                progress: Progress | None = None, can_topic: str | None = None) -> LogRun:
+    """Run one log (or a bag's ``can_msgs/msg/Frame`` topic ``can_topic``, see ``read_samples``) through
+    a fresh Monitor with ``setup.params`` (same code as the node)."""
     from skid_monitor.core.monitor import Monitor, run_offline
 
     t0 = time.perf_counter()
@@ -91,7 +94,7 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
 
     def counted() -> Iterator[Sample]:
         nonlocal n
-        for s in read_samples(path, dec, fast=fast, progress=progress):
+        for s in read_samples(path, dec, fast=fast, progress=progress, can_topic=can_topic):
             n += 1
             yield s
 
@@ -106,15 +109,16 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
 
 def write_outputs(run: LogRun, out_dir: str | Path, stem: str, setup: CanSetup | None = None,
                   plot: bool = True) -> list[Path]:
-    """``<stem>.csv`` (INTERFACE.md table), ``<stem>.png`` (timeline), ``<stem>.summary.txt/.json``."""
-    from skid_monitor.io.timeline import plot_timeline
-
+    """``<stem>.csv`` (INTERFACE.md table), ``<stem>.summary.txt/.json``, and with ``plot``
+    ``<stem>.png`` (timeline; matplotlib is imported only then)."""
     out = make_output_dir(out_dir)
     files = [out / f"{stem}.csv", out / f"{stem}.summary.txt", out / f"{stem}.summary.json"]
     write_csv(files[0], run.results)
     files[1].write_text("\n".join(run.summary_lines(setup)) + "\n", encoding="utf-8")
     files[2].write_text(json.dumps(run.summary_dict(setup), indent=1, default=str) + "\n", encoding="utf-8")
     if plot and run.results:
+        from skid_monitor.io.timeline import plot_timeline
+
         png = out / f"{stem}.png"
         plot_timeline(run.results, png, title=run.path.name)
         files.append(png)

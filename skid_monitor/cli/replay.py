@@ -1,12 +1,21 @@
-"""``skid-monitor replay BAG``: a rosbag2 (sqlite3, mcap) or ROS 1 bag through the node's pipeline."""
+"""``skid-monitor replay BAG``: a rosbag2 (sqlite3, mcap) or ROS 1 bag through the node's pipeline.
+
+With ``--profile NAME`` (or ``--dbc FILE --signals MAP``) the bag's raw CAN (``can_msgs/msg/Frame`` on
+``--can-topic``, default ``/from_can_bus``) goes through the DBC path of ``canlog`` instead, and the
+outputs are ``canlog``'s. Either way, a run in which a required input never arrived exits 1 and
+says which (:func:`never_arrived`).
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Mapping
 
+from skid_monitor.core.monitor.status import REQUIRED
 from skid_monitor.core.params import Value, defaults, validate
-from skid_monitor.errors import UserError
+from skid_monitor.core.samples import CHANNEL_NAMES, Channel
+from skid_monitor.errors import InputFileError, UserError
 from skid_monitor.io.param_files import load_params_file
 
 
@@ -23,10 +32,14 @@ def add_common(parser: argparse.ArgumentParser) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", metavar="BAG", help="rosbag2 directory, .mcap or .db3 file, or ROS 1 .bag")
     parser.add_argument("--out", metavar="DIR",
-                        help="where result.csv, output_bag/ (mcap) and timeline.png go (default: out/replay)")
+                        help="where result.csv, output_bag/ (mcap) and, with --plot, timeline.png go "
+                             "(default: out/replay)")
     add_common(parser)
+    add_can_source(parser)
     parser.add_argument("--no-bag", action="store_true", help="do not write the output bag")
-    parser.add_argument("--no-plot", action="store_true", help="do not draw the timeline")
+    parser.add_argument("--plot", action="store_true", help="also draw timeline.png")
+    parser.add_argument("--no-plot", action="store_true",
+                        help="draw no timeline (the default; kept for scripts written before --plot)")
     parser.add_argument("--live", action="store_true",
                         help="instead: publish the input topics over DDS at bag timing with /clock, for a node "
                              "started with use_sim_time:=true (on a ROS 2 machine `ros2 bag play --clock` "
@@ -36,6 +49,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--live: wait up to S s for subscribers on every input topic and /clock (default 10)")
     parser.add_argument("--namespace", metavar="NS",
                         help="--live: publish under this namespace (default: '/': /wheel_speeds, ...)")
+
+
+def add_can_source(parser: argparse.ArgumentParser) -> None:
+    """--profile, --dbc, --signals, --can-topic: decode the bag's raw CAN (can_msgs/msg/Frame) instead."""
+    can = parser.add_argument_group("raw CAN in the bag (can_msgs/msg/Frame), decoded as canlog does")
+    can.add_argument("--profile", metavar="NAME", help="shipped signal map with its opendbc DBC (bmw_e9x, toyota)")
+    can.add_argument("--dbc", metavar="FILE", help="DBC file (with --signals)")
+    can.add_argument("--signals", metavar="MAP", help="YAML signal map (with --dbc)")
+    can.add_argument("--can-topic", metavar="TOPIC",
+                     help="the Frame topic (default: /from_can_bus, else the bag's one Frame topic)")
+
+
+def never_arrived(monitor_counts: Mapping[str, Mapping[str, int]]) -> str:
+    """'' when the monitor used at least one sample of every required input (wheel speeds, yaw rate,
+    steering: ``core.monitor.status.REQUIRED``; a vehicle speed stands in for the wheel speeds), else
+    one line naming each input that never arrived or arrived but was never used (with the reasons)."""
+    never: list[str] = []
+    unused: list[str] = []
+    speed = CHANNEL_NAMES[Channel.SPEED]
+    for ch in REQUIRED:
+        name = CHANNEL_NAMES[ch]
+        c = monitor_counts.get(name, {})
+        if c.get("used") or (ch == Channel.WHEELS and monitor_counts.get(speed, {}).get("used")):
+            continue
+        if not c.get("received"):
+            never.append(name + (f" (nor {speed})" if ch == Channel.WHEELS else ""))
+        else:
+            why = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if v and k not in ("received", "used"))
+            unused.append(f"{name} ({c['received']} received{': ' + why if why else ''})")
+    parts = []
+    if never:
+        parts.append("required input(s) never arrived: " + ", ".join(never))
+    if unused:
+        parts.append("required input(s) arrived but none was used: " + "; ".join(unused))
+    return "; ".join(parts)
 
 
 def params_from_args(args: argparse.Namespace, base: Mapping[str, Value] | None = None) -> dict[str, Value]:
@@ -55,7 +103,7 @@ def topic_map_from_args(args: argparse.Namespace) -> dict[str, str]:
 
 
 LIVE_ONLY = ("rate", "wait", "namespace")  # options of --live alone, and of the offline replay alone
-OFFLINE_ONLY = ("out", "params", "phi", "no_bag", "no_plot")
+OFFLINE_ONLY = ("out", "params", "phi", "no_bag", "plot", "no_plot", "profile", "dbc", "signals", "can_topic")
 
 
 def _option(dest: str) -> str:
@@ -82,9 +130,15 @@ def run(args: argparse.Namespace) -> int:
         return 0
     from skid_monitor.bag.replay import replay_bag
 
+    if args.plot and args.no_plot:
+        raise UserError("--plot and --no-plot: give one of them")
+    if args.profile or args.dbc or args.signals:
+        return _replay_can(args, topic_map)
+    if args.can_topic:
+        raise UserError("--can-topic: only with --profile NAME or --dbc FILE --signals MAP (the raw CAN path)")
     params = params_from_args(args)
     report = replay_bag(args.bag, args.out or "out/replay", params, topic_map, write_bag=not args.no_bag,
-                        plot=not args.no_plot)
+                        plot=args.plot)
     for line in report.lines():
         print(line)
     if report.interrupted:
@@ -92,5 +146,54 @@ def run(args: argparse.Namespace) -> int:
     if report.cycles == 0:
         print(f"skid-monitor replay: error: no monitor cycles: none of the input messages in {args.bag} "
               "could be used (see inputs above)")
+        return 1
+    missing = never_arrived(report.monitor_counts)
+    if missing:
+        print(f"skid-monitor replay: error: {missing} (see inputs above)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _replay_can(args: argparse.Namespace, topic_map: Mapping[str, str]) -> int:
+    """The bag's can_msgs/msg/Frame topic through the DBC path (``canlog``'s code and outputs)."""
+    from pathlib import Path
+
+    from skid_monitor.can.config import resolve
+    from skid_monitor.can.logs import is_bag
+    from skid_monitor.can.offline import process_log, write_outputs
+
+    if topic_map:
+        raise UserError("--topic, --topic-map: not with --profile/--dbc (the raw CAN path reads the bag's "
+                        "can_msgs/msg/Frame topic: name it with --can-topic)")
+    bag = Path(args.bag)
+    if not bag.exists():
+        raise InputFileError(f"bag not found: {bag}")
+    if not is_bag(bag):
+        raise InputFileError(f"{bag}: not a bag (a rosbag2 directory, .mcap, .db3 or .bag); "
+                             "for a CAN log file use skid-monitor canlog")
+    setup = resolve(args.profile or "", args.dbc or "", args.signals or "", args.params,
+                    {"phi": args.phi} if args.phi is not None else {})
+    for w in setup.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    run = process_log(bag, setup, can_topic=args.can_topic)
+    out = args.out or "out/replay"
+    files = [str(f) for f in write_outputs(run, out, bag.stem if bag.is_file() else bag.name, setup,
+                                             plot=args.plot)]
+    if not args.no_bag and run.results:
+        from skid_monitor.bag.writer import OutputBag
+
+        with OutputBag(Path(out) / "output_bag") as bag_out:
+            for r in run.results:
+                bag_out.write(r)
+        files.append(str(bag_out.path))
+    print("\n".join(run.summary_lines(setup)))
+    print("  wrote: " + ", ".join(files))
+    if not run.results:
+        print(f"skid-monitor replay: error: no monitor cycles: no frame of {bag} gave a monitor sample "
+              f"(frames and ids counted in {files[1]})", file=sys.stderr)
+        return 1
+    missing = never_arrived(run.monitor_counts)
+    if missing:
+        print(f"skid-monitor replay: error: {missing} (frames and ids counted in {files[1]})", file=sys.stderr)
         return 1
     return 0

@@ -133,6 +133,27 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("joints.rl", "wheel_rl", "JointState name of the rear-left wheel"),
     _p("joints.rr", "wheel_rr", "JointState name of the rear-right wheel"),
     _p("imu.use_acceleration", True, "use Imu.linear_acceleration (a_x, a_y) in the estimator"),
+    _p("steering.msg_type", "std_msgs/msg/Float64", "type of the steering_angle topic: Float64 (data = the "
+       "angle) or JointState (the position of joint joints.steering)",
+       choices=("std_msgs/msg/Float64", "sensor_msgs/msg/JointState"), read_only=True),
+    _p("joints.steering", "steering", "JointState name of the steering joint (steering.msg_type JointState): "
+       "its position is the angle, positive left, as the Float64 input (steering_ratio applies)"),
+    _p("vehicle_speed.msg_type", "geometry_msgs/msg/TwistStamped", "type of the optional vehicle_speed "
+       "topic: TwistStamped (twist.linear.x) or Odometry (twist.twist.linear.x)",
+       choices=("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry"), read_only=True),
+    _p("vehicle_speed.frame_id", "", "frame the vehicle speed must be in (TwistStamped header.frame_id, "
+       "Odometry child_frame_id), e.g. base_link; other messages are refused, counted; empty: not checked"),
+    _p("imu.frame_id", "", "header.frame_id the Imu messages must carry (the frame the mounting describes); "
+       "other messages are refused, counted; empty: not checked"),
+    _p("imu.mounting_roll", 0.0, "IMU orientation in the body frame, roll (as a static transform "
+       "body -> imu: R = Rz(yaw)·Ry(pitch)·Rx(roll))", "rad", lo=-math.pi, hi=math.pi),
+    _p("imu.mounting_pitch", 0.0, "IMU orientation in the body frame, pitch", "rad", lo=-math.pi, hi=math.pi),
+    _p("imu.mounting_yaw", 0.0, "IMU orientation in the body frame, yaw", "rad", lo=-math.pi, hi=math.pi),
+    _p("imu.lever_arm_x", 0.0, "IMU position from the centre of mass, forward (the acceleration is moved "
+       "to the centre of mass: r²·x and dr/dt·x terms)", "m", lo=-10.0, hi=10.0),
+    _p("imu.lever_arm_y", 0.0, "IMU position from the centre of mass, left", "m", lo=-10.0, hi=10.0),
+    _p("imu.lever_arm_z", 0.0, "IMU position from the centre of mass, up (no in-plane effect: recorded "
+       "for completeness)", "m", lo=-10.0, hi=10.0),
     _p("qos.inputs", "sensor_data", "QoS of the input topics", choices=("sensor_data", "reliable"),
        read_only=True),
     # Estimator (Kalman filter) noise settings
@@ -183,6 +204,26 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("can.profile", "", "shipped signal map and its opendbc DBC (bmw_e9x, toyota)", read_only=True),
     _p("can.dbc", "", "DBC file (with can.signals, instead of can.profile)", read_only=True),
     _p("can.signals", "", "YAML signal map (with can.dbc)", read_only=True),
+    _p("can.from_topic", False, "decode can_msgs/msg/Frame messages of the topic from_can_bus (ros2_socketcan) "
+       "with can.profile or can.dbc + can.signals, instead of the input topics and of a python-can bus",
+       read_only=True),
+    # Node outputs and /diagnostics
+    _p("outputs.frame_id", "base_link", "header.frame_id of velocity_estimate (the body frame of the estimate)"),
+    _p("diagnostics.hardware_id", "skid_monitor", "hardware_id of the node's /diagnostics statuses"),
+    _p("diagnostics.rate.wheel_speeds", 0.0, "expected rate of the wheel_speeds input (/diagnostics frequency "
+       "status); 0: measured, not checked", "Hz", lo=0.0, hi=10000.0),
+    _p("diagnostics.rate.imu", 0.0, "expected rate of the imu input; 0: not checked", "Hz", lo=0.0, hi=10000.0),
+    _p("diagnostics.rate.steering_angle", 0.0, "expected rate of the steering_angle input; 0: not checked", "Hz",
+       lo=0.0, hi=10000.0),
+    _p("diagnostics.rate.road_friction", 0.0, "expected rate of the road_friction input; 0: not checked", "Hz",
+       lo=0.0, hi=10000.0),
+    _p("diagnostics.rate.vehicle_speed", 0.0, "expected rate of the vehicle_speed input; 0: not checked", "Hz",
+       lo=0.0, hi=10000.0),
+    _p("diagnostics.rate.can", 0.0, "expected rate of CAN frames (python-can bus or from_can_bus); 0: not checked",
+       "Hz", lo=0.0, hi=100000.0),
+    _p("diagnostics.rate_tolerance", 0.1, "a measured rate below expected·(1 − this) or above expected·(1 + this) "
+       "is WARN (diagnostic_updater FrequencyStatus)", "", lo=0.0, hi=1.0),
+    _p("diagnostics.rate_window", 5.0, "window of the measured input rates", "s", lo=1.0, hi=60.0),
 )
 
 SPECS: dict[str, ParamSpec] = {p.name: p for p in PARAMS}
@@ -217,6 +258,9 @@ def check_consistency(values: Mapping[str, Value]) -> None:
             raise ParameterError(f"joints.{w}: must be a JointState joint name, got {name!r}")
     if len(set(joints)) < len(joints):
         raise ParameterError(f"joints.fl/fr/rl/rr must be four different joint names, got {joints}")
+    steer = str(values["joints.steering"])
+    if values["steering.msg_type"] == "sensor_msgs/msg/JointState" and (not steer.strip() or steer in joints):
+        raise ParameterError(f"joints.steering: must be a JointState joint name other than the wheels', got {steer!r}")
 
 
 def validate(overrides: Mapping[str, Any], base: Mapping[str, Value] | None = None) -> dict[str, Value]:

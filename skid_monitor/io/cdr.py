@@ -33,10 +33,11 @@ class Stamp:
 
 
 class Header:
-    __slots__ = ("stamp",)
+    __slots__ = ("frame_id", "stamp")
 
-    def __init__(self, sec: int, nanosec: int) -> None:
+    def __init__(self, sec: int, nanosec: int, frame_id: str = "") -> None:
         self.stamp = Stamp(sec, nanosec)
+        self.frame_id = frame_id
 
 
 class ImuView:
@@ -52,11 +53,12 @@ class ImuView:
 
 
 class JointStateView:
-    """The JointState fields ros_io.wheel_speeds reads."""
+    """The JointState fields ros_io.wheel_speeds and ros_io.steering_from_joint_state read."""
 
-    __slots__ = ("header", "name", "velocity")
+    __slots__ = ("header", "name", "position", "velocity")
     header: Header
     name: list[str]
+    position: tuple[float, ...]  # rad (a steering joint)
     velocity: tuple[float, ...]  # rad/s
 
 
@@ -73,17 +75,22 @@ def _after_header(raw: bytes) -> tuple[int, int, int]:
     return sec, nsec, 12 + n
 
 
+def _frame_id(raw: bytes, end: int) -> str:
+    """The header's frame_id, given the payload offset ``end`` after it (``_after_header``)."""
+    return str(raw[16:4 + end - 1], "utf-8") if end > 13 else ""
+
+
 def decode_imu(raw: bytes) -> ImuView:
     """sensor_msgs/Imu: header; orientation (4 d), its covariance (9 d); angular_velocity (3 d),
     its covariance (9 d); linear_acceleration (3 d), its covariance (9 d)."""
-    sec, nsec, pos = _after_header(raw)
-    pos = (pos + 7) & ~7  # align 8 for the doubles
+    sec, nsec, pos0 = _after_header(raw)
+    pos = (pos0 + 7) & ~7  # align 8 for the doubles
     base = 4 + pos + 13 * 8  # skip orientation and its covariance
     if len(raw) < base + 24 * 8:
         raise ValueError("Imu message too short")
     wx, wy, wz, wcov, ax, ay, az, acov = _imu(raw, base)
     m = ImuView()
-    m.header = Header(sec, nsec)
+    m.header = Header(sec, nsec, _frame_id(raw, pos0))
     m.angular_velocity = Vec3(wx, wy, wz)
     m.angular_velocity_covariance = (wcov,)
     m.linear_acceleration = Vec3(ax, ay, az)
@@ -116,13 +123,14 @@ def decode_joint_state(raw: bytes) -> JointStateView:
         start = 4 + pos + 4
         names.append(str(raw[start:start + n - 1], "utf-8"))
         pos += 4 + n
-    _, pos = _doubles(raw, pos)  # position
+    position, pos = _doubles(raw, pos)
     velocity, _ = _doubles(raw, pos)
     if len(raw) < 4 + pos:
         raise ValueError("JointState message too short")
     m = JointStateView()
     m.header = Header(sec, nsec)
     m.name = names
+    m.position = position
     m.velocity = velocity
     return m
 

@@ -2,9 +2,10 @@
 
 ``ros2 run skid_monitor node [--ros-args --params-file FILE]``, or ``python -m skid_monitor.ros.node``.
 The node holds one ``core.monitor.Monitor`` and uses its public API only: the inputs push samples, a
-timer at ``rate_hz`` on the node clock (``use_sim_time``: /clock time) runs ``cycle`` and publishes.
-Topics, QoS and parameters: README, "ROS 2"; how the node keeps rclpy's CPU small:
-docs/ARCHITECTURE.md, "The node at run time".
+timer at ``rate_hz`` on the node clock (``use_sim_time``: /clock time) runs ``cycle`` and publishes
+(``ros.outputs``: every output of a cycle at the cycle's time, with its validity). Topics, QoS,
+parameters, the ``~/reset`` service and /diagnostics: docs/INTERFACE.md, "The node"; how the node
+keeps rclpy's CPU small: docs/ARCHITECTURE.md, "The node at run time".
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
@@ -29,16 +32,20 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from skid_monitor.core.monitor import Monitor
 from skid_monitor.core.params import NODE_NAME, Value, validate
-from skid_monitor.core.result import CycleResult, Level
+from skid_monitor.core.result import CycleResult, Level, Status
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import ParameterError, UserError
-from skid_monitor.io.cdr import decode_float64, decode_imu, decode_joint_state
+from skid_monitor.io import cdr
+from skid_monitor.io.outputs import RISK_TASK, STATE_TASK, status_name
 from skid_monitor.ros import messages
+from skid_monitor.ros.diagnostics import FrequencyStatus, worst
 from skid_monitor.ros.executor import make_executor, spin
+from skid_monitor.ros.outputs import CycleOutputs, overridable
 from skid_monitor.ros.params import (
     NodeConfig,
     check_domain_id,
@@ -51,7 +58,6 @@ from skid_monitor.ros.params import (
 from skid_monitor.ros.polled import (
     INPUT_DEPTH,
     PolledSubscription,
-    no_pub_event_callbacks,
     no_sub_event_callbacks,
     timer_callback,
 )
@@ -59,18 +65,29 @@ from skid_monitor.ros.polled import (
 if TYPE_CHECKING:
     from skid_monitor.can.live import CanInput
 
-__all__ = ["DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "main", "run_node"]
+__all__ = ["CAN_TOPIC", "DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "main", "run_node"]
 
-FLOAT_OUTPUTS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
 MAX_QUEUE = 20000  # samples waiting for the next cycle; beyond this, new samples are dropped (counted)
 DIAG_PERIOD = 1.0  # s (steady clock) between /diagnostics reports; also the least time between failure logs
+CAN_TOPIC = "from_can_bus"  # can_msgs/msg/Frame input (can.from_topic), ros2_socketcan's name
+MSG_CLASSES: dict[str, Any] = {
+    "sensor_msgs/msg/JointState": JointState,
+    "sensor_msgs/msg/Imu": Imu,
+    "std_msgs/msg/Float64": Float64,
+    "geometry_msgs/msg/TwistStamped": TwistStamped,
+    "nav_msgs/msg/Odometry": Odometry,
+}
+# parameters whose change rebuilds the input conversions (ros.messages.input_converter)
+CONVERTER_PARAMS = ("joints.", "imu.", "steering.", "vehicle_speed.")
 
 
 def _with_profile(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """``overrides`` over the CAN profile's car parameters (``steering_ratio``, ``drive``, wheel
-    radius) when ``can.interface`` and ``can.profile`` are set, as ``canlog --profile`` merges them."""
+    radius) when ``can.profile`` is set with a CAN input (``can.interface`` or ``can.from_topic``),
+    as ``canlog --profile`` merges them."""
     profile = overrides.get("can.profile")
-    if not (overrides.get("can.interface") and isinstance(profile, str) and profile):
+    if not ((overrides.get("can.interface") or overrides.get("can.from_topic"))
+            and isinstance(profile, str) and profile):
         return dict(overrides)
     from skid_monitor.can.config import profile_overlay
 
@@ -100,55 +117,139 @@ class SkidMonitorNode(Node):
         self._cycles_failed = 0  # since start
         self._failed_unreported = 0  # since the last /diagnostics: any → that report is ERROR
         self._t_failure_said = -math.inf  # steady s of the last failure logged
-        self._joints = messages.WheelJointIndex(*self._config.joints)
-        self._imu = messages.ImuReader(self._config.use_acceleration)
-
-        self._pub = {name: self.create_publisher(Bool if name == "skid_risk" else Float64, name, 10,
-                                                 event_callbacks=no_pub_event_callbacks())
-                     for name in messages.OUTPUT_TOPICS}
-        self._pub_float = [(name, self._pub[name], Float64()) for name in FLOAT_OUTPUTS]
-        self._risk_msg = Bool()
-        self._diag_pub = self.create_publisher(DiagnosticArray, messages.DIAGNOSTICS_TOPIC, 10)
+        self._faults: list[str] = []  # the node's own faults that stay (/diagnostics ERROR)
+        self._convert: dict[str, messages.Converter] = {}
+        self._make_converters()
+        fqn = self.get_fully_qualified_name()
+        self._diag_name = status_name(fqn, RISK_TASK)
+        self._outputs = CycleOutputs(self, status_name(fqn, STATE_TASK), self._config.hardware_id,
+                                     self._config.frame_id)
+        self._diag_pub = self.create_publisher(DiagnosticArray, messages.DIAGNOSTICS_TOPIC, 10,
+                                               qos_overriding_options=overridable())
 
         self._can: CanInput | None = None
+        self._frame_decoder: Any = None  # the CAN decoder of can.from_topic
         self._polled: list[PolledSubscription] = []
         self._t_read = 0.0  # s, node clock of the cycle reading the polled inputs
+        self._rates: list[FrequencyStatus] = []
         if self._config.can_interface:
             self._can = self._make_can_input()
+            can = self._can
+            self._add_rate("can", lambda: can.decoder.acc.read)
+        elif self._config.can_from_topic:
+            self._subscribe_can_frames()
         else:
             self._subscribe()
 
+        self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
         self._cycle_timer = self.create_timer(1.0 / self._config.rate_hz, timer_callback(self._on_cycle, self))
         self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_pre_set_parameters_callback(self._coerce_params)
         self.add_on_set_parameters_callback(self._check_params)
         self.add_post_set_parameters_callback(self._apply_params)
-        source = f"CAN {self._config.can_interface}" if self._can else "topics"
+        self._warn_unused_qos_overrides()
+        source = (f"CAN {self._config.can_interface}" if self._can else
+                  f"CAN frames on {self.resolve_topic_name(CAN_TOPIC)}" if self._config.can_from_topic else "topics")
         self.get_logger().info(f"monitoring at {self._config.rate_hz:g} Hz from {source}")
 
     # ---- inputs -------------------------------------------------------------------------------
-    def _subscribe(self) -> None:
-        """The input subscriptions, read once per cycle (``PolledSubscription``); plain callbacks
-        where rclpy lacks the internal API they are built on."""
+    def _input_qos(self) -> QoSProfile:
         base = qos_profile_sensor_data if self._config.qos_inputs == "sensor_data" else QoSProfile(
             depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        qos = QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
-                         history=HistoryPolicy.KEEP_LAST)
-        # Taken serialized and decoded by io.cdr (the fields ros.messages reads), rclpy as the
-        # fallback: bytes that neither can read are counted (`undecodable`), not lost in a typed take.
-        inputs = [(JointState, "wheel_speeds", self._on_wheels, decode_joint_state),
-                  (Imu, "imu", self._on_imu, decode_imu),
-                  (Float64, "steering_angle", self._on_steering, decode_float64),
-                  (Float64, "road_friction", self._on_friction, decode_float64)]
+        return QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
+                          history=HistoryPolicy.KEEP_LAST)
+
+    def _make_converters(self) -> None:
+        """The conversion of each input topic, for its type (``ros.messages.input_converter``); the
+        handlers look them up per message, so a rebuild (parameters changed) applies at once."""
+        types = messages.input_types(self._values)
+        self._convert.update({name: messages.input_converter(name, typ, self._values) for name, typ in types.items()})
+
+    def _subscribe(self) -> None:
+        """The input subscriptions, one per ``ros.messages.input_types`` entry (the type per the
+        ``*.msg_type`` parameters)."""
+        # Taken serialized and decoded by io.cdr where it has a decoder (the fields ros.messages
+        # reads), rclpy otherwise and as the fallback: bytes that neither can read are counted
+        # (`undecodable`), not lost in a typed take.
+        inputs = [(MSG_CLASSES[typ], name, self._input_handler(name, typ != "std_msgs/msg/Float64"),
+                   cdr.DECODERS.get(typ)) for name, typ in messages.input_types(self._values).items()]
+        self._make_subscriptions(inputs)
+        for _, name, _, _ in inputs:
+            self._add_rate(name, self._received_count(name))
+
+    def _make_subscriptions(self, inputs: list[tuple[Any, str, Callable[[Any], None], Any]]) -> None:
+        """Polled subscriptions (``PolledSubscription``) with qos_overrides; plain callbacks where
+        rclpy lacks the internal API they are built on."""
+        qos = self._input_qos()
         try:
-            self._polled = [PolledSubscription(self, t, name, qos, cb, decode, self._undecodable(name))
+            self._polled = [PolledSubscription(self, t, name, qos, cb, decode, self._undecodable(name),
+                                               overrides=overridable())
                             for t, name, cb, decode in inputs]
         except (ImportError, AttributeError, TypeError) as exc:  # an rclpy whose internals differ
             self.get_logger().warning(f"polled subscriptions unavailable ({exc!r}); using callbacks")
             self._polled = []
             for t, name, cb, _ in inputs:
-                self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks())
+                self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks(),
+                                         qos_overriding_options=overridable())
+
+    def _input_handler(self, name: str, stamped: bool) -> Callable[[Any], None]:
+        """What a message of input ``name`` goes through: counted, converted at its header stamp
+        (``stamped``) or receive time, its samples queued or its reason counted."""
+        counts, convert, enqueue = self._in_counts, self._convert, self._enqueue
+
+        def handle(msg: Any) -> None:
+            counts.add(name, "received")
+            t = self._stamp(msg.header) if stamped else self._receive_time()
+            out = convert[name](msg, t)
+            if isinstance(out, str):
+                counts.add(name, out)
+            elif isinstance(out, list):
+                for s in out:
+                    enqueue(s, name)
+            else:
+                enqueue(out, name)
+        return handle
+
+    def _received_count(self, name: str) -> Callable[[], int]:
+        counts = self._in_counts.by_topic
+        return lambda: counts[name]["received"]
+
+    def _add_rate(self, name: str, count: Callable[[], int]) -> None:
+        c = self._config
+        self._rates.append(FrequencyStatus(name, count, dict(c.rates).get(name, 0.0), c.rate_tolerance,
+                                           c.rate_window))
+
+    def _subscribe_can_frames(self) -> None:
+        """can.from_topic: can_msgs/msg/Frame from ``from_can_bus`` through the CAN decoder (as a log);
+        where can_msgs is not installed, one ERROR line and an ERROR on /diagnostics."""
+        topic = self.resolve_topic_name(CAN_TOPIC)
+        try:
+            from can_msgs.msg import Frame
+        except ImportError:
+            fault = f"can.from_topic: can_msgs/msg/Frame is not installed (no can_msgs package): {topic} is not read"
+            self._faults.append(fault)
+            self.get_logger().error(fault)
+            return
+        from skid_monitor.can.config import setup_from_params
+        from skid_monitor.can.frames import frame_time, frame_to_message
+
+        try:
+            decoder = setup_from_params(dict(self._values)).decoder()
+        except UserError:
+            raise
+        except Exception as exc:  # a signal map or DBC that cantools refuses
+            raise UserError(f"can.from_topic: {exc}") from None
+        self._frame_decoder = decoder
+        counts, enqueue, message = self._in_counts, self._enqueue, decoder.message
+
+        def on_frame(msg: Any) -> None:
+            counts.add(CAN_TOPIC, "received")
+            for s in message(frame_to_message(msg, frame_time(msg, self._receive_time()))) or ():
+                enqueue(s, CAN_TOPIC)
+
+        self._make_subscriptions([(Frame, CAN_TOPIC, on_frame, None)])
+        self._add_rate("can", lambda: decoder.acc.read)
 
     def _undecodable(self, topic: str) -> Callable[[], None]:
         """Counts a message on ``topic`` that could not be deserialized (it is dropped)."""
@@ -165,8 +266,25 @@ class SkidMonitorNode(Node):
         return CanInput(dict(self._values), sink=self._enqueue, log=self._can_log)
 
     def _can_log(self, message: str, *_: Any) -> None:
-        if self.context.ok():  # not after shutdown (rosout is gone then)
-            self.get_logger().info(message)
+        """A state change of the CAN reader, logged at its level (ERROR: cannot open, receive failed)."""
+        if not self.context.ok():  # not after shutdown (rosout is gone then)
+            return
+        level = self._can.status()[0] if self._can is not None else Level.WARN
+        log = self.get_logger()  # one call site per severity: rclpy refuses to change it at one
+        if level == Level.ERROR:
+            log.error(message)
+        elif level == Level.WARN:
+            log.warning(message)
+        else:
+            log.info(message)
+
+    def _warn_unused_qos_overrides(self) -> None:
+        """A ``qos_overrides.*`` parameter that matches no publisher or subscription of the node (a
+        typo, or a topic it does not have) is said once, as a warning; rclpy would ignore it."""
+        unused = sorted(n for n in self._parameter_overrides
+                        if n.startswith("qos_overrides.") and not self.has_parameter(n))
+        if unused:
+            self.get_logger().warning("qos_overrides for no topic of this node (ignored): " + ", ".join(unused))
 
     def _now(self) -> float:
         """Node clock, s."""
@@ -187,29 +305,18 @@ class SkidMonitorNode(Node):
             return
         self._queue.append(sample)
 
-    def _on_wheels(self, msg: JointState) -> None:
-        self._in_counts.add("wheel_speeds", "received")
-        s = messages.wheel_speeds(msg, self._stamp(msg.header), self._joints)
-        if isinstance(s, str):
-            self._in_counts.add("wheel_speeds", s)
-        else:
-            self._enqueue(s, "wheel_speeds")
-
-    def _on_imu(self, msg: Imu) -> None:
-        self._in_counts.add("imu", "received")
-        samples = self._imu(msg, self._stamp(msg.header))
-        if not samples:
-            self._in_counts.add("imu", "no_usable_field")
-        for s in samples:
-            self._enqueue(s, "imu")
-
-    def _on_steering(self, msg: Float64) -> None:
-        self._in_counts.add("steering_angle", "received")
-        self._enqueue(messages.steering(msg, self._receive_time()), "steering_angle")
-
-    def _on_friction(self, msg: Float64) -> None:
-        self._in_counts.add("road_friction", "received")
-        self._enqueue(messages.road_friction(msg, self._receive_time()), "road_friction")
+    # ---- reset service --------------------------------------------------------------------------
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """``~/reset``: restart the filter (``Monitor.reset``); the next cycles say ``filter_reset``."""
+        with self._lock:
+            self.monitor.reset()
+            self.monitor.est.restart(None)  # marked as a restart: status filter_reset, counted in resets
+            t = self._last_t
+        when = "" if t is None else f" at t = {t:.3f} s"
+        response.success = True
+        response.message = f"filter restarted{when}; status {Status.FILTER_RESET} while it settles"
+        self.get_logger().info(f"~/reset: {response.message}")
+        return response
 
     # ---- cycle ----------------------------------------------------------------------------------
     def _on_cycle(self) -> None:
@@ -231,11 +338,13 @@ class SkidMonitorNode(Node):
             try:
                 r: CycleResult | None = self.monitor.cycle(t)
             except Exception as exc:  # last-resort guard: a bug in the monitor must not stop the node
-                r = None  # it publishes skid_risk false and reports ERROR on /diagnostics instead
+                r = None  # its outputs say ERROR (blind) and /diagnostics reports it
                 report_failure = self._cycle_failed(exc)
         if r is not None:
-            self._publish(r)
-        elif report_failure:  # outside the lock: the report reads the monitor's counts
+            self._publish(r, now_ns)
+            return
+        self._outputs.publish(_failed_result(t, self._cycle_error, self._last), now_ns)
+        if report_failure:  # outside the lock: the report reads the monitor's counts
             self.get_logger().error(self._cycle_error)
             self._publish_diagnostics()
 
@@ -251,8 +360,8 @@ class SkidMonitorNode(Node):
         return True
 
     def _cycle_failed(self, exc: Exception) -> bool:
-        """Count a failed cycle and publish skid_risk false; True when it is to be logged and
-        reported now (at most once per DIAG_PERIOD)."""
+        """Count a failed cycle; True when it is to be logged and reported now (at most once per
+        DIAG_PERIOD)."""
         now = time.monotonic()
         first = now - self._t_failure_said >= DIAG_PERIOD
         if first:
@@ -260,19 +369,11 @@ class SkidMonitorNode(Node):
         self._cycle_error = f"monitor cycle failed: {exc!r}"
         self._cycles_failed += 1
         self._failed_unreported += 1
-        self._risk_msg.data = False
-        self._pub["skid_risk"].publish(self._risk_msg)
         return first
 
-    def _publish(self, r: CycleResult) -> None:
-        """The outputs of one cycle; a nan value is not published. /diagnostics at once on a change."""
-        for name, pub, msg in self._pub_float:
-            x = getattr(r, name)
-            if not math.isnan(x):
-                msg.data = float(x)
-                pub.publish(msg)
-        self._risk_msg.data = bool(r.skid_risk)
-        self._pub["skid_risk"].publish(self._risk_msg)
+    def _publish(self, r: CycleResult, t_ns: int) -> None:
+        """The outputs of one cycle (``ros.outputs``); /diagnostics at once on a change."""
+        self._outputs.publish(r, t_ns)
         self._last = r
         key = (r.level, r.status, r.stale)
         if key != self._last_key:
@@ -281,8 +382,9 @@ class SkidMonitorNode(Node):
 
     # ---- diagnostics ----------------------------------------------------------------------------
     def _diagnostic_status(self) -> DiagnosticStatus:
-        """The node's one DiagnosticStatus: the last result, failed cycles, CAN input, sample counts."""
-        st = DiagnosticStatus(name=messages.DIAGNOSTIC_NAME, hardware_id=messages.HARDWARE_ID)
+        """The node's main DiagnosticStatus: the last result, failed cycles, the node's own faults,
+        the CAN input, sample counts."""
+        st = DiagnosticStatus(name=self._diag_name, hardware_id=self._config.hardware_id)
         r = self._last
         values: list[tuple[str, str]] = []
         if self._failed_unreported:  # even when the cycles in between succeeded
@@ -294,14 +396,23 @@ class SkidMonitorNode(Node):
         else:
             level, message = Level(r.level), messages.diagnostic_message(r)
             values = messages.diagnostic_values(r)
+        if self._faults:
+            level = Level.ERROR
+            message = "; ".join([*self._faults, message])
         if self._cycles_failed:
             values.append(("cycles failed", str(self._cycles_failed)))
         if self._can is not None:
             can_level, can_message, can_counts = self._can.status()
-            if int(can_level) > int(level):
-                level = Level(can_level)
-            message = f"{message}; {can_message}" if can_message else message
+            level = worst(level, Level(can_level))
+            message = f"{can_message}; {message}" if can_level == Level.ERROR else (
+                f"{message}; {can_message}" if can_message else message)
             values.extend((f"CAN {k}", str(v)) for k, v in dict(can_counts).items())
+        if self._frame_decoder is not None:
+            acc = self._frame_decoder.acc
+            values.extend((f"CAN {k}", str(v)) for k, v in (
+                ("frames_read", acc.read), ("decoded", acc.decoded), ("ignored", acc.ignored),
+                ("rejected", acc.total_rejected()), ("error_frames", acc.error_frames),
+                ("remote_frames", acc.remote_frames), ("samples", sum(acc.samples.values()))))
         with self._lock:
             counts = self.monitor.counts()
         values.extend((f"input {topic} {what}", str(n))
@@ -312,10 +423,20 @@ class SkidMonitorNode(Node):
         st.values = [KeyValue(key=k, value=v) for k, v in values]
         return st
 
+    def _rate_statuses(self) -> list[DiagnosticStatus]:
+        """One status per input, ``<node>: <input> input rate`` (``ros.diagnostics.FrequencyStatus``)."""
+        fqn, hw = self.get_fully_qualified_name(), self._config.hardware_id
+        out = []
+        for rate in self._rates:
+            level, name, message, hardware_id, values = rate.status(status_name(fqn, f"{rate.name} input rate"), hw)
+            out.append(DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
+                                        values=[KeyValue(key=k, value=v) for k, v in values]))
+        return out
+
     def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [self._diagnostic_status()]
+        msg.status = [self._diagnostic_status(), *self._rate_statuses()]
         self._failed_unreported = 0
         self._diag_pub.publish(msg)
 
@@ -349,8 +470,12 @@ class SkidMonitorNode(Node):
             self._values = validate(changes, self._values)
             self._config = NodeConfig.from_params(self._values)
             self.monitor.set_params(self._values)
-            self._joints = messages.WheelJointIndex(*self._config.joints)
-            self._imu.use_acceleration = self._config.use_acceleration
+            if any(k.startswith(CONVERTER_PARAMS) for k in changes):
+                self._make_converters()
+            c = self._config
+            self._outputs.hardware_id, self._outputs.frame_id = c.hardware_id, c.frame_id
+            for rate in self._rates:
+                rate.set_limits(dict(c.rates).get(rate.name, 0.0), c.rate_tolerance, c.rate_window)
         if self._config.rate_hz != old_rate:  # same timer, new period (from now)
             self._cycle_timer.timer_period_ns = round(1e9 / self._config.rate_hz)
             self._cycle_timer.reset()
@@ -369,6 +494,15 @@ class SkidMonitorNode(Node):
         for sub in self._polled:
             sub.destroy()
         self._polled = []
+
+
+def _failed_result(t: float, error: str, last: CycleResult | None) -> CycleResult:
+    """The outputs of a cycle whose ``Monitor.cycle`` raised: blind (ERROR), nothing computed."""
+    nan = math.nan
+    return CycleResult(t=t, v_x=nan, omega_z=nan, slip_ratio=nan, front_slip_angle=nan, rear_slip_angle=nan,
+                       sideslip_angle=nan, phi=last.phi if last is not None else nan, epsilon_z=nan, v_xstab=nan,
+                       raw_risk=False, skid_risk=False, status=Status.INVALID, level=Level.ERROR, message=error,
+                       valid=False)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -17,7 +17,7 @@ import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from skid_monitor.core.params import PARAMS, SPECS, ParamSpec, Value
-from skid_monitor.errors import UserError
+from skid_monitor.errors import ParameterError, UserError
 
 __all__ = [
     "MAX_DOMAIN_ID",
@@ -91,14 +91,28 @@ class NodeConfig:
     use_acceleration: bool  # Imu.linear_acceleration becomes Acceleration samples
     qos_inputs: str  # "sensor_data" | "reliable"
     can_interface: str  # python-can interface; "" reads the input topics
+    can_from_topic: bool = False  # can_msgs/msg/Frame from the topic from_can_bus instead of the input topics
+    frame_id: str = "base_link"  # velocity_estimate's header.frame_id
+    hardware_id: str = "skid_monitor"  # /diagnostics hardware_id
+    rates: tuple[tuple[str, float], ...] = ()  # (input, expected Hz; 0: not checked)
+    rate_tolerance: float = 0.1  # share of the expected rate
+    rate_window: float = 5.0  # s
 
     @classmethod
     def from_params(cls, p: Mapping[str, Value]) -> NodeConfig:
-        """From a mapping that ``core.params.validate`` returned."""
+        """From a mapping that ``core.params.validate`` returned; ParameterError for a contradiction."""
         joints = (str(p["joints.fl"]), str(p["joints.fr"]), str(p["joints.rl"]), str(p["joints.rr"]))
+        if p["can.interface"] and p["can.from_topic"]:
+            raise ParameterError("can.interface and can.from_topic: the CAN frames come from a python-can bus "
+                                 "or from the topic from_can_bus, not both")
+        rates = tuple((name[len("diagnostics.rate."):], float(cast(float, v))) for name, v in p.items()
+                      if name.startswith("diagnostics.rate."))
         return cls(rate_hz=float(cast(float, p["rate_hz"])), joints=joints,
                    use_acceleration=bool(p["imu.use_acceleration"]), qos_inputs=str(p["qos.inputs"]),
-                   can_interface=str(p["can.interface"]))
+                   can_interface=str(p["can.interface"]), can_from_topic=bool(p["can.from_topic"]),
+                   frame_id=str(p["outputs.frame_id"]), hardware_id=str(p["diagnostics.hardware_id"]),
+                   rates=rates, rate_tolerance=float(cast(float, p["diagnostics.rate_tolerance"])),
+                   rate_window=float(cast(float, p["diagnostics.rate_window"])))
 
 
 def params_files(argv: Sequence[str]) -> list[str]:

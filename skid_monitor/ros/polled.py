@@ -9,6 +9,7 @@ docs/ARCHITECTURE.md, "The node at run time". ``timer_callback``: the cheapest t
 
 from __future__ import annotations
 
+import copy
 import inspect
 import struct
 from collections.abc import Callable
@@ -17,6 +18,7 @@ from typing import Any
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message
 
 __all__ = [
@@ -66,16 +68,25 @@ def timer_callback(fn: Callable[[], None], node: Node) -> Callable[[], None]:
 class PolledSubscription:
     """A subscription of ``node`` that the executor never waits on; ``drain()`` takes what arrived.
 
-    ``handler(msg)`` gets each message that ``decode(bytes)`` (else rclpy) could read, with the
-    fields the node reads; ``undecodable()`` is called for one that neither could (it is dropped).
+    ``handler(msg)`` gets each message that ``decode(bytes)`` (else, or without one, rclpy) could
+    read, with the fields the node reads; ``undecodable()`` is called for one that neither could (it
+    is dropped). ``overrides``: the ``qos_overrides.<topic>.subscription.*`` parameters are declared
+    and applied to ``qos`` as ``Node.create_subscription`` does (``self.qos``: the QoS in use).
     """
 
     def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Callable[[Any], None],
-                 decode: Callable[[bytes], Any], undecodable: Callable[[], None] | None = None) -> None:
+                 decode: Callable[[bytes], Any] | None, undecodable: Callable[[], None] | None = None,
+                 overrides: QoSOverridingOptions | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.qos_overriding_options import _declare_qos_parameters
+        from rclpy.subscription import Subscription
         from rclpy.type_support import check_is_valid_msg_type
 
         check_is_valid_msg_type(msg_type)  # also loads the type support
+        qos = copy.copy(qos)
+        if overrides is not None:  # what Node.create_subscription does: qos_overrides.<topic>.subscription.*
+            _declare_qos_parameters(Subscription, node, node.resolve_topic_name(topic), qos, overrides)
+        self.qos = qos
         with node.handle:
             self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile(), None)
         self.msg_type, self.handler, self.topic, self.decode = msg_type, handler, topic, decode
@@ -101,7 +112,7 @@ class PolledSubscription:
 
     def _decoded(self, data: bytes) -> Any:
         """The message, or None when neither the direct decoder nor rclpy can read the bytes."""
-        if data[:2] == CDR_LE:
+        if data[:2] == CDR_LE and self.decode is not None:
             try:
                 return self.decode(data)
             except DECODE_ERRORS:

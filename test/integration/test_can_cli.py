@@ -31,7 +31,7 @@ def logs(tmp_path_factory):
 
 def test_canlog_writes_csv_png_and_summaries_for_each_log(logs, tmp_path, capsys):
     out = tmp_path / "out"
-    rc = main(["canlog", *map(str, logs), "--profile", "bmw_e9x", "--out", str(out), "--jobs", "2"])
+    rc = main(["canlog", *map(str, logs), "--profile", "bmw_e9x", "--out", str(out), "--jobs", "2", "--plot"])
     assert rc == 0
     text = capsys.readouterr()
     assert "assumed" in text.err  # the BMW yaw-rate scale warning
@@ -54,9 +54,10 @@ def test_canlog_with_own_dbc_and_signal_map_and_params(logs, tmp_path, capsys):
     smap.write_text("signals:\n"
                     + "".join(f"  - {{message: WheelSpeeds, signal: Wheel_{w}, input: wheel_{w.lower()}}}\n"
                               for w in ("FL", "FR", "RL", "RR"))
-                    + "  - {message: 0x1A0, signal: YawRate, input: yaw_rate, unit: deg/s, factor: 0.05}\n")
+                    + "  - {message: 0x1A0, signal: YawRate, input: yaw_rate, unit: deg/s, factor: 0.05}\n"
+                    + "  - {message: 0xC4, signal: SteeringPosition, input: steering_wheel_angle, unit: deg}\n")
     params = tmp_path / "p.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    vehicle:\n      wheel_radius: 0.31\n")
+    params.write_text("/**:\n  ros__parameters:\n    steering_ratio: 16.0\n    vehicle:\n      wheel_radius: 0.31\n")
     rc = main(["canlog", str(logs[0]), "--dbc", str(opendbc_dir() / "bmw_e9x_e8x.dbc"), "--signals", str(smap),
                "--params", str(params), "--phi", "0.3", "--out", str(tmp_path / "o"), "--no-plot"])
     assert rc == 0
@@ -119,6 +120,28 @@ def test_timeline_draws_inf_nan_and_flag_spans_and_refuses_nothing(tmp_path):
     assert (tmp_path / "t.png").stat().st_size > 10_000
     with pytest.raises(UserError):
         plot_timeline([], tmp_path / "e.png")
+
+
+def test_timeline_draws_beta_and_the_rear_slip_angle_against_the_5_degree_skid_line(tmp_path):
+    """The angle panel shows β, δ1 and α_r in degrees, with the |α_r| = 5° line of a skid."""
+    import math
+
+    from skid_monitor.core.result import CycleResult
+    from skid_monitor.io.timeline import plot_timeline
+
+    beta = [0.002 * i for i in range(100)]  # rad: up to 11.3°
+    res = [CycleResult(t=100.0 + i * 0.01, v_x=15.0, omega_z=0.3, slip_ratio=0.05, front_slip_angle=-b / 2,
+                       rear_slip_angle=1.5 * b, sideslip_angle=b, phi=0.5, epsilon_z=0.1, v_xstab=12.0,
+                       raw_risk=True, skid_risk=i > 50) for i, b in enumerate(beta)]
+    drawn = plot_timeline(res, tmp_path / "a.png")
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    angles = drawn["angle (°)"]
+    assert angles["β"] == pytest.approx([math.degrees(b) for b in beta])
+    assert angles["α_r"] == pytest.approx([math.degrees(1.5 * b) for b in beta])
+    assert angles["δ1"] == pytest.approx([-math.degrees(b / 2) for b in beta])
+    skid_lines = [ys for label, ys in angles.items() if label not in ("β", "α_r", "δ1")]
+    assert sorted(ys[0] for ys in skid_lines) == [-5.0, 5.0] and all(ys[0] == ys[-1] for ys in skid_lines)
+    assert drawn["km/h"]["V (km/h)"][0] == pytest.approx(54.0)
 
 
 def test_logs_with_clashing_names_never_overwrite_each_other(logs, tmp_path, capsys):

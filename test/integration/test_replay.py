@@ -17,6 +17,7 @@ from skid_monitor.cli import main
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.core.samples import Steering, WheelSpeeds
+from skid_monitor.io import outputs
 from skid_monitor.io.events import events
 from skid_monitor.io.table import read_csv
 from skid_monitor.ros import messages as ros_io
@@ -70,15 +71,24 @@ def test_output_bag_has_what_the_node_publishes_at_cycle_times(drive, tmp_path):
     by_ns = {round(r.t * 1e9): r for r in offline}
     with AnyReader([tmp_path / "out" / "output_bag"]) as reader:
         topics = reader.topics
-        assert set(topics) == {"/" + n for n in ros_io.OUTPUT_TOPICS} | {ros_io.DIAGNOSTICS_TOPIC}
+        assert set(topics) == ({"/" + n for n in ros_io.OUTPUT_TOPICS} | {"/" + n for n in outputs.STAMPED_TOPICS}
+                               | {ros_io.DIAGNOSTICS_TOPIC})
         got: dict[str, list] = {t: [] for t in topics}
         for c, t, raw in reader.messages():
             got[c.topic].append((t, reader.deserialize(raw, c.msgtype)))
-    # skid_risk every cycle; a Float64 output only when it has a value (as the node)
+    # skid_risk every valid cycle; a Float64 output NaN while blind, else only when it has a value (as
+    # the node); skid_state and velocity_estimate every cycle, stamped with it
     assert rep.cycles == len(offline)
-    assert [(t, m.data) for t, m in got["/skid_risk"]] == [(round(r.t * 1e9), r.skid_risk) for r in offline]
-    eps = [(round(r.t * 1e9), r.epsilon_z) for r in offline if not math.isnan(r.epsilon_z)]
-    assert [(t, m.data) for t, m in got["/epsilon_z"]] == eps
+    assert [(t, m.data) for t, m in got["/skid_risk"]] == [(round(r.t * 1e9), r.skid_risk) for r in offline
+                                                           if outputs.is_valid(r)]
+    eps = [(round(r.t * 1e9), repr(outputs.float_output(r, "epsilon_z"))) for r in offline
+           if outputs.float_output(r, "epsilon_z") is not None]
+    assert [(t, repr(m.data)) for t, m in got["/epsilon_z"]] == eps
+    for topic in ("/skid_state", "/velocity_estimate"):
+        assert [(t, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) for t, m in got[topic]] == [
+            (round(r.t * 1e9), round(r.t * 1e9)) for r in offline]
+    assert [dict((kv.key, kv.value) for kv in m.status[0].values)["valid"] for _, m in got["/skid_state"]] == [
+        "1" if outputs.is_valid(r) else "0" for r in offline]
     assert any(math.isinf(m.data) for _, m in got["/v_xstab"]) or got["/v_xstab"]
     # /diagnostics: the first cycle, each change of level/status/stale inputs, else at least 1 Hz
     diag = got[ros_io.DIAGNOSTICS_TOPIC]
@@ -146,13 +156,14 @@ def test_namespaced_topics_and_remapping(drive, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "several bag topics match input 'steering_angle'" in err and "--topic" in err
     assert len(err.strip().splitlines()) == 1
+    # (the bag holds steering only: the other inputs never arrive, exit 1 says so)
     assert main(["replay", str(tmp_path / "two"), "--out", str(tmp_path / "o3"), "--no-plot",
-                 "--topic", "steering_angle=/car2/steering_angle"]) == 0
+                 "--topic", "steering_angle=/car2/steering_angle"]) == 1
     assert "/car2/steering_angle (steering_angle): read 1, converted 1" in capsys.readouterr().out
     tmap = tmp_path / "map.yaml"
     tmap.write_text("steering_angle: car1/steering_angle\n")
     assert main(["replay", str(tmp_path / "two"), "--out", str(tmp_path / "o4"), "--no-plot",
-                 "--topic-map", str(tmap), "--phi", "0.4"]) == 0
+                 "--topic-map", str(tmap), "--phi", "0.4"]) == 1
     assert "/car1/steering_angle (steering_angle): read 1, converted 1" in capsys.readouterr().out
     assert read_csv(tmp_path / "o4" / "result.csv")[0]["phi"] == "0.4"
     assert main(["replay", str(tmp_path / "two"), "--out", str(tmp_path / "o5"), "--topic", "yaw=/x"]) == 2
@@ -162,9 +173,10 @@ def test_namespaced_topics_and_remapping(drive, tmp_path, capsys):
 def test_missing_topic_is_reported_and_inputs_go_stale(drive, tmp_path, capsys):
     samples = drive[0]
     bag = write_input_bag(tmp_path / "nosteer", [s for s in samples if not isinstance(s, Steering)], "sqlite3")
-    assert main(["replay", str(bag), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
-    out = capsys.readouterr().out
+    assert main(["replay", str(bag), "--out", str(tmp_path / "o"), "--no-plot"]) == 1
+    out, err = capsys.readouterr()
     assert "problem: steering_angle: no topic 'steering_angle' in the bag (missing)" in out
+    assert err == "skid-monitor replay: error: required input(s) never arrived: steering_angle (see inputs above)\n"
     rows = read_csv(tmp_path / "o" / "result.csv")
     assert rows and all(r["skid_risk"] == "0" for r in rows)
     assert {r["status"] for r in rows} <= {"stale", "no_data"}
@@ -194,10 +206,10 @@ def test_wrong_type_and_backwards_stamps_are_counted(drive, tmp_path, capsys):
         for k in range(7):
             w.write(c32, int((T0 + k * 0.01) * 1e9),
                     ts.serialize_cdr(ts.types["std_msgs/msg/Float32"](data=0.0), "std_msgs/msg/Float32"))
-    assert main(["replay", str(wrong), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
+    assert main(["replay", str(wrong), "--out", str(tmp_path / "o"), "--no-plot"]) == 1  # no steering read
     out = capsys.readouterr().out
     assert ("steering_angle: topic /steering_angle has type std_msgs/msg/Float32, expected "
-            "std_msgs/msg/Float64; skipped 7 message(s)") in out
+            "std_msgs/msg/Float64 or sensor_msgs/msg/JointState; skipped 7 message(s)") in out
     assert "stamp_backwards 1" in out
 
 

@@ -26,6 +26,7 @@ import yaml
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.core.samples import Acceleration, Steering, WheelSpeeds, YawRate
+from skid_monitor.io import outputs
 from skid_monitor.sim import simulator as sim
 
 ROS_DOMAIN_RANGE = (10, 29)
@@ -55,6 +56,7 @@ def output_recorders(peer):
     outs = {name: peer.subscribe(Float64, name, reliable()) for name in FLOATS}
     outs["skid_risk"] = peer.subscribe(Bool, "skid_risk", reliable())
     outs["/diagnostics"] = peer.subscribe(DiagnosticArray, "/diagnostics", reliable())
+    outs["skid_state"] = peer.subscribe(DiagnosticArray, "skid_state", reliable())  # every cycle
     return outs
 
 
@@ -123,27 +125,31 @@ def lockstep(peer, samples, params: dict):
         stamp = Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
         clock.publish(stamp)
         # the first /clock may reach the node before its (best-effort) reader knows our writer: repeat it
-        while n == 0 and not outs["skid_risk"].wait_count(1, timeout=0.2):
+        while n == 0 and not outs["skid_state"].wait_count(1, timeout=0.2):
             clock.publish(stamp)
-        assert outs["skid_risk"].wait_count(n + 1, timeout=10), f"no output for cycle t = {k / RATE:.2f} s"
+        assert outs["skid_state"].wait_count(n + 1, timeout=10), f"no output for cycle t = {k / RATE:.2f} s"
         publish_batch(k + 2)
         if k in plan:
             pubs["steering_angle"].publish(node_peer.float64(plan[k]))
             time.sleep(STEER_MARGIN)
+    outs["skid_risk"].wait_count(sum(1 for r in offline if outputs.is_valid(r)), timeout=5)
     for name in FLOATS:
-        expected = sum(1 for r in offline if not math.isnan(getattr(r, name)))
+        expected = sum(1 for r in offline if outputs.float_output(r, name) is not None)
         outs[name].wait_count(expected, timeout=5)
     return outs, offline
 
 
 def assert_matches_offline(outs, offline) -> None:
+    """What the node sent is what io.outputs makes of the offline results: skid_risk on the valid
+    cycles, each Float64 NaN while blind, else only where it has a value."""
     risk = [m.data for m in outs["skid_risk"].msgs]
-    assert risk == [r.skid_risk for r in offline]
+    assert risk == [r.skid_risk for r in offline if outputs.is_valid(r)]
+    assert [m.status[0].level for m in outs["skid_state"].msgs] == [bytes([int(r.level)]) for r in offline]
     for name in FLOATS:
         got = np.array([m.data for m in outs[name].msgs])
-        want = np.array([getattr(r, name) for r in offline if not math.isnan(getattr(r, name))])
+        want = np.array([x for r in offline if (x := outputs.float_output(r, name)) is not None])
         assert got.shape == want.shape, f"{name}: {got.shape[0]} messages, offline {want.shape[0]} values"
-        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9, err_msg=name)  # NaN where NaN
 
 
 def sim_params(run, tmp_path: Path, **extra) -> tuple[Path, dict]:
@@ -220,7 +226,7 @@ def test_diagnostics_stale_names_input_and_recovers(start_node, dds_peer, ros_do
         st = diag.msgs[-1].status[0]
         assert "steering_angle" in st.message
         assert dict((kv.key, kv.value) for kv in st.values)["stale inputs"] == "steering_angle"
-        assert st.name == "skid_monitor: skid risk" and st.hardware_id == "skid_monitor"
+        assert st.name == "/skid_monitor: skid risk" and st.hardware_id == "skid_monitor"
         n_risk = len(outs["skid_risk"])
         time.sleep(0.3)
         assert not any(m.data for m in outs["skid_risk"].msgs[n_risk:])
@@ -269,7 +275,7 @@ def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
     time.sleep(0.3)
     risk = [m.data for m in outs["skid_risk"].msgs]
     assert any(risk), "skid_risk never rose"
-    n_cycles = sum(1 for t in outs["skid_risk"].times if m0 <= t <= m1)
+    n_cycles = sum(1 for t in outs["skid_state"].times if m0 <= t <= m1)
     assert abs(n_cycles - (m1 - m0) * RATE) < 0.2 * (m1 - m0) * RATE, n_cycles  # one output per 10 ms cycle
     diag_levels = {_level(m) for m in outs["/diagnostics"].msgs}
     assert diag_levels, "no /diagnostics"

@@ -83,11 +83,10 @@ def test_descriptors_visible(start_node, dds_peer, ros_domain):
 
 def test_runtime_refusal_keeps_old_value(start_node, dds_peer, ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
-    from std_msgs.msg import Bool
 
     node = start_node(ros_domain)
     peer = dds_peer(ros_domain)
-    risk = peer.subscribe(Bool, "skid_risk", 10)
+    risk = peer.subscribe(DiagnosticArray, "skid_state", 10)  # every cycle (skid_risk: valid ones only)
     diag = peer.subscribe(DiagnosticArray, "/diagnostics", 100)
     cases = [("phi", 5.0, "phi"), ("phi", 0.0, "phi: must be > 0"), ("vehicle.a", 3.0, "vehicle.wheelbase"),
              ("drive", "middle", "rear, front, all"), ("qos.inputs", "reliable", "read-only"),

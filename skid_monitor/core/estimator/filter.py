@@ -363,8 +363,11 @@ class Estimator:
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def _vehicle_speed(self, v: float, var: float) -> str:
+        """v_x observed; the first speed before any wheel speeds initialises v_x (v_y = 0), as those would."""
         if not self.initialised:
             self.x[_VX] = v
+            self.x[_VY] = 0.0
+            self.initialised = True
             return ACCEPTED
         hx, row = vehicle_speed(self.x.tolist())
         ok = self._update(v, hx, row, var)

@@ -1,0 +1,229 @@
+"""What the node publishes for one cycle, as values and as CDR bytes, without ROS: the node and the
+output bag (``bag.writer``) both take them from here, so a replay's bag holds what the node sends.
+
+Validity (docs/INTERFACE.md, "Outputs"): a cycle is *valid* when its state describes the car, i.e.
+its level is OK or WARN; STALE (no data, a stale input) and ERROR (invalid state, a failed cycle)
+are blind. While blind: ``skid_risk`` is not published, each Float64 output is NaN, the stamped
+``skid_state`` says ``valid: 0`` with the level, and ``velocity_estimate`` is NaN.
+
+The CDR encoders write plain little-endian CDR (encapsulation ``00 01 00 00``), the bytes rclpy's
+``serialize_message`` and rosbags' ``serialize_cdr`` give (checked by the tests). Stamps are
+integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Sequence
+
+from skid_monitor.core.result import CycleResult, Level
+
+__all__ = [
+    "BOOL_CDR",
+    "CDR_LE",
+    "FLOAT_OUTPUTS",
+    "RISK_TASK",
+    "STAMPED_TOPICS",
+    "STATE_KEYS",
+    "STATE_TASK",
+    "bool_cdr",
+    "diagnostic_array_cdr",
+    "float64_cdr",
+    "float_output",
+    "is_valid",
+    "node_fqn",
+    "state_values",
+    "status_name",
+    "twist_stamped_cdr",
+    "velocity",
+]
+
+CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: CDR, little endian
+BOOL_CDR = (CDR_LE + b"\x00", CDR_LE + b"\x01")
+FLOAT_OUTPUTS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
+# skid_state's key values, in this order (the CSV's column names where there is one)
+STATE_KEYS = ("valid", "status", "skid_risk", "raw_risk", "v_x", "v_xstab", "epsilon_z", "slip_ratio",
+              "front_slip_angle", "sideslip_angle", "rear_slip_angle", "omega_z", "v_y", "phi", "stale")
+_pack_double = struct.Struct("<d").pack
+_pack_u32 = struct.Struct("<I").pack
+_pack_stamp = struct.Struct("<iI").pack
+_pack_6d = struct.Struct("<6d").pack
+_NAN = math.nan
+
+
+def is_valid(r: CycleResult) -> bool:
+    """True when the cycle's state describes the car: computed, and level OK or WARN."""
+    return r.valid and int(r.level) <= Level.WARN
+
+
+def float_output(r: CycleResult, name: str) -> float | None:
+    """The value of Float64 output ``name`` for cycle ``r``: NaN while blind, None (not sent) when
+    the value does not exist in a valid cycle (not moving, singular, ...), else the value."""
+    if not is_valid(r):
+        return _NAN
+    x = float(getattr(r, name))
+    return None if math.isnan(x) else x
+
+
+def velocity(r: CycleResult) -> tuple[float, float, float]:
+    """(v_x m/s, v_y m/s, ω_z rad/s) of ``velocity_estimate``; NaN while blind."""
+    if not is_valid(r):
+        return _NAN, _NAN, _NAN
+    return float(r.v_x), float(r.extras.get("v_y", _NAN)), float(r.omega_z)
+
+
+def _num(x: float) -> str:
+    return repr(float(x))  # the shortest text that reads back as the same double ('nan', 'inf')
+
+
+def state_values(r: CycleResult) -> list[tuple[str, str]]:
+    """skid_state's key values (``STATE_KEYS``): flags 0/1, numbers exact (``repr``), SI units."""
+    return [
+        ("valid", "1" if is_valid(r) else "0"),
+        ("status", r.status),
+        ("skid_risk", "1" if r.skid_risk else "0"),
+        ("raw_risk", "1" if r.raw_risk else "0"),
+        ("v_x", _num(r.v_x)),
+        ("v_xstab", _num(r.v_xstab)),
+        ("epsilon_z", _num(r.epsilon_z)),
+        ("slip_ratio", _num(r.slip_ratio)),
+        ("front_slip_angle", _num(r.front_slip_angle)),
+        ("sideslip_angle", _num(r.sideslip_angle)),
+        ("rear_slip_angle", _num(r.rear_slip_angle)),
+        ("omega_z", _num(r.omega_z)),
+        ("v_y", _num(r.extras.get("v_y", _NAN))),
+        ("phi", _num(r.phi)),
+        ("stale", ",".join(r.stale)),
+    ]
+
+
+# ---- CDR ----------------------------------------------------------------------------------------
+def bool_cdr(x: bool) -> bytes:
+    """std_msgs/Bool."""
+    return BOOL_CDR[bool(x)]
+
+
+def float64_cdr(x: float) -> bytes:
+    """std_msgs/Float64."""
+    return CDR_LE + _pack_double(x)
+
+
+_PAD = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00")
+_pieces: dict[str, bytes] = {}  # CDR strings of the names and keys that repeat every cycle
+
+
+def _piece(s: str) -> bytes:
+    """A CDR string without its alignment: uint32 length incl. the NUL, the UTF-8 bytes, NUL."""
+    data = s.encode()
+    return _pack_u32(len(data) + 1) + data + b"\x00"
+
+
+def _known(s: str) -> bytes:
+    """``_piece`` of a string that repeats (a key, a status name), kept."""
+    p = _pieces.get(s)
+    if p is None:
+        if len(_pieces) < 4096:
+            p = _pieces[s] = _piece(s)
+        else:
+            p = _piece(s)
+    return p
+
+
+def _header(t_ns: int, frame_id: str) -> list[bytes]:
+    """Encapsulation, stamp and frame_id; their length is 12 + len(piece)."""
+    return [CDR_LE, _pack_stamp(t_ns // 1_000_000_000, t_ns % 1_000_000_000), _known(frame_id)]
+
+
+Status = tuple[int, str, str, str, Sequence[tuple[str, str]]]  # level, name, message, hardware_id, values
+
+
+_SPAD = ("", "\x00", "\x00\x00", "\x00\x00\x00")
+_LEN = [chr(n) + "\x00\x00\x00" for n in range(256)]  # uint32 little endian of n < 256, as latin-1 text
+
+
+def _ascii_strings(out: list[str], pos: int, strings: Sequence[str]) -> int:
+    """Append CDR strings of ASCII ``strings`` (each < 255 characters) to ``out`` as latin-1 text
+    (one character per byte, encoded once at the end: the fast path); returns the new offset."""
+    add, spad, lens = out.append, _SPAD, _LEN
+    for s in strings:
+        n = len(s) + 1
+        pad = -pos % 4
+        add(spad[pad])
+        add(lens[n])
+        add(s)
+        add("\x00")
+        pos += pad + 4 + n
+    return pos
+
+
+def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status], frame_id: str = "") -> bytes:
+    """diagnostic_msgs/DiagnosticArray stamped ``t_ns`` with ``statuses``
+    (level, name, message, hardware_id, [(key, value)]). Offsets count from the buffer's start:
+    the encapsulation header is 4 bytes, so 4-alignment there is the payload's."""
+    parts = _header(t_ns, frame_id)
+    pos = 12 + len(parts[2])
+    add = parts.append
+    pad = -pos % 4
+    add(_PAD[pad] + _pack_u32(len(statuses)))
+    pos += pad + 4
+    for level, name, message, hardware_id, values in statuses:
+        flat = [name, message, hardware_id, *(x for kv in values for x in kv)]
+        if all(x.isascii() and len(x) < 255 for x in flat):  # the usual case: one encode for all
+            text = [chr(int(level))]
+            pos = _ascii_strings(text, pos + 1, flat[:3])
+            pad = -pos % 4
+            text.append(_SPAD[pad] + _pack_u32(len(values)).decode("latin-1"))
+            pos = _ascii_strings(text, pos + pad + 4, flat[3:])
+            add("".join(text).encode("latin-1"))
+            continue
+        add(bytes((int(level),)))
+        pos += 1
+        for piece in (_known(name), _piece(message), _known(hardware_id)):
+            pad = -pos % 4
+            add(_PAD[pad] + piece)
+            pos += pad + len(piece)
+        pad = -pos % 4
+        add(_PAD[pad] + _pack_u32(len(values)))
+        pos += pad + 4
+        for k, v in values:
+            piece = _known(k)
+            pad = -pos % 4
+            add(_PAD[pad] + piece)
+            pos += pad + len(piece)
+            piece = _piece(v)
+            pad = -pos % 4
+            add(_PAD[pad] + piece)
+            pos += pad + len(piece)
+    return b"".join(parts)
+
+
+def twist_stamped_cdr(t_ns: int, frame_id: str, linear: tuple[float, float, float],
+                      angular: tuple[float, float, float]) -> bytes:
+    """geometry_msgs/TwistStamped: linear (m/s) and angular (rad/s) velocity in ``frame_id``."""
+    parts = _header(t_ns, frame_id)
+    pos = 12 + len(parts[2])
+    parts.append(b"\x00" * (-(pos - 4) % 8))  # doubles: 8-aligned in the payload
+    parts.append(_pack_6d(*linear, *angular))
+    return b"".join(parts)
+
+
+# ---- names --------------------------------------------------------------------------------------
+# Stamped outputs (relative names) beside the original six of ros.messages.OUTPUT_TOPICS.
+STAMPED_TOPICS: dict[str, str] = {
+    "skid_state": "diagnostic_msgs/msg/DiagnosticArray",
+    "velocity_estimate": "geometry_msgs/msg/TwistStamped",
+}
+RISK_TASK = "skid risk"  # /diagnostics: the monitor's status
+STATE_TASK = "skid state"  # skid_state: the cycle's status
+
+
+def node_fqn(namespace: str = "", name: str = "skid_monitor") -> str:
+    """The fully qualified node name in ``namespace`` ('' or '/': none), e.g. '/car1/skid_monitor'."""
+    ns = namespace.strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+def status_name(fqn: str, task: str) -> str:
+    """A DiagnosticStatus name unique per node instance, as diagnostic_updater forms it: '<node>: <task>'."""
+    return f"{fqn}: {task}"

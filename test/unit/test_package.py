@@ -1,0 +1,352 @@
+"""The package as a ROS 2 user installs it: every import declared (package.xml and setup.py), the
+installed share/ directory, and the Foxglove layout against the topics an output bag really has.
+
+A new third-party import anywhere in skid_monitor/ (top level or inside a function) fails
+``test_every_import_of_the_package_is_declared`` until it is added to ``MODULES`` below, to
+package.xml and to setup.py.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib.metadata
+import json
+import re
+import runpy
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from skid_monitor.cli import OPTIONAL_MODULES
+
+REPO = Path(__file__).resolve().parents[2]
+PACKAGE = "skid_monitor"
+LAYOUT = REPO / "config" / "foxglove_layout.json"
+
+# import name → (pip distribution or None when it has no PyPI wheel, rosdep key)
+MODULES: dict[str, tuple[str | None, str]] = {
+    "numpy": ("numpy", "python3-numpy"),
+    "filterpy": ("filterpy", "python3-filterpy-pip"),
+    "yaml": ("PyYAML", "python3-yaml"),
+    "can": ("python-can", "python3-can"),
+    "cantools": ("cantools", "python3-cantools-pip"),
+    "opendbc": ("opendbc", "python3-opendbc-pip"),
+    "rosbags": ("rosbags", "python3-rosbags-pip"),
+    "matplotlib": ("matplotlib", "python3-matplotlib"),
+    "tqdm": ("tqdm", "python3-tqdm"),
+    "vehiclemodels": ("commonroad-vehicle-models", "python3-commonroad-vehicle-models-pip"),
+    "asammdf": ("asammdf", "python3-asammdf-pip"),
+    "dask": ("dask", "python3-dask-pip"),
+    "distributed": ("distributed", "python3-distributed-pip"),
+    "pyarrow": ("pyarrow", "python3-pyarrow-pip"),
+    "duckdb": ("duckdb", "python3-duckdb-pip"),
+    "fsspec": ("fsspec", "python3-fsspec-pip"),
+    "bokeh": ("bokeh", "python3-bokeh-pip"),  # Dask's dashboard, used where installed
+    "scipy": ("scipy", "python3-scipy"),
+    "pytest": ("pytest", "python3-pytest"),
+    "hypothesis": ("hypothesis", "python3-hypothesis"),
+    "psutil": ("psutil", "python3-psutil"),
+    # ROS 2 (PyPI wheels in the extra `ros`; on a ROS machine, the distro's packages)
+    "rclpy": ("ros-rclpy", "rclpy"),
+    "rcl_interfaces": ("ros-rcl-interfaces", "rcl_interfaces"),
+    "builtin_interfaces": ("ros-builtin-interfaces", "builtin_interfaces"),
+    "std_msgs": ("ros-std-msgs", "std_msgs"),
+    "std_srvs": ("ros-std-srvs", "std_srvs"),
+    "sensor_msgs": ("ros-sensor-msgs", "sensor_msgs"),
+    "geometry_msgs": ("ros-geometry-msgs", "geometry_msgs"),
+    "nav_msgs": ("ros-nav-msgs", "nav_msgs"),
+    "diagnostic_msgs": ("ros-diagnostic-msgs", "diagnostic_msgs"),
+    "rosgraph_msgs": ("ros-rosgraph-msgs", "rosgraph_msgs"),
+    "ament_index_python": ("ros-ament-index-python", "ament_index_python"),
+    "can_msgs": (None, "can_msgs"),  # live raw CAN where installed; offline its type comes from the .msg text
+    "setuptools": (None, "python3-setuptools"),  # setup.py's build backend (pip, colcon): no requirement
+}
+# Imported, but brought by another requirement (checked against that distribution's metadata),
+# or standard library only from a later Python (the code falls back when it is missing).
+VIA: dict[str, str] = {"lz4": "rosbags", "backports": "rosbags", "cloudpickle": "distributed"}
+LATER_STDLIB = {"compression"}  # compression.zstd: Python ≥ 3.14, else backports.zstd
+# Repository code that is not installed: benchmarks/ (`skid-monitor bench` runs from a checkout).
+NOT_INSTALLED = {"benchmarks"}
+# Requirements of the extra `test` that are tools, not imports, with their rosdep keys.
+TOOLS: dict[str, str] = {
+    "pytest-rerunfailures": "python3-pytest-rerunfailures",
+    "ruff": "python3-ruff-pip",
+    "mypy": "python3-mypy",
+    "types-PyYAML": "python3-types-pyyaml-pip",
+    "colcon-core": "python3-colcon-core",
+    "colcon-ros": "python3-colcon-ros",
+    "colcon-python-setup-py": "python3-colcon-python-setup-py",
+}
+# package.xml keys needed for something other than an import.
+NOT_IMPORTED = {"ros2launch": "the launch file (ros2 launch skid_monitor skid_monitor.launch.xml)"}
+
+
+def imported_modules(root: Path) -> dict[str, set[str]]:
+    """Top-level names of every absolute import under ``root`` (module level and inside functions,
+    ``__import__("x")`` and ``importlib.import_module("x")`` with a literal name) → the files."""
+    found: dict[str, set[str]] = {}
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names: list[str] = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            elif (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+                  and isinstance(node.args[0].value, str)
+                  and ((isinstance(node.func, ast.Name) and node.func.id == "__import__")
+                       or (isinstance(node.func, ast.Attribute) and node.func.attr == "import_module"))):
+                names = [node.args[0].value]
+            for name in names:
+                found.setdefault(name.split(".")[0], set()).add(str(path.relative_to(root.parent)))
+    return found
+
+
+def third_party(found: dict[str, set[str]], local: set[str]) -> dict[str, set[str]]:
+    return {m: f for m, f in found.items()
+            if m not in sys.stdlib_module_names and m not in local and m not in LATER_STDLIB}
+
+
+def package_xml() -> dict[str, set[str]]:
+    """package.xml: dependency tag → the keys it names (after checking the format-3 basics)."""
+    root = ET.parse(REPO / "package.xml").getroot()
+    assert root.tag == "package" and root.get("format") == "3"
+    assert root.findtext("name") == PACKAGE and root.findtext("export/build_type") == "ament_python"
+    assert root.findtext("license") and root.find("maintainer") is not None
+    deps: dict[str, set[str]] = {}
+    for el in root:
+        if el.tag.endswith("depend"):
+            deps.setdefault(el.tag, set()).add((el.text or "").strip())
+    return deps
+
+
+def setup_kwargs(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
+    """The keyword arguments setup.py gives setuptools.setup (run, with setup captured)."""
+    import setuptools
+
+    captured: dict[str, Any] = {}
+    monkeypatch.setattr(setuptools, "setup", lambda **kw: captured.update(kw))
+    monkeypatch.setattr(sys, "argv", ["setup.py", "--name"])
+    monkeypatch.chdir(REPO)
+    runpy.run_path(str(REPO / "setup.py"), run_name="__main__")
+    assert captured, "setup.py did not call setuptools.setup"
+    return captured
+
+
+def req_name(requirement: str) -> str:
+    m = re.match(r"\s*([A-Za-z0-9][A-Za-z0-9._-]*)", requirement)
+    assert m, requirement
+    return m.group(1).lower().replace("_", "-")
+
+
+def norm(dist: str) -> str:
+    return dist.lower().replace("_", "-")
+
+
+def test_the_import_scan_sees_imports_in_functions_and_by_name_and_skips_the_stdlib(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "sub" / "m.py").write_text(
+        "import os, json.decoder\nfrom . import sibling\nfrom .x import y\n"
+        "def f():\n    import requests.adapters\n    from yaml import safe_load\n"
+        "    __import__('lz5')\n    return importlib.import_module('foo.bar')\n"
+        "class C:\n    def g(self):\n        from compression import zstd\n")
+    found = imported_modules(pkg)
+    assert set(found) == {"os", "json", "requests", "yaml", "lz5", "foo", "compression"}
+    assert found["requests"] == {"pkg/sub/m.py"}
+    assert set(third_party(found, {"pkg"})) == {"requests", "yaml", "lz5", "foo"}
+    assert set(third_party(found, {"pkg"})) - set(MODULES) == {"requests", "lz5", "foo"}  # would fail below
+
+
+def _check_via(found: dict[str, set[str]]) -> None:
+    """Each import of ``found`` taken as brought by another requirement (VIA) still is."""
+    for module in sorted(set(found) & set(VIA)):
+        provider = VIA[module]
+        wanted = {req_name(r) for r in importlib.metadata.requires(MODULES[provider][0] or provider) or []}
+        assert any(norm(d).split(".")[0] == module for d in wanted), \
+            f"{module} ({sorted(found[module])[0]}): {provider} no longer requires it: declare it"
+
+
+def test_every_import_of_the_package_is_declared(monkeypatch):
+    """skid_monitor/: each third-party import in the table, package.xml and setup.py: core needs
+    as exec_depend + install_requires; an optional feature (an extra) at least as test_depend."""
+    found = third_party(imported_modules(REPO / PACKAGE), {PACKAGE} | NOT_INSTALLED)
+    unknown = {m: sorted(f) for m, f in found.items() if m not in MODULES and m not in VIA}
+    assert not unknown, f"imports not in MODULES (add them, package.xml and setup.py): {unknown}"
+    deps = package_xml()
+    exec_keys = deps.get("exec_depend", set()) | deps.get("depend", set())
+    test_keys = deps.get("test_depend", set())
+    kw = setup_kwargs(monkeypatch)
+    required = {req_name(r) for r in kw["install_requires"]}
+    extras = {name: {req_name(r) for r in reqs} for name, reqs in kw["extras_require"].items()}
+    problems = []
+    _check_via(found)
+    for module in sorted({VIA.get(m, m) for m in found}):
+        dist, key = MODULES[module]
+        where = [name for name, reqs in extras.items() if dist and norm(dist) in reqs]
+        if dist and norm(dist) in required:
+            if key not in exec_keys:
+                problems.append(f"{module} ({sorted(found[module])[0]}): {key} not an exec_depend")
+        elif dist is None or where:
+            if key not in exec_keys | test_keys:
+                problems.append(f"{module}: {key} not in package.xml")
+            optional = [name for name in where if name not in ("ros", "test")]
+            if optional and OPTIONAL_MODULES.get(module) not in optional:
+                problems.append(f"{module}: cli.OPTIONAL_MODULES should name its extra ({', '.join(optional)})")
+        else:
+            problems.append(f"{module}: {dist} neither in install_requires nor in an extra of setup.py")
+    assert not problems, "\n".join(problems)
+
+
+def test_a_command_without_its_optional_package_says_which_extra_installs_it(tmp_path):
+    """`scenarios` where vehiclemodels is missing: one line naming the extra, exit 2, no traceback."""
+    code = ("import sys; sys.modules['vehiclemodels'] = None\n"
+            "from skid_monitor.cli import main\n"
+            "sys.exit(main(['scenarios', '--only', 'straight*', '--jobs', '1']))")
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip().splitlines() == [
+        "skid-monitor scenarios: error: needs vehiclemodels, which is not installed: pip install '.[sim]' "
+        "in the checkout (setup.py's extra 'sim')"]
+
+
+def test_every_test_import_and_tool_is_a_declared_test_dependency(monkeypatch):
+    """test/ and benchmarks/: each third-party import in setup.py (install_requires or the extras
+    `test`/`ros`) and in package.xml; each requirement of `test` has a package.xml key."""
+    local = {PACKAGE, "benchmarks", "test"} | {p.stem for p in (REPO / "test").rglob("*.py")}
+    found = third_party({**imported_modules(REPO / "test"), **imported_modules(REPO / "benchmarks")}, local)
+    _check_via(found)
+    found = {VIA.get(m, m) for m in found}
+    unknown = sorted(found - set(MODULES))
+    assert not unknown, f"test imports not in MODULES: {unknown}"
+    deps = package_xml()
+    keys = set().union(*deps.values())
+    kw = setup_kwargs(monkeypatch)
+    extras = kw["extras_require"]
+    pip = {req_name(r) for r in [*kw["install_requires"], *extras["test"], *extras.get("ros", [])]}
+    problems = [f"{m}: {MODULES[m][0]} not installed for the tests" for m in sorted(found)
+                if MODULES[m][0] and norm(MODULES[m][0] or "") not in pip]
+    problems += [f"{m}: {MODULES[m][1]} not in package.xml" for m in sorted(found) if MODULES[m][1] not in keys]
+    by_dist = {norm(d): key for d, key in MODULES.values() if d} | {norm(d): k for d, k in TOOLS.items()}
+    for name in sorted({req_name(r) for r in extras["test"]}):
+        if name not in by_dist:
+            problems.append(f"test requirement {name}: no rosdep key in MODULES or TOOLS")
+        elif by_dist[name] not in deps.get("test_depend", set()) | deps.get("exec_depend", set()):
+            problems.append(f"test requirement {name}: {by_dist[name]} not in package.xml")
+    assert not problems, "\n".join(problems)
+
+
+def test_package_xml_declares_nothing_that_nothing_needs(monkeypatch):
+    """Every key in package.xml is an import of the package or the tests, a requirement in setup.py,
+    or one of NOT_IMPORTED; and each table entry's distribution is the one that provides the module."""
+    used = set()
+    for root in ("skid_monitor", "test", "benchmarks"):
+        used |= set(imported_modules(REPO / root))
+    used |= {VIA[m] for m in used if m in VIA}
+    kw = setup_kwargs(monkeypatch)
+    required = {req_name(r) for r in kw["install_requires"]}
+    required |= {req_name(r) for reqs in kw["extras_require"].values() for r in reqs}
+    by_dist = {norm(d): key for d, key in MODULES.values() if d} | {norm(d): k for d, k in TOOLS.items()}
+    needed = {MODULES[m][1] for m in used if m in MODULES} | set(NOT_IMPORTED)
+    needed |= {by_dist[d] for d in required if d in by_dist}
+    declared = set().union(*package_xml().values())
+    assert declared <= needed, f"declared but not needed: {sorted(declared - needed)}"
+    provides = importlib.metadata.packages_distributions()
+    wrong = {m: (dist, provides[m]) for m, (dist, _) in MODULES.items()
+             if dist and m in provides and norm(dist) not in {norm(d) for d in provides[m]}}
+    assert not wrong, f"module → distribution table disagrees with what is installed: {wrong}"
+
+
+def _layout_paths(layout: dict[str, Any]) -> list[tuple[str, str, str]]:
+    """(panel, topic, field path) of every message path in the layout's panels: plot paths and the
+    single ``path`` / ``topicPath`` / ``topicToRender`` (e.g. '/skid_state.status[0].level')."""
+    out = []
+    for panel, config in layout["configById"].items():
+        paths = [p["value"] for p in config.get("paths", [])]
+        paths += [config[k] for k in ("path", "topicPath", "topicToRender") if k in config]
+        for p in paths:
+            m = re.fullmatch(r"(/[A-Za-z0-9_/]*[A-Za-z0-9_])((?:\.[A-Za-z_]\w*(?:\[\d+\])?)*)", p)
+            assert m, f"{panel}: not a message path this test reads: {p!r}"
+            out.append((panel, m.group(1), m.group(2)))
+    return out
+
+
+def _resolve(msg: Any, fields: str) -> Any:
+    """``msg`` followed along '.a.b[0].c'."""
+    for part in filter(None, fields.split(".")):
+        name, _, index = part.partition("[")
+        msg = getattr(msg, name)
+        if index:
+            msg = msg[int(index.rstrip("]"))]
+    return msg
+
+
+def _leaves(tree: Any) -> list[str]:
+    if isinstance(tree, str):
+        return [tree]
+    assert set(tree) >= {"first", "second", "direction"} and tree["direction"] in ("row", "column"), tree
+    return _leaves(tree["first"]) + _leaves(tree["second"])
+
+
+def test_foxglove_layout_shows_every_topic_a_replay_writes_and_nothing_else(tmp_path, capsys):
+    """The layout: valid JSON, every panel placed once; its topics are exactly those of the output
+    bag `skid-monitor replay` writes for the sample drive, and each message path resolves on a
+    message of that bag (a number where a plot or an indicator reads it)."""
+    from rosbags.highlevel import AnyReader
+
+    from skid_monitor.cli import main
+
+    layout = json.loads(LAYOUT.read_text())
+    leaves = _leaves(layout["layout"])
+    assert sorted(leaves) == sorted(layout["configById"]) and len(set(leaves)) == len(leaves)
+    assert {"Plot", "Indicator", "DiagnosticSummary"} <= {panel.split("!")[0] for panel in leaves}
+    paths = _layout_paths(layout)
+    data = REPO / PACKAGE / "data"
+    rc = main(["replay", str(data / "sample_drive.mcap"), "--params", str(data / "sample_drive.yaml"),
+               "--out", str(tmp_path), "--no-plot"])
+    assert rc == 0, capsys.readouterr()
+    last: dict[str, Any] = {}
+    with AnyReader([tmp_path / "output_bag"]) as reader:
+        written = {c.topic for c in reader.connections if c.msgcount > 0}
+        for conn, _, raw in reader.messages():
+            last[conn.topic] = reader.deserialize(raw, conn.msgtype)
+    shown = {topic for _, topic, _ in paths}
+    assert shown <= written, f"the layout names topics the output bag does not have: {sorted(shown - written)}"
+    assert written <= shown, f"output topics the layout does not show: {sorted(written - shown)}"
+    for panel, topic, fields in paths:
+        value = _resolve(last[topic], fields)
+        if panel.startswith(("Plot!", "Indicator!")):
+            assert isinstance(value, bool | int | float), f"{panel}: {topic}{fields} is {value!r}"
+    plot_paths = [p for c in layout["configById"].values() for p in c.get("paths", [])]
+    for p in plot_paths:  # a header stamp only where the message has a header
+        if p["timestampMethod"] == "headerStamp":
+            assert hasattr(last[p["value"].split(".")[0]], "header"), p
+    plotted = {p["value"] for p in plot_paths}
+    assert {"/epsilon_z.data", "/v_xstab.data", "/sideslip_angle.data", "/slip_ratio.data"} <= plotted
+
+
+def test_colcon_install_has_the_bag_config_launch_file_layout_and_package_xml(colcon_install):
+    """share/skid_monitor after `colcon build`: what `ros2 bag play --clock`, `ros2 launch` and
+    Foxglove are pointed at by the README, identical to the sources."""
+    share = colcon_install.share()
+    files = {
+        "package.xml": REPO / "package.xml",
+        "config/skid_monitor.yaml": REPO / "config" / "skid_monitor.yaml",
+        "config/foxglove_layout.json": LAYOUT,
+        "launch/skid_monitor.launch.xml": REPO / "launch" / "skid_monitor.launch.xml",
+        "data/sample_drive.mcap": REPO / PACKAGE / "data" / "sample_drive.mcap",
+        "data/sample_drive.yaml": REPO / PACKAGE / "data" / "sample_drive.yaml",
+    }
+    missing = [name for name in files if not (share / name).is_file()]
+    assert not missing, f"not installed under {share}: {missing}"
+    differ = [name for name, src in files.items() if (share / name).read_bytes() != src.read_bytes()]
+    assert not differ, differ
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([share / "data" / "sample_drive.mcap"]) as reader:  # a bag player opens it alone
+        topics = {c.topic for c in reader.connections}
+    assert {"/wheel_speeds", "/imu", "/steering_angle"} <= topics
