@@ -10,7 +10,8 @@ PACKAGE = "skid_monitor"
 # What the core and the offline tools need (on a ROS machine these come from rosdep, see package.xml).
 REQUIRES = [
     "numpy>=1.24",
-    "filterpy>=1.4.5",  # brings scipy, which the package itself does not import
+    "filterpy>=1.4.5",
+    "scipy>=1.10",  # filterpy needs it too; the package imports it in sim.multibody
     "PyYAML>=6.0",
     "python-can>=4.3",
     "cantools>=39",
@@ -24,17 +25,24 @@ EXTRAS = {
     # ROS 2 Kilted from PyPI wheels, for machines without a sourced ROS distro.
     "ros": [
         "ros-rclpy[fastrtps]",
+        "ros-rcl-interfaces",
+        "ros-builtin-interfaces",
         "ros-std-msgs",
+        "ros-std-srvs",
         "ros-sensor-msgs",
         "ros-diagnostic-msgs",
         "ros-geometry-msgs",
+        "ros-nav-msgs",
         "ros-rosgraph-msgs",
         "ros-ament-index-python",
     ],
     # Truth simulator for `skid-monitor scenarios` and the tests.
-    "sim": ["commonroad-vehicle-models>=3.0"],
+    "sim": ["commonroad-vehicle-models>=3.0", "scipy>=1.10"],  # scipy: solve_ivp of the multi-body simulator
     # Optional CAN log format (.mf4).
     "mf4": ["asammdf>=7"],
+    # `skid-monitor fleet`: drives scheduled on Dask, the results a Parquet dataset (DuckDB queries it);
+    # bokeh serves Dask's dashboard (the tests do without it).
+    "fleet": ["dask>=2024.1", "distributed>=2024.1", "pyarrow>=14", "duckdb>=0.10", "fsspec>=2023.1", "bokeh>=3.1"],
     # `skid-monitor bench` from a checkout (benchmarks/ is not installed): the root-finding reference.
     "bench": ["scipy>=1.10"],
     "test": [
@@ -51,6 +59,11 @@ EXTRAS = {
         "colcon-python-setup-py",
         "asammdf>=7",
         "commonroad-vehicle-models>=3.0",
+        "dask>=2024.1",
+        "distributed>=2024.1",
+        "pyarrow>=14",
+        "duckdb>=0.10",
+        "fsspec>=2023.1",
     ],
 }
 
@@ -70,8 +83,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.json")),  # + the Foxglove layout
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.xml")),
+        # the sample drive, for `ros2 bag play --clock` (README, "ROS 2"), and its parameter file
+        (f"share/{PACKAGE}/data", [f"{PACKAGE}/data/sample_drive.mcap", f"{PACKAGE}/data/sample_drive.yaml"]),
     ],
     python_requires=">=3.10",
     install_requires=REQUIRES,

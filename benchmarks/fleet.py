@@ -360,12 +360,12 @@ def fleet_rows(tmp: Path, base: BaseDrive, n_drives: int, n_memory: int) -> list
         out = tmp / f"fleet_out{workers}"
         runs[workers] = run_fleet([glob, *common, "--workers", str(workers), "--out", str(out)], env)
         steady[workers] = steady_rate(out)
-    # the same drives on a one-worker Dask cluster (``--scheduler``): Dask's own cost per drive
-    from distributed import LocalCluster
+    # the same drives on a one-worker Dask cluster like the fleet's own (``--scheduler``): Dask's cost per drive
+    from skid_monitor.fleet.engine import dask_client
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as one:
+    with dask_client(1) as one:
         out = tmp / "fleet_out_dask1"
-        run_fleet([glob, *common, "--scheduler", one.scheduler_address, "--out", str(out)], env)
+        run_fleet([glob, *common, "--scheduler", one.scheduler.address, "--out", str(out)], env)
         steady["dask1"] = steady_rate(out)
     capacity.append(parallel_capacity())
     rate1, rate2 = (n_drives / runs[w].seconds for w in (1, 2))

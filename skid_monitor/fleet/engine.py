@@ -72,19 +72,38 @@ def dask_client(workers: int | None = None, scheduler: str | None = None,
         finally:
             client.close()
         return
+    import dask  # after distributed: its defaults are loaded, so the set() below restores them on exit
+
     n = workers or default_workers()
     want = has_dashboard(dashboard)
-    with warnings.catch_warnings():  # "Port 8787 is already in use": it takes another, which is printed
+    # Dask's statistical profiler interrupts each worker every 10 ms, which slows a pure-Python drive
+    # by a few per cent: the embedded cluster runs without it (the dashboard's profile page stays
+    # empty). A user's own setting (DASK_DISTRIBUTED__WORKER__PROFILE__*, a Dask config file) is kept.
+    profile = {} if _user_set_profile() else {"distributed.worker.profile.enabled": False}
+    # "Port 8787 is already in use": it takes another, which is printed
+    with warnings.catch_warnings(), dask.config.set(profile):
         warnings.filterwarnings("ignore", message="Port .* is already in use")
-        # without a dashboard the scheduler's HTTP server (health, metrics) still runs: on a free port
+        # without a dashboard the scheduler's HTTP server (health, metrics) still runs: on a free port.
+        # Dask's own logs are silenced below CRITICAL: a heartbeat racing the cluster's close logs a
+        # traceback now and then; a drive's failure is in its record and a lost worker's drive reruns.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=dashboard if want else ":0", scheduler_kwargs={"dashboard": want},
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.CRITICAL)  # see below
     try:
         with Client(cluster) as client:
             yield client
     finally:
         cluster.close()
+
+
+def _user_set_profile() -> bool:
+    """Whether the user configured Dask's worker profiler (environment or a config file)."""
+    import dask
+
+    if any(k.upper().startswith("DASK_DISTRIBUTED__WORKER__PROFILE") for k in os.environ):
+        return True
+    defaults = {"enabled": True, "interval": "10ms", "cycle": "1000ms", "low-level": False}
+    return dask.config.get("distributed.worker.profile", default=defaults) != defaults
 
 
 def run_parallel(fn: Callable[[T], R], items: Sequence[T], jobs: int = 1, *, scheduler: str | None = None,
