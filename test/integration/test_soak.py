@@ -6,16 +6,39 @@ The long runs: ``PYTHONPATH=. python tools/soak.py`` (1 h of driving, 60 s node)
 
 from __future__ import annotations
 
+import base64
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from benchmarks import soak
 
 ROS_DOMAIN_RANGE = (80, 84)
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
+def _soak_monitor_in_a_fresh_process() -> soak.SoakResult:
+    """``soak.soak_monitor`` in its own interpreter: the test process's RSS after hundreds of tests
+    (Dask, rclpy and pyarrow threads of earlier tests still allocating) is not the monitor's."""
+    code = ("import base64, pickle; from benchmarks import soak; "
+            "r = soak.soak_monitor(drive_s=120.0, warmup_s=10.0, tracemalloc_s=5.0); "
+            "print(base64.b64encode(pickle.dumps(r)).decode())")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = pickle.loads(base64.b64decode(done.stdout.strip().splitlines()[-1]))
+    assert isinstance(result, soak.SoakResult)
+    return result
+
+
 def test_monitor_soak_two_minutes_flat_memory():
-    r = soak.soak_monitor(drive_s=120.0, warmup_s=10.0, tracemalloc_s=5.0)
+    r = _soak_monitor_in_a_fresh_process()
     assert r.cycles == 12000
     assert r.unaccounted == 0 and r.buffered_end == 0
     assert r.rss_growth_mb <= 2.0, r  # the hour's target is 5 MB; 2 min must stay well inside
