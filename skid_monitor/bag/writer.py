@@ -107,12 +107,10 @@ class OutputBag:
         self._outputs = [(name, add(prefix + name, typ, typestore=self.typestore), typ)
                          for name, typ in ros_io.OUTPUT_TOPICS.items()]
         self._diag = add(ros_io.DIAGNOSTICS_TOPIC, DIAG_TYPE, typestore=self.typestore)
-        self._state = add(prefix + "skid_state", outputs.STAMPED_TOPICS["skid_state"], typestore=self.typestore)
-        self._twist = add(prefix + "velocity_estimate", outputs.STAMPED_TOPICS["velocity_estimate"],
-                          typestore=self.typestore)
-        self._risk = next(conn for name, conn, _ in self._outputs if name == "skid_risk")
-        self._floats = [(name, conn) for name, conn, _ in self._outputs if name != "skid_risk"]
-        self._float_ids = [(name, conn.id) for name, conn in self._floats]
+        # topic (relative) → connection, for io.outputs.cycle_messages
+        self._conns = {name: conn for name, conn, _ in self._outputs}
+        self._conns.update({name: add(prefix + name, typ, typestore=self.typestore)
+                            for name, typ in outputs.STAMPED_TOPICS.items()})
         self._diag_key: tuple[object, ...] | None = None
         self._diag_t = -math.inf
         self.messages = 0
@@ -121,18 +119,9 @@ class OutputBag:
 
     def _cycle_records(self, r: CycleResult, t_ns: int, diag: bool) -> list[tuple[Any, bytes]]:
         """(connection, CDR) of every message of cycle ``r``, in the order the node publishes them."""
-        out: list[tuple[Any, bytes]] = []
-        if outputs.is_valid(r):
-            out.append((self._risk, BOOL_CDR[bool(r.skid_risk)]))
-        for name, conn in self._floats:
-            x = outputs.float_output(r, name)
-            if x is not None:
-                out.append((conn, float64_cdr(x)))
-        out.append((self._state, outputs.diagnostic_array_cdr(t_ns, [(
-            int(r.level), self.state_name, ros_io.diagnostic_message(r), self.hardware_id,
-            outputs.state_values(r))])))
-        vx, vy, wz = outputs.velocity(r)
-        out.append((self._twist, outputs.twist_stamped_cdr(t_ns, self.frame_id, (vx, vy, 0.0), (0.0, 0.0, wz))))
+        conns = self._conns
+        out = [(conns[topic], data) for topic, data in outputs.cycle_messages(
+            r, t_ns, self.state_name, ros_io.diagnostic_message(r), self.hardware_id, self.frame_id)]
         if diag:
             if self.fast:
                 data = diagnostic_array_cdr(r, t_ns, self.diag_name, self.hardware_id)

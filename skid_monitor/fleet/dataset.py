@@ -25,6 +25,8 @@ import fsspec
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from skid_monitor.io.table import COLUMNS
+
 __all__ = ["CYCLES", "DRIVES", "EVENTS", "Dataset", "cycles_schema", "drives_schema", "events_schema",
            "safe_name"]
 
@@ -39,15 +41,16 @@ def safe_name(text: str) -> str:
     return _UNSAFE.sub("_", text) or "_"
 
 
+CYCLE_FLAGS = frozenset({"skid_risk", "raw_risk"})  # result-table columns stored as booleans
+CYCLE_TEXTS = frozenset({"status", "level", "message"})  # ... as strings; every other one is a float
+
+
 def cycles_schema() -> pa.Schema:
-    """The per-cycle table: the result table's columns (INTERFACE.md) and the drive's id."""
-    f64 = pa.float64()
-    return pa.schema([
-        ("drive", pa.string()), ("t", f64), ("v_x", f64), ("omega_z", f64), ("slip_ratio", f64),
-        ("front_slip_angle", f64), ("sideslip_angle", f64), ("phi", f64), ("epsilon_z", f64), ("v_xstab", f64),
-        ("skid_risk", pa.bool_()), ("status", pa.string()), ("raw_risk", pa.bool_()), ("rear_slip_angle", f64),
-        ("level", pa.string()), ("message", pa.string()),
-    ])
+    """The per-cycle table: the drive's id, then the result table's columns (``io.table.COLUMNS``)."""
+    def kind(column: str) -> pa.DataType:
+        return pa.bool_() if column in CYCLE_FLAGS else pa.string() if column in CYCLE_TEXTS else pa.float64()
+
+    return pa.schema([("drive", pa.string())] + [(c, kind(c)) for c in COLUMNS])
 
 
 def events_schema() -> pa.Schema:

@@ -27,6 +27,7 @@ from skid_monitor.errors import InputFileError, UserError
 from skid_monitor.fleet.dataset import Dataset, cycles_schema, drives_schema, events_schema
 from skid_monitor.fleet.manifest import Drive, drive_kind
 from skid_monitor.io.events import Event
+from skid_monitor.io.table import COLUMNS
 
 __all__ = ["CHUNK", "FORMAT", "Job", "drive_id", "hash_input", "params_hash", "run_drive"]
 
@@ -225,23 +226,8 @@ def _event_rows(results: Sequence[CycleResult], evts: Sequence[Event], vehicle: 
 def _cycles_table(results: Sequence[CycleResult], drive: str) -> Any:
     import pyarrow as pa
 
-    cols: dict[str, list[Any]] = {name: [] for name in cycles_schema().names}
-    for r in results:
-        cols["t"].append(r.t)
-        cols["v_x"].append(r.v_x)
-        cols["omega_z"].append(r.omega_z)
-        cols["slip_ratio"].append(r.slip_ratio)
-        cols["front_slip_angle"].append(r.front_slip_angle)
-        cols["sideslip_angle"].append(r.sideslip_angle)
-        cols["phi"].append(r.phi)
-        cols["epsilon_z"].append(r.epsilon_z)
-        cols["v_xstab"].append(r.v_xstab)
-        cols["skid_risk"].append(r.skid_risk)
-        cols["status"].append(r.status)
-        cols["raw_risk"].append(r.raw_risk)
-        cols["rear_slip_angle"].append(r.rear_slip_angle)
-        cols["level"].append(r.level.name)
-        cols["message"].append(r.message)
+    cols: dict[str, list[Any]] = {name: [getattr(r, name) for r in results] for name in COLUMNS}
+    cols["level"] = [r.level.name for r in results]
     cols["drive"] = [drive] * len(results)
     return pa.table(cols, schema=cycles_schema())
 

@@ -28,6 +28,7 @@ __all__ = [
     "STATE_KEYS",
     "STATE_TASK",
     "bool_cdr",
+    "cycle_messages",
     "diagnostic_array_cdr",
     "float64_cdr",
     "float_output",
@@ -206,6 +207,24 @@ def twist_stamped_cdr(t_ns: int, frame_id: str, linear: tuple[float, float, floa
     parts.append(b"\x00" * (-(pos - 4) % 8))  # doubles: 8-aligned in the payload
     parts.append(_pack_6d(*linear, *angular))
     return b"".join(parts)
+
+
+def cycle_messages(r: CycleResult, t_ns: int, state_name: str, message: str, hardware_id: str,
+                   frame_id: str) -> list[tuple[str, bytes]]:
+    """(topic, CDR) of every output of cycle ``r`` at ``t_ns`` (ns), in the order the node publishes
+    them: ``skid_risk`` only while valid, the Float64 outputs (NaN while blind, none where the value
+    does not exist), ``skid_state`` (status ``state_name``, ``message``) and ``velocity_estimate``
+    in ``frame_id``. The node publishes these bytes and the output bag writes them."""
+    out = [("skid_risk", BOOL_CDR[bool(r.skid_risk)])] if is_valid(r) else []
+    for name in FLOAT_OUTPUTS:
+        x = float_output(r, name)
+        if x is not None:
+            out.append((name, float64_cdr(x)))
+    out.append(("skid_state", diagnostic_array_cdr(t_ns, [(int(r.level), state_name, message, hardware_id,
+                                                           state_values(r))])))
+    vx, vy, wz = velocity(r)
+    out.append(("velocity_estimate", twist_stamped_cdr(t_ns, frame_id, (vx, vy, 0.0), (0.0, 0.0, wz))))
+    return out
 
 
 # ---- names --------------------------------------------------------------------------------------

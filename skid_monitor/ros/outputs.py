@@ -39,24 +39,15 @@ class CycleOutputs:
             return node.create_publisher(msg_type, topic, OUTPUT_DEPTH, event_callbacks=no_pub_event_callbacks(),
                                          qos_overriding_options=overridable())
 
-        self.risk = pub(Bool, "skid_risk")
-        self.floats = [(name, pub(Float64, name)) for name in outputs.FLOAT_OUTPUTS]
-        self.state = pub(DiagnosticArray, "skid_state")
-        self.twist = pub(TwistStamped, "velocity_estimate")
+        types = {"skid_risk": Bool, **dict.fromkeys(outputs.FLOAT_OUTPUTS, Float64), "skid_state": DiagnosticArray,
+                 "velocity_estimate": TwistStamped}
+        self.publishers = {topic: pub(msg_type, topic) for topic, msg_type in types.items()}
         self.state_name, self.hardware_id, self.frame_id = state_name, hardware_id, frame_id
 
     def publish(self, r: CycleResult, t_ns: int) -> None:
-        """The outputs of cycle ``r`` at ``t_ns`` (ns, node clock): Bool only while valid, Float64 NaN
-        while blind, the stamped two always."""
-        if outputs.is_valid(r):
-            self.risk.publish(outputs.BOOL_CDR[bool(r.skid_risk)])
-        f64 = outputs.float64_cdr
-        for name, pub in self.floats:
-            x = outputs.float_output(r, name)
-            if x is not None:
-                pub.publish(f64(x))
-        self.state.publish(outputs.diagnostic_array_cdr(t_ns, [(
-            int(r.level), self.state_name, messages.diagnostic_message(r), self.hardware_id,
-            outputs.state_values(r))]))
-        vx, vy, wz = outputs.velocity(r)
-        self.twist.publish(outputs.twist_stamped_cdr(t_ns, self.frame_id, (vx, vy, 0.0), (0.0, 0.0, wz)))
+        """The outputs of cycle ``r`` at ``t_ns`` (ns, node clock), as ``io.outputs.cycle_messages``
+        gives them: Bool only while valid, Float64 NaN while blind, the stamped two always."""
+        pubs = self.publishers
+        for topic, data in outputs.cycle_messages(r, t_ns, self.state_name, messages.diagnostic_message(r),
+                                                  self.hardware_id, self.frame_id):
+            pubs[topic].publish(data)
