@@ -61,7 +61,7 @@ def _one(a: dict[str, Any], log: str, stem: str, show_progress: bool) -> tuple[l
     """Process one log (also in a worker process); returns (summary lines, written files, the required
     inputs that never arrived: '' when none)."""
     from skid_monitor.can.offline import process_log, write_outputs
-    from skid_monitor.cli.replay import never_arrived
+    from skid_monitor.core.monitor.status import never_arrived
 
     setup = _setup(a)
     bar = None

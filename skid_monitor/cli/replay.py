@@ -3,7 +3,7 @@
 With ``--profile NAME`` (or ``--dbc FILE --signals MAP``) the bag's raw CAN (``can_msgs/msg/Frame`` on
 ``--can-topic``, default ``/from_can_bus``) goes through the DBC path of ``canlog`` instead, and the
 outputs are ``canlog``'s. Either way, a run in which a required input never arrived exits 1 and
-says which (:func:`never_arrived`).
+says which (``core.monitor.status.never_arrived``).
 """
 
 from __future__ import annotations
@@ -12,9 +12,8 @@ import argparse
 import sys
 from collections.abc import Mapping
 
-from skid_monitor.core.monitor.status import REQUIRED
+from skid_monitor.core.monitor.status import never_arrived
 from skid_monitor.core.params import Value, defaults, validate
-from skid_monitor.core.samples import CHANNEL_NAMES, Channel
 from skid_monitor.errors import InputFileError, UserError
 from skid_monitor.io.param_files import load_params_file
 
@@ -59,31 +58,6 @@ def add_can_source(parser: argparse.ArgumentParser) -> None:
     can.add_argument("--signals", metavar="MAP", help="YAML signal map (with --dbc)")
     can.add_argument("--can-topic", metavar="TOPIC",
                      help="the Frame topic (default: /from_can_bus, else the bag's one Frame topic)")
-
-
-def never_arrived(monitor_counts: Mapping[str, Mapping[str, int]]) -> str:
-    """'' when the monitor used at least one sample of every required input (wheel speeds, yaw rate,
-    steering: ``core.monitor.status.REQUIRED``; a vehicle speed stands in for the wheel speeds), else
-    one line naming each input that never arrived or arrived but was never used (with the reasons)."""
-    never: list[str] = []
-    unused: list[str] = []
-    speed = CHANNEL_NAMES[Channel.SPEED]
-    for ch in REQUIRED:
-        name = CHANNEL_NAMES[ch]
-        c = monitor_counts.get(name, {})
-        if c.get("used") or (ch == Channel.WHEELS and monitor_counts.get(speed, {}).get("used")):
-            continue
-        if not c.get("received"):
-            never.append(name + (f" (nor {speed})" if ch == Channel.WHEELS else ""))
-        else:
-            why = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if v and k not in ("received", "used"))
-            unused.append(f"{name} ({c['received']} received{': ' + why if why else ''})")
-    parts = []
-    if never:
-        parts.append("required input(s) never arrived: " + ", ".join(never))
-    if unused:
-        parts.append("required input(s) arrived but none was used: " + "; ".join(unused))
-    return "; ".join(parts)
 
 
 def params_from_args(args: argparse.Namespace, base: Mapping[str, Value] | None = None) -> dict[str, Value]:

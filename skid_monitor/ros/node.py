@@ -307,10 +307,9 @@ class SkidMonitorNode(Node):
 
     # ---- reset service --------------------------------------------------------------------------
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        """``~/reset``: restart the filter (``Monitor.reset``); the next cycles say ``filter_reset``."""
+        """``~/reset``: restart the filter (``Monitor.restart``); the next cycles say ``filter_reset``."""
         with self._lock:
-            self.monitor.reset()
-            self.monitor.est.restart(None)  # marked as a restart: status filter_reset, counted in resets
+            self.monitor.restart()
             t = self._last_t
         when = "" if t is None else f" at t = {t:.3f} s"
         response.success = True

@@ -14,7 +14,7 @@ from skid_monitor.bag.inputbag import write_input_bag
 from skid_monitor.can.encode import simulated_drive
 from skid_monitor.can.frames import write_frame_bag
 from skid_monitor.cli import main
-from skid_monitor.cli.replay import never_arrived
+from skid_monitor.core.monitor.status import never_arrived
 from skid_monitor.core.samples import Steering
 from skid_monitor.io.table import read_csv
 

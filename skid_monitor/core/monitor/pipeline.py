@@ -116,6 +116,12 @@ class Monitor:
         self.est.reset()
         self._clear_state()
 
+    def restart(self) -> None:
+        """``reset`` as a restart of the filter (a user's reset service): counted in the estimator's
+        ``resets``, and the next cycles report ``filter_reset`` while it settles."""
+        self.reset()
+        self.est.restart(None)
+
     def counts(self) -> dict[str, dict[str, int]]:
         """Per channel name: {'received': n, 'used': n, 'rejected_<reason>': n, 'buffered': n}."""
         out = {CHANNEL_NAMES[ch]: dict(c, buffered=0) for ch, c in self._counts.items()}

@@ -98,3 +98,28 @@ def standstill_status(stale: tuple[str, ...], v: float) -> tuple[str, Level, str
     if stale:
         return stale_status(stale)
     return Status.NOT_MOVING, Level.OK, f"V = {v:.2f} m/s below v_min"
+
+
+def never_arrived(monitor_counts: Mapping[str, Mapping[str, int]]) -> str:
+    """'' when the monitor used at least one sample of every required input (wheel speeds, yaw rate,
+    steering: ``REQUIRED``; a vehicle speed stands in for the wheel speeds), else
+    one line naming each input that never arrived or arrived but was never used (with the reasons)."""
+    never: list[str] = []
+    unused: list[str] = []
+    speed = CHANNEL_NAMES[Channel.SPEED]
+    for ch in REQUIRED:
+        name = CHANNEL_NAMES[ch]
+        c = monitor_counts.get(name, {})
+        if c.get("used") or (ch == Channel.WHEELS and monitor_counts.get(speed, {}).get("used")):
+            continue
+        if not c.get("received"):
+            never.append(name + (f" (nor {speed})" if ch == Channel.WHEELS else ""))
+        else:
+            why = ", ".join(f"{k} {v}" for k, v in sorted(c.items()) if v and k not in ("received", "used"))
+            unused.append(f"{name} ({c['received']} received{': ' + why if why else ''})")
+    parts = []
+    if never:
+        parts.append("required input(s) never arrived: " + ", ".join(never))
+    if unused:
+        parts.append("required input(s) arrived but none was used: " + "; ".join(unused))
+    return "; ".join(parts)
