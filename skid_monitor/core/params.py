@@ -111,8 +111,12 @@ PARAMS: tuple[ParamSpec, ...] = (
        "the rear axle slides", choices=("none", "rear_sliding")),
     _p("monitor.gate_slip_angle", 0.035, "rear slip angle above which the rear axle counts as sliding",
        "rad", lo=0.0, hi=1.0),
+    _p("monitor.gate_slip_angle_max", 0.0873, "the rear slip angle that counts as sliding on any road, "
+       "however high phi (the skid's definition: |alpha_r| > 5 deg); caps gate_peak_share's threshold",
+       "rad", lo=0.0, lo_open=True, hi=1.0),
     _p("monitor.gate_peak_share", 0.7, "if > 0, the rear slip angle counts as sliding only above this "
-       "share of the tyre model's peak slip angle at the current φ (and above gate_slip_angle)", "",
+       "share of the tyre model's peak slip angle at the current φ (and above gate_slip_angle, at most "
+       "gate_slip_angle_max)", "",
        lo=0.0, hi=2.0),
     _p("monitor.gate_lead_time", 0.3, "the gate looks at the rear slip angle this far ahead (its rate "
        "times this time added); 0: the present value", "s", lo=0.0, hi=2.0),

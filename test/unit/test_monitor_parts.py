@@ -12,7 +12,18 @@ from skid_monitor.core.estimator.tyre import peak_slip_angle
 from skid_monitor.core.model import VehicleParams
 from skid_monitor.core.monitor import Monitor, MonitorConfig, run_offline
 from skid_monitor.core.monitor.friction import MU_USED_MIN, phi_from_sliding
-from skid_monitor.core.monitor.gate import GATE_KEEP, RATE_TAU, rear_sliding, sliding_threshold, slip_angle_rate
+from skid_monitor.core.monitor.gate import (
+    FRONT_PEAK,
+    FRONT_PLOW,
+    GATE_KEEP,
+    RATE_TAU,
+    SIDESLIP_GROWTH,
+    front_at_peak,
+    rear_sliding,
+    rear_slip,
+    sliding_threshold,
+    slip_angle_rate,
+)
 from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, FlagState, lowered, update_flag
 from skid_monitor.core.monitor.status import (
     BRAKE_DEADBAND,
@@ -94,11 +105,52 @@ def test_slip_angle_rate_is_low_passed_and_needs_a_previous_sight():
 
 def test_sliding_threshold_scales_with_grip_above_a_floor():
     assert sliding_threshold(0.8, cfg_of(monitor__gate_peak_share=0.0)) == DEFAULT.gate_slip_angle
+    uncapped = cfg_of(monitor__gate_slip_angle_max=1.0)
     est = DEFAULT.estimator
-    high = sliding_threshold(1.0, DEFAULT)
+    high = sliding_threshold(1.0, uncapped)
     assert high == pytest.approx(0.7 * peak_slip_angle(1.0, est.shape, est.c_norm)) and high > DEFAULT.gate_slip_angle
-    assert sliding_threshold(0.5, DEFAULT) == pytest.approx(high / 2)
+    assert sliding_threshold(0.5, uncapped) == pytest.approx(high / 2)
     assert sliding_threshold(0.05, DEFAULT) == DEFAULT.gate_slip_angle  # ice: the floor
+
+
+def test_sliding_threshold_never_above_the_skid_angle():
+    """On a grippy road the tyre curve peaks beyond 5°; the rear axle sliding at 5° is a skid all the same."""
+    est = DEFAULT.estimator
+    assert 0.7 * peak_slip_angle(0.9, est.shape, est.c_norm) > math.radians(5.0)  # the case the cap is for
+    assert DEFAULT.gate_slip_angle_max == pytest.approx(math.radians(5.0), abs=1e-4)
+    assert sliding_threshold(0.9, DEFAULT) == DEFAULT.gate_slip_angle_max
+    assert sliding_threshold(1.2, DEFAULT) == DEFAULT.gate_slip_angle_max
+    low = 0.3
+    assert sliding_threshold(low, DEFAULT) == pytest.approx(0.7 * peak_slip_angle(low, est.shape, est.c_norm))
+
+
+def test_rear_slip_is_drive_or_brake_slip_and_ignores_a_one_sample_spike():
+    vx = 20.0
+    spin = vx / (1.0 - 0.3)  # rim speed of a drive slip of 0.3
+    assert rear_slip(0.3, 0.3, vx, spin, spin) == pytest.approx(0.3)
+    assert rear_slip(0.3, 0.0, vx, spin, vx) == pytest.approx(0.0)  # one sample up: a bump, not a spin
+    locked = 0.6 * vx  # a braked rear axle: brake slip 1 − v_circ/v_x = 0.4
+    s_x = 1.0 - vx / locked
+    assert rear_slip(s_x, s_x, vx, locked, locked) == pytest.approx(0.4)
+    assert rear_slip(s_x, 0.0, vx, locked, vx) == pytest.approx(0.0)  # one sample down: a pothole
+    assert rear_slip(0.01, math.nan, vx, vx / 0.99, math.nan) == pytest.approx(0.01)  # no previous sample
+
+
+def test_gate_looks_ahead_along_the_rear_slip_rate():
+    thr, ratio, lead = 0.05, DEFAULT.gate_slip_ratio, DEFAULT.gate_lead_time
+    s = 0.6 * ratio
+    assert rear_sliding(0.0, 0.0, s, thr, DEFAULT, 0.0)[0] is False
+    assert rear_sliding(0.0, 0.0, s, thr, DEFAULT, 0.5 * ratio / lead)[0] is True  # spinning up: ahead of it
+    assert rear_sliding(0.0, 0.0, 0.4 * ratio, thr, DEFAULT, 10.0)[0] is False  # below GATE_KEEP: noise
+    assert rear_sliding(0.0, 0.0, s, thr, cfg_of(monitor__gate_lead_time=0.0), 10.0)[0] is False
+
+
+def test_front_at_peak_holds_while_the_car_does_not_rotate_out():
+    thr = FRONT_PLOW * 0.1  # the front's plowing threshold for a tyre that peaks at 0.1 rad
+    at_top = FRONT_PEAK / FRONT_PLOW * thr
+    assert front_at_peak(at_top + 0.001, thr, 0.0)
+    assert not front_at_peak(at_top - 0.001, thr, 0.0)
+    assert not front_at_peak(at_top + 0.001, thr, SIDESLIP_GROWTH + 0.1)  # rotating out: the rear lets go
 
 
 def test_gate_opens_on_drive_slip_above_gate_slip_ratio():

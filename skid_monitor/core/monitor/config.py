@@ -37,6 +37,7 @@ class MonitorConfig:
     omega_min: float  # rad/s, below this |ω_z| the car is not rotating
     gate: str  # monitor.gate: rear_sliding | none
     gate_slip_angle: float  # rad, rear slip angle above which the rear axle slides
+    gate_slip_angle_max: float  # rad, the sliding threshold never above this (the skid: 5°)
     gate_slip_ratio: float  # drive slip S_x above which the rear axle slides
     gate_peak_share: float  # share of the tyre's peak slip angle the gate also asks for (0: off)
     gate_lead_time: float  # s, look-ahead of the rear slip angle along its rate
@@ -71,6 +72,7 @@ class MonitorConfig:
             equations=str(p["model.equations"]), v_lo=number("model.v_lo"), v_hi=number("model.v_hi"),
             v_min=number("model.v_min"), omega_min=number("model.omega_min"),
             gate=str(p["monitor.gate"]), gate_slip_angle=number("monitor.gate_slip_angle"),
+            gate_slip_angle_max=number("monitor.gate_slip_angle_max"),
             gate_slip_ratio=number("monitor.gate_slip_ratio"), gate_peak_share=gate_peak_share,
             gate_lead_time=number("monitor.gate_lead_time"), hysteresis=number("monitor.hysteresis"),
             min_on_time=number("monitor.min_on_time"), phi_from_sliding=bool(p["monitor.phi_from_sliding"]),

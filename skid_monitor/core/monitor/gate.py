@@ -9,14 +9,18 @@ import math
 from skid_monitor.core.estimator.tyre import peak_slip_angle
 from skid_monitor.core.monitor.config import MonitorConfig
 
-RATE_TAU = 0.05  # s, low-pass time constant of the rear slip angle's rate (look-ahead)
+RATE_TAU = 0.05  # s, low-pass time constant of the rates the gate looks ahead along
 GATE_KEEP = 0.5  # once up, the flag holds while the gate holds at this share of its thresholds
 FRONT_PLOW = 1.5  # the front axle plows beyond this multiple of its tyre curve's peak slip angle
+FRONT_PEAK = 0.9  # the front axle is at the top of its curve beyond this multiple of the peak slip angle
+SIDESLIP_GROWTH = 1.0  # m/s², |ω_z|·v_x − |a_y| above this: the body's sideslip grows (the car rotates out)
+SLIP_PERSIST = 0.03  # s, the rear slip holds above GATE_KEEP of its ratio this long before it is looked ahead
 
 
 def slip_angle_rate(rate: float, angle0: float, t0: float | None, t: float, angle: float) -> float:
-    """The low-passed rate (rad/s, over RATE_TAU) of the |rear slip angle| after seeing ``angle`` (rad)
-    at ``t`` (s), from ``rate`` when it was ``angle0`` at ``t0`` (None: never seen)."""
+    """The low-passed rate (unit/s, over RATE_TAU) of a gate quantity — the |rear slip angle| (rad) or
+    the rear slip (-) — after seeing ``angle`` at ``t`` (s), from ``rate`` when it was ``angle0`` at
+    ``t0`` (None: never seen)."""
     if t0 is not None and t > t0:
         dt = t - t0
         k = dt / (dt + RATE_TAU)
@@ -32,23 +36,57 @@ def sliding_threshold(phi: float, cfg: MonitorConfig) -> float:
     if share > 0.0:
         est = cfg.estimator
         angle = max(angle, share * peak_slip_angle(phi, est.shape, est.c_norm))
-    return angle
+    return min(angle, cfg.gate_slip_angle_max)
 
 
-def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: MonitorConfig) -> tuple[bool, bool]:
+def rear_slip(s_x: float, s_x_prev: float, v_x: float, v_circ: float, v_circ_prev: float) -> float:
+    """The rear axle's slip as the gate sees it (-): the larger of its drive slip and its brake slip,
+    each the smaller of the last two wheel samples' (a wheel-speed spike from a bump lasts one sample;
+    an axle spinning up or locking cannot drop back within one).
+
+    ``s_x``, ``s_x_prev``: drive slip 1 − v_x/v_circ of this and the previous sample (nan: none);
+    the brake slip is 1 − v_circ/v_x from the rim speeds ``v_circ``, ``v_circ_prev`` (m/s, nan: none)
+    and ``v_x`` (m/s, > 0). A braked rear axle (lift-off engine braking, a handbrake) slides as a
+    spinning one does: its force is at the friction limit and its lateral grip goes with it.
+    """
+    drive = s_x if not s_x_prev < s_x else s_x_prev  # nan keeps s_x
+    brake = 1.0 - v_circ / v_x
+    prev = 1.0 - v_circ_prev / v_x
+    if prev < brake:
+        brake = prev
+    return brake if brake > drive else drive
+
+
+def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: MonitorConfig,
+                 slip_rate: float = 0.0) -> tuple[bool, bool]:
     """(sliding, still sliding) of the rear axle.
 
     Sliding: the slip angle above ``threshold`` (sliding_threshold), or, once it is past GATE_KEEP
     of it, looked ahead by ``gate_lead_time`` s along its rate, ``angle`` + lead·max(``rate``, 0)
-    (rad, rad/s), above it; or the drive slip ``s_x`` above ``gate_slip_ratio``. (A slip angle near
-    zero that jumps by the estimate's noise is no slide running away: the look-ahead waits until
-    the axle is half way up its curve.) Still sliding (what holds a raised flag): the present
-    ``angle`` or ``s_x`` above GATE_KEEP of those thresholds.
+    (rad, rad/s), above it; or the rear slip ``s_x`` (rear_slip) above ``gate_slip_ratio``, or, past
+    GATE_KEEP of it, looked ahead along ``slip_rate`` (1/s; the caller hands 0 where the slip is not
+    to be looked ahead). (A slip angle near zero that jumps by the estimate's noise is no slide
+    running away: the look-ahead waits until the axle is half way up its curve.) Still sliding (what
+    holds a raised flag): the present ``angle`` or ``s_x`` above GATE_KEEP of those thresholds.
     """
     ratio = cfg.gate_slip_ratio
+    lead = cfg.gate_lead_time
     keep = angle > GATE_KEEP * threshold
-    return (angle > threshold or (keep and angle + cfg.gate_lead_time * max(rate, 0.0) > threshold) or s_x > ratio,
-            keep or s_x > GATE_KEEP * ratio)
+    keep_slip = s_x > GATE_KEEP * ratio
+    return (angle > threshold or (keep and angle + lead * max(rate, 0.0) > threshold) or s_x > ratio
+            or (keep_slip and s_x + lead * max(slip_rate, 0.0) > ratio),
+            keep or keep_slip)
+
+
+def front_at_peak(front_slip: float, front_threshold: float, yaw_excess: float) -> bool:
+    """The front axle at the top of its tyre curve while the car does not rotate out: |α_f|
+    ``front_slip`` beyond FRONT_PEAK/FRONT_PLOW of ``front_threshold`` (front_sliding_threshold; rad),
+    and ``yaw_excess`` = |ω_z|·v_x − |a_y| (m/s²; the body's sideslip grows where it is positive,
+    β' = a_y/v_x − ω_z) below SIDESLIP_GROWTH. Then the rear slip angle's rise is the approach to
+    the bend's steady state with a saturated front — the yaw moment is capped — so the gate does not
+    look ahead (understeer in the making). Once the car rotates faster than its lateral acceleration
+    carries it round, the rise is a rear axle letting go and the look-ahead is back."""
+    return front_slip > FRONT_PEAK / FRONT_PLOW * front_threshold and yaw_excess < SIDESLIP_GROWTH
 
 
 def front_tyre_slip(vx: float, vy: float, r: float, delta: float, a: float) -> float:

@@ -12,9 +12,12 @@ from skid_monitor.core.monitor.config import MonitorConfig
 from skid_monitor.core.monitor.friction import phi_from_sliding
 from skid_monitor.core.monitor.gate import (
     GATE_KEEP,
+    SLIP_PERSIST,
+    front_at_peak,
     front_sliding_threshold,
     front_tyre_slip,
     rear_sliding,
+    rear_slip,
     sliding_threshold,
     slip_angle_rate,
     understeer,
@@ -38,6 +41,7 @@ _isfinite = math.isfinite
 _atan = math.atan
 _NAN = math.nan
 _NINF = -math.inf
+_INF = math.inf
 _UNDERSTEER_OVER = UNDERSTEER_OVER
 
 
@@ -99,6 +103,10 @@ class Monitor:
         self._angle = 0.0  # rad, |rear slip angle| at _t_angle (gate look-ahead)
         self._t_angle: float | None = None  # s
         self._angle_rate = 0.0  # rad/s, its low-passed rate
+        self._slip = 0.0  # the gate's rear slip (drive or brake) at _t_slip
+        self._t_slip: float | None = None  # s
+        self._slip_rate = 0.0  # 1/s, its low-passed rate
+        self._t_slip_up = _INF  # s, since when the gate's rear slip is above GATE_KEEP of its ratio
         self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
         self._t_used: float | None = None  # s
         self._gate_phi = _NAN  # φ for which _gate_threshold holds
@@ -286,12 +294,27 @@ class Monitor:
             raw = vx > vxs
         if phi != self._gate_phi:
             self._gate_phi, self._gate_threshold = phi, sliding_threshold(phi, cfg)
-        # the gate's drive slip: the smaller of the last two wheel samples' (a wheel-speed spike from a
-        # bump lasts one sample; a rear axle spinning up cannot drop back within one)
-        v_prev = veh.wheel_radius * self._inputs.w_rear_prev
-        s_gate = min(s_x, 1.0 - vx / v_prev) if circ_ok and _isfinite(v_prev) and v_prev > 0.1 else s_x
-        sliding, still_sliding = rear_sliding(angle, rate, s_gate, self._gate_threshold, cfg)
-        # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then
+        # the gate's rear slip: drive or brake slip, spike-proof over the last two wheel samples (rear_slip)
+        if circ_ok:
+            v_prev = veh.wheel_radius * self._inputs.w_rear_prev
+            if not (_isfinite(v_prev) and v_prev > 0.1):
+                v_prev = _NAN
+            s_gate = rear_slip(s_x, 1.0 - vx / v_prev, vx, v_circ, v_prev)
+        else:
+            s_gate = s_x
+        slip_rate = 0.0
+        if cfg.gate_lead_time > 0.0:  # its look-ahead, once it has held past GATE_KEEP for SLIP_PERSIST
+            self._slip_rate = slip_rate = slip_angle_rate(self._slip_rate, self._slip, self._t_slip, t, s_gate)
+            self._slip, self._t_slip = s_gate, t
+            if not s_gate > GATE_KEEP * cfg.gate_slip_ratio:
+                self._t_slip_up = _INF
+            elif self._t_slip_up == _INF:
+                self._t_slip_up = t
+            if kinematic or t - self._t_slip_up < SLIP_PERSIST:  # creeping: the slip is the wheels' geometry
+                slip_rate = 0.0
+        sliding, still_sliding = rear_sliding(angle, rate, s_gate, self._gate_threshold, cfg, slip_rate)
+        # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then,
+        # nor while the front is at the top of its curve and the car does not rotate out (front_at_peak)
         front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, a)
         acc = est.acceleration_in_use()
         mu_front = abs(acc[1]) / veh.gravity if acc is not None else _NAN
@@ -299,6 +322,10 @@ class Monitor:
         plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, self._gate_threshold, cfg)
         if plowing:
             sliding = False
+        elif (sliding and not kinematic and angle <= self._gate_threshold and s_gate <= cfg.gate_slip_ratio
+              and front_at_peak(front_slip, front_threshold,
+                                abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity))):
+            sliding = False  # only the look-ahead said sliding
         eps = cast(float, ev.epsilon_z)
         blocked = flag_blocked(bool(stale), moving, rotating, cfg.rear_drive, eps)  # incl. the singular rule
         self._flag = flag = update_flag(self._flag, t, blocked, raw, vx, vxs, sliding, still_sliding, cfg)
