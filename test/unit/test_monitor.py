@@ -309,6 +309,20 @@ def test_phi_from_sliding_flags_a_road_more_slippery_than_phi(on):
         assert all(x.phi == pytest.approx(0.6) for x in res)
 
 
+def test_phi_unknown_lift_off_oversteer_is_flagged_before_the_rear_slides():
+    """Issue 13 (φ unknown): a lift-off at the limit on μ 0.6 with φ left at its default 0.8. The
+    friction in use (the rear side force from the yaw balance, no engine-braking force) reads the
+    road's 0.6, not 0.77, and the flag rises before |α_r| = 5°."""
+    from skid_monitor.sim.scenarios import lift_off
+
+    r = sim.simulate(lift_off(0.6, 0.9, 1.5, kind="lift_off_oversteer"), seed=0)
+    assert r.t_skid is not None
+    res = run(r.samples, **r.vehicle)  # no phi: the default 0.8
+    flagged = [x for x in res if x.skid_risk]
+    assert flagged and r.scenario.t_event < flagged[0].t < r.t_skid - 0.1
+    assert flagged[0].phi == pytest.approx(0.6, abs=0.05)
+
+
 def test_flag_is_never_raised_outside_the_model():
     sim = pytest.importorskip("skid_monitor.sim.simulator")
     run_ = sim.simulate(sim.standard_power_oversteer())

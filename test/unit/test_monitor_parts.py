@@ -11,7 +11,7 @@ from skid_monitor.core.estimator import EstimatorConfig
 from skid_monitor.core.estimator.tyre import peak_slip_angle
 from skid_monitor.core.model import VehicleParams
 from skid_monitor.core.monitor import Monitor, MonitorConfig, run_offline
-from skid_monitor.core.monitor.friction import MU_USED_MIN, phi_from_sliding
+from skid_monitor.core.monitor.friction import MU_USED_MIN, friction_used, phi_from_sliding
 from skid_monitor.core.monitor.gate import (
     FRONT_PEAK,
     FRONT_PLOW,
@@ -266,6 +266,62 @@ def test_friction_in_use_replaces_phi_only_while_the_rear_axle_slides_on_less_gr
     tiny = 0.01  # on ice the threshold has a floor: gate_slip_angle
     assert in_use(0.8, tiny, 0.9 * DEFAULT.gate_slip_angle) == 0.8
     assert in_use(0.8, tiny, 1.1 * DEFAULT.gate_slip_angle) == pytest.approx(tiny)
+
+
+def test_friction_in_use_takes_the_yaw_inertia_off_the_rear_axle_and_no_brake_force():
+    """Issue 13 (φ unknown, lift-off oversteer on μ 0.6 read as 0.77): the rear side force is
+    m·(a_y·a − i_z²·ṙ)/L, and a brake force on the rear axle (engine braking) is no side grip."""
+    v = DEFAULT.vehicle
+    g, a, h, L, iz2 = v.gravity, v.a, v.cg_height, v.wheelbase, v.yaw_radius_of_gyration ** 2
+    b = L - a
+    ay, rdot = 5.6, 0.3  # a lift-off at the limit: the rear lets go, the car yaws up
+    rear = (ay * a - iz2 * rdot) / (g * a)
+    front = (ay * b + iz2 * rdot) / (g * b)
+    assert friction_used((0.0, ay), rdot, 0.0, DEFAULT) == pytest.approx(max(rear, front))
+    assert rear < ay / g  # not a_y·a/L: the yaw acceleration is the front axle's moment, not rear grip
+    ax = -1.6  # engine braking on the rear axle: its load drops, its brake force does not count
+    braked = friction_used((ax, ay), 0.0, 0.0, DEFAULT)
+    assert braked == pytest.approx(max(ay * a / (g * a + ax * h), ay * b / (g * b - ax * h)))
+    assert braked < math.hypot(ax * L, ay * a) / (g * a + ax * h)  # the old reading, brake force counted
+    delta = 0.3  # drive: the rear pushes the car and the drag of the steered front axle's side force
+    drive = 2.0 * L + math.tan(delta) * ay * b
+    assert friction_used((2.0, ay), 0.0, delta, DEFAULT) == pytest.approx(
+        max(math.hypot(drive, ay * a) / (g * a + 2.0 * h), ay * b / ((g * b - 2.0 * h) * math.cos(delta))))
+
+
+def test_friction_in_use_is_never_below_what_the_front_axle_uses():
+    """At a steering reversal the rear side force passes through zero while the front axle carries
+    the yaw: the rear's friction in use is then no measure of the road (both axles are on it)."""
+    v = DEFAULT.vehicle
+    g, a, L, iz2 = v.gravity, v.a, v.wheelbase, v.yaw_radius_of_gyration ** 2
+    ay = 2.0
+    rdot = ay * a / iz2  # F_yr = 0: the whole side force on the front axle
+    mu = friction_used((0.0, ay), rdot, 0.0, DEFAULT)
+    assert mu == pytest.approx((ay * (L - a) + iz2 * rdot) / (g * (L - a)))
+    assert mu == pytest.approx(ay * L / (g * (L - a)))
+    assert friction_used((0.0, 0.0), 5.0, 0.0, DEFAULT) == 0.0  # a stuck accelerometer: ṙ alone is no force
+    assert math.isnan(friction_used(None, 0.0, 0.0, DEFAULT))
+
+
+def test_friction_in_use_looks_ahead_from_half_of_its_own_curve():
+    """With φ left at 0.8 on a μ 0.4 road the look-ahead starts at half the μ 0.4 threshold (at least
+    gate_slip_angle), not at half of φ's: the φ in use drops as early as with φ told."""
+    mu, lead = 0.4, DEFAULT.gate_lead_time
+    limit = max(DEFAULT.gate_slip_angle, DEFAULT.peak_slip_per_mu * mu)
+    onset = max(DEFAULT.gate_slip_angle, GATE_KEEP * limit)
+    own = GATE_KEEP * sliding_threshold(0.8, DEFAULT)
+    assert onset < own
+    angle = 0.5 * (onset + min(own, limit))  # past the onset, below φ's half and the limit
+    rate = 1.01 * (limit - angle) / lead  # reaches the limit within the look-ahead
+
+    def phi(angle: float, rate: float) -> float:
+        return phi_from_sliding(0.8, angle, False, (0.0, mu * DEFAULT.vehicle.gravity), math.nan, None, 1.0,
+                                DEFAULT, rate=rate)[0]
+
+    assert phi(angle, rate) == pytest.approx(mu)
+    assert phi(angle, 0.98 * (limit - angle) / lead) == 0.8  # not within the look-ahead
+    assert phi(0.99 * onset, 10.0) == 0.8  # before the onset the rate is noise
+    assert phi(angle, 0.0) == 0.8
 
 
 def test_road_friction_topic_is_the_phi_while_fresh_else_the_parameter():

@@ -109,6 +109,9 @@ class Monitor:
         self._t_slip_up = _INF  # s, since when the gate's rear slip is above GATE_KEEP of its ratio
         self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
         self._t_used: float | None = None  # s
+        self._yaw_acc = 0.0  # rad/s², low-passed rate of the yaw rate (the friction in use's I_z·ṙ)
+        self._r_prev = 0.0  # rad/s, yaw rate at _t_r
+        self._t_r: float | None = None  # s
         self._gate_phi = _NAN  # φ for which _gate_threshold holds
         self._gate_threshold = 0.0  # rad, sliding_threshold(_gate_phi)
         self._t_cycle: float | None = None  # s, last cycle time
@@ -210,13 +213,14 @@ class Monitor:
             self._t_reset = t
         return self._evaluate(t)
 
-    def _decide_phi(self, t: float, angle: float) -> float:
+    def _decide_phi(self, t: float, angle: float, rate: float = 0.0) -> float:
         """The φ in use at ``t`` (s), decided once per cycle and handed down to the estimator.
 
         The road's φ (road_friction topic while fresh, else the parameter); with
         ``estimator.estimate_friction`` the filter's μ estimated from it; then, with
-        ``monitor.phi_from_sliding`` and a rear slip angle ``angle`` (rad; nan: no state), the
-        friction in use where the sliding rear axle says the road is more slippery. The estimator
+        ``monitor.phi_from_sliding`` and a rear slip angle ``angle`` (rad; nan: no state) with its
+        low-passed ``rate`` (rad/s), the friction in use where the sliding rear axle says the road is
+        more slippery (friction.phi_from_sliding). The estimator
         gets the road's φ when it estimates μ itself, else the φ in use (from the next sample on).
         """
         est, cfg, inputs = self.est, self.cfg, self._inputs
@@ -229,7 +233,7 @@ class Monitor:
             phi = est.mu
         if cfg.phi_from_sliding and angle == angle:
             phi, mu = phi_from_sliding(phi, angle, self._flag.on, est.acceleration_in_use(), self._mu_used,
-                                       self._t_used, t, cfg)
+                                       self._t_used, t, cfg, self._yaw_acc, est.steering_angle, rate)
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
@@ -263,6 +267,9 @@ class Monitor:
             if _isfinite(vx) and vx <= 0.0:
                 return self._result_standstill(t, vx, r, phi, stale)
             return _invalid(t, phi, Status.INVALID, Level.ERROR, "estimator state not finite", stale)
+        if cfg.phi_from_sliding:  # ṙ for the rear axle's side force (monitor.phi_from_sliding)
+            self._yaw_acc = slip_angle_rate(self._yaw_acc, self._r_prev, self._t_r, t, r)
+            self._r_prev, self._t_r = r, t
         s = 1.0 if r >= 0.0 else -1.0
         beta = math.atan2(vy, vx)
         delta1 = -s * _atan((vy + a * r) / vx)
@@ -278,10 +285,8 @@ class Monitor:
             self._angle_rate = rate = slip_angle_rate(self._angle_rate, self._angle, self._t_angle, t, angle)
             self._angle, self._t_angle = angle, t
         # the friction in use replaces φ when the rear axle is, or within the gate's look-ahead will be, at
-        # the top of its curve for that friction (the same look-ahead as the gate's)
-        ahead = (angle + cfg.gate_lead_time * rate if rate > 0.0 and angle > GATE_KEEP * self._gate_threshold
-                 else angle)
-        phi = self._decide_phi(t, ahead)
+        # the top of its curve for that friction (the look-ahead from half of that curve's threshold)
+        phi = self._decide_phi(t, angle, rate)
         model = self.model
         ev = model.evaluate(vx, r, phi, s_eval, delta1)
         singular = bool(ev.singular)
