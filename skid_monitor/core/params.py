@@ -179,6 +179,9 @@ PARAMS: tuple[ParamSpec, ...] = (
        lo=0.0, lo_open=True, hi=1.0),
     _p("estimator.accel_scale_walk", 0.001, "process noise: random walk of the lateral accelerometer's "
        "scale error (roll leakage)", "1/√s", lo=0.0, lo_open=True, hi=1.0),
+    _p("estimator.accel_scale_prior", 0.0, "prior of the lateral accelerometer's scale error k at a filter "
+       "start: g times the body's roll gradient (rad per m/s²) for a body-fixed IMU, about 0.07 at 4°/g",
+       "", lo=-0.3, hi=0.3),
     _p("estimator.estimate_friction", False, "estimate the grip coefficient in the filter (prior: phi) "
        "while no road_friction topic is fresh; the model then uses the estimate"),
     _p("estimator.friction_walk", 0.05, "process noise: random walk of the estimated grip coefficient",

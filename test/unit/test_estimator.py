@@ -206,7 +206,8 @@ def _h_args(obs: Observation, est: Estimator, forces: AxleForces) -> tuple:
     return {Observation.FRONT_AXLE_SPEED: (math.cos(0.05), math.sin(0.05), -0.8, est.cfg.a),
             Observation.REAR_AXLE_SPEED: (0.8,), Observation.GYRO: (),
             Observation.LATERAL_ACCELERATION: (forces, math.cos(0.05), est.cfg.mass, 0.05, True),
-            Observation.STANDSTILL: (States.YAW_RATE,), Observation.VEHICLE_SPEED: ()}[obs]
+            Observation.STANDSTILL: (States.YAW_RATE,), Observation.VEHICLE_SPEED: (),
+            Observation.STEADY_CORNERING: (0.05,)}[obs]
 
 
 @pytest.mark.parametrize("obs", list(Observation))
@@ -223,7 +224,7 @@ def test_observation_rows_are_the_derivatives_of_h(obs: Observation):
     H = OBSERVATIONS[obs].h(x, *_h_args(obs, est, forces))[1]
     assert len(H) == 6
     for j in range(6):
-        if obs is Observation.LATERAL_ACCELERATION and j == States.ACCEL_SCALE:
+        if obs in (Observation.LATERAL_ACCELERATION, Observation.STEADY_CORNERING) and j == States.ACCEL_SCALE:
             continue  # k enters through the clamped value the caller passes
         eps = 1e-6
         hi, lo = list(x), list(x)
@@ -233,7 +234,7 @@ def test_observation_rows_are_the_derivatives_of_h(obs: Observation):
         assert H[j] == pytest.approx(num, rel=1e-4, abs=1e-4), (obs, j)
     noise = ObservationNoise.from_config(est.cfg)
     var_args = {Observation.FRONT_AXLE_SPEED: (0.0,), Observation.REAR_AXLE_SPEED: (0.8,),
-                Observation.LATERAL_ACCELERATION: (0.2, 0.05)}.get(obs, ())
+                Observation.LATERAL_ACCELERATION: (0.2, 0.05), Observation.STEADY_CORNERING: (0.05,)}.get(obs, ())
     assert OBSERVATIONS[obs].variance(noise, *var_args) > 0.0
 
 
@@ -373,3 +374,70 @@ def test_fast_backend_gives_the_same_on_separate_arrays():
     np.testing.assert_array_equal(out[0][0], out[1][0])
     np.testing.assert_array_equal(out[0][1], out[1][1])
     assert not np.array_equal(out[0][1], P0)
+
+
+@pytest.mark.parametrize("r, target", [(0.25, "gyro"), (-0.25, "steering")])
+def test_low_speed_v_y_follows_the_gyro_turning_with_the_steering(r: float, target: str):
+    """Below model_speed/2, with a fresh gyro turning the way the steering does, v_y relaxes to b·r
+    (the rear axle rolls about the measured yaw rate); against the steering (reversing on unsigned
+    wheel speeds) both follow the steering's kinematic single track."""
+    est = make()
+    proc = est._process
+    u = ProcessInput()
+    u.acc, u.gyro, u.delta, u.a_y = True, True, 0.3, 0.0
+    vx, vy = 1.0, 0.1
+    _, dvy, dr, _ = proc.derivatives(vx, vy, r, u)
+    b, k = proc.b, 10.0  # 1 / KIN_TAU
+    if target == "gyro":
+        assert dvy == pytest.approx(-(vy - b * r) * k)
+        assert dr == 0.0
+    else:
+        r_kin = vx * math.tan(0.3) / proc.wheelbase
+        assert dvy == pytest.approx(-(vy - b * r_kin) * k)
+        assert dr == pytest.approx(-(r - r_kin) * k)
+
+
+def test_accel_scale_prior_starts_k():
+    est = make(**{"estimator.accel_scale_prior": 0.07})
+    assert est.state().accel_scale == 0.07
+    est.reset()
+    assert est.state().accel_scale == 0.07
+
+
+def _corner(est: Estimator, t0: float, t1: float, v: float, r: float, ay_read: float) -> float:
+    """Constant speed v, yaw rate r, steering for it, the accelerometer reading ay_read; returns t1."""
+    t = t0
+    delta = math.atan(r * est.cfg.wheelbase / v)
+    while t <= t1 + 1e-9:
+        w = v / RD
+        est.wheels(t, w, w, w, w)
+        est.steering(t + 0.001, delta)
+        est.yaw_rate(t + 0.002, r)
+        est.acceleration(t + 0.003, 0.0, ay_read)
+        t += 0.01
+    return t1
+
+
+def test_steady_cornering_learns_the_roll_leakage():
+    """In a steady bend the accelerometer reads (1 + k)·r·v_x: k approaches the leakage within seconds."""
+    est = make()
+    drive_straight(est, 15.0, 0.0, 0.5)
+    r = 0.2
+    _corner(est, 0.51, 4.0, 15.0, r, 1.12 * r * 15.0)
+    assert est.state().accel_scale == pytest.approx(0.12, abs=0.03)
+
+
+def test_steady_cornering_never_lowers_k_for_a_reading_below_r_vx():
+    """An accelerometer reading clearly less than r·v_x is v_y moving outwards (a rear axle sliding out),
+    not roll leakage: the steady-cornering observation leaves k alone; a reading above it raises k."""
+    for factor, moves in ((0.8, False), (1.1, True)):
+        est = make(**{"estimator.accel_scale_prior": 0.05})
+        drive_straight(est, 15.0, 0.0, 0.5)
+        x = est.x
+        x[States.YAW_RATE], x[States.V_Y] = 0.2, -0.05
+        before = est.x.copy()
+        for _ in range(60):  # 3 s of anchors at a constant yaw rate and steering angle
+            est._steady_anchor(est.x.tolist(), factor * 0.2 * 15.0 * 1.05, 0.05)
+        assert bool(est.x[States.ACCEL_SCALE] > before[States.ACCEL_SCALE] + 0.01) is moves
+        if not moves:
+            assert np.array_equal(est.x, before)

@@ -31,6 +31,7 @@ class EstimatorConfig:
     q_yaw: float  # rad/s² (1σ), unmodelled yaw acceleration
     q_bias: float  # rad/s/√s, gyro bias random walk
     q_scale: float  # 1/√s, accelerometer scale random walk
+    k0: float  # prior of the accelerometer scale error k (roll leakage)
     estimate_mu: bool  # μ is a filter state (else frozen at φ)
     q_mu: float  # 1/√s, μ random walk
     mu0_std: float  # σ of μ's prior, share of φ
@@ -68,6 +69,7 @@ class EstimatorConfig:
             yaw_noise=f("estimator.yaw_rate_noise"), accel_noise=f("estimator.accel_noise"),
             q_accel=f("estimator.process_accel"), q_yaw=f("estimator.process_yaw_accel"),
             q_bias=f("estimator.gyro_bias_walk"), q_scale=f("estimator.accel_scale_walk"),
+            k0=f("estimator.accel_scale_prior"),
             estimate_mu=bool(d["estimator.estimate_friction"]), q_mu=f("estimator.friction_walk"),
             mu0_std=f("estimator.friction_prior_std"), gate2=f("estimator.innovation_gate") ** 2,
             max_sample_age=f("estimator.max_sample_age"), time_jump_back=f("estimator.time_jump_back"),

@@ -11,8 +11,15 @@ from skid_monitor.core.estimator.backends import Array, FastBackend, FilterpyBac
 from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.observations import (
     ANCHOR_DT,
+    ANCHOR_GAP,
     SAT_MAX,
     STANDSTILL_VARIANCE,
+    STEADY_AY,
+    STEADY_DDOT,
+    STEADY_RDOT,
+    STEADY_SAT,
+    STEADY_TAU,
+    STEADY_TIME,
     VEHICLE_SPEED_VARIANCE,
     ObservationKind,
     ObservationNoise,
@@ -22,6 +29,7 @@ from skid_monitor.core.estimator.observations import (
     lateral_acceleration,
     rear_axle_speed,
     standstill,
+    steady_lateral_acceleration,
     vehicle_speed,
 )
 from skid_monitor.core.estimator.process import GYRO_HOLD, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel, substeps
@@ -124,6 +132,7 @@ class Estimator:
     def reset(self) -> None:
         """Forget the state: the next wheel-speed sample initialises v_x."""
         self.x[:] = 0.0
+        self.x[_K] = self.cfg.k0
         self.x[_MU] = self.phi
         self.P[:] = np.diag([100.0, 4.0, 1.0, BIAS0**2, SCALE0**2, 0.0])
         self.t: float | None = None  # filter time, s
@@ -135,6 +144,9 @@ class Estimator:
         self._ay = math.nan
         self._t_acc = -math.inf
         self._t_anchor = -math.inf  # last a_y pseudo-measurement
+        self._r_anchor = self._d_anchor = 0.0  # rad/s, rad: yaw rate and steering angle at it
+        self._rdot = self._ddot = 0.0  # rad/s², rad/s: their smoothed rates
+        self._steady = 0.0  # s of steady cornering so far
         self._t_gyro = -math.inf  # last gyro sample
         self.set_drive_slip(0.0)
         self._wheel_reject_streak = 0.0  # s of consecutive wheel rejections
@@ -344,6 +356,8 @@ class Estimator:
         self._t_anchor = t
         x = self.x.tolist()
         u = self._u
+        self._steady_anchor(x, ay, elapsed)  # k from steady cornering, then the tyre model's anchor
+        x = self.x.tolist()
         forces = self._tyres.forces(x[_VX], x[_VY], x[_R], u.delta, self.mu, u.capacity, True)
         est_mu = cfg.estimate_mu and not self.phi_informed
         if forces.saturation > SAT_MAX and not est_mu:  # near the peak the model says nothing about α …
@@ -351,6 +365,37 @@ class Estimator:
         hx, row = lateral_acceleration(x, forces, math.cos(u.delta), cfg.mass, _clamp_k(x[_K]), est_mu)
         ok = self._update(ay, hx, row, self._noise.lateral(forces.saturation, elapsed))
         return ACCEPTED if ok else REJECT_OUTLIER
+
+    def _steady_anchor(self, x: list[float], ay: float, elapsed: float) -> None:
+        """In steady cornering v_y is constant, so the accelerometer reads (1 + k)·r·v_x: learns k.
+
+        Steady: the yaw rate's and the steering angle's rates (smoothed over STEADY_TAU) within
+        STEADY_RDOT and STEADY_DDOT for STEADY_TIME, |a_y| at least STEADY_AY and the rear axle (the
+        one that slides in a skid, where v_y grows) within STEADY_SAT of its curve. The variance
+        adds (b·ṙ)², the v_y' a yaw rate still changing that fast could come with.
+        """
+        r, delta = x[_R], self._u.delta
+        r_prev, d_prev = self._r_anchor, self._d_anchor
+        self._r_anchor, self._d_anchor = r, delta
+        if not 0.0 < elapsed <= ANCHOR_GAP:
+            self._steady = self._rdot = self._ddot = 0.0
+            return
+        w = min(elapsed / STEADY_TAU, 1.0)
+        self._rdot = rdot = self._rdot + w * ((r - r_prev) / elapsed - self._rdot)
+        self._ddot = ddot = self._ddot + w * ((delta - d_prev) / elapsed - self._ddot)
+        self._steady = self._steady + elapsed if abs(rdot) < STEADY_RDOT and abs(ddot) < STEADY_DDOT else 0.0
+        if self._steady < STEADY_TIME or abs(ay) < STEADY_AY:
+            return
+        cfg, u = self.cfg, self._u
+        if self._tyres.forces(x[_VX], x[_VY], r, delta, self.mu, u.capacity, True).saturation_rear > STEADY_SAT:
+            return
+        lever = (cfg.wheelbase - cfg.a) * rdot
+        hx, row = steady_lateral_acceleration(x, _clamp_k(x[_K]))
+        var = self._noise.steady(elapsed) + lever * lever
+        y = ay - hx
+        if (y if ay > 0.0 else -y) < -math.sqrt(var):  # reads clearly less than r·v_x: v_y moving outwards,
+            return  # the rear sliding out (roll leakage only ever adds): not steady, leave k alone
+        self._update(ay, hx, row, var)
 
     def _gyro(self, t: float, r: float) -> str:
         x = self.x

@@ -14,14 +14,25 @@ from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.states import N_STATES, States
 from skid_monitor.core.estimator.tyre import AxleForces
 
-__all__ = ["ANCHOR_DT", "NOISE_DT", "OBSERVATIONS", "SAT_GAIN", "SAT_MAX", "STANDSTILL_VARIANCE",
+__all__ = ["ANCHOR_DT", "ANCHOR_GAP", "NOISE_DT", "OBSERVATIONS", "SAT_GAIN", "SAT_MAX", "STANDSTILL_VARIANCE",
+           "STEADY_AY", "STEADY_DDOT", "STEADY_RDOT", "STEADY_SAT", "STEADY_SIGMA", "STEADY_TAU", "STEADY_TIME",
            "VEHICLE_SPEED_VARIANCE", "Observation", "ObservationKind", "ObservationModel", "ObservationNoise",
-           "front_axle_speed", "gyro", "lateral_acceleration", "rear_axle_speed", "standstill", "vehicle_speed"]
+           "front_axle_speed", "gyro", "lateral_acceleration", "rear_axle_speed", "standstill",
+           "steady_lateral_acceleration", "vehicle_speed"]
 
 SAT_MAX = 0.7  # tyre slope below 30 % of the linear one: no a_y pseudo-measurement
 SAT_GAIN = 4.0  # the pseudo-measurement's σ grows by this factor times the saturation
 ANCHOR_DT = 0.05  # s, the a_y pseudo-measurement is applied at most this often …
 NOISE_DT = 0.01  # s, … with its noise (tyre_model_noise) defined per this much time
+ANCHOR_GAP = 0.2  # s, anchors further apart than this give no rate of the yaw rate (steady cornering restarts)
+# steady cornering (v_y' = 0: the accelerometer reads (1 + k)·r·v_x), the observation that learns k:
+STEADY_TAU = 0.2  # s, smoothing of the yaw rate's and the steering angle's rates
+STEADY_RDOT = 0.05  # rad/s², |ṙ| below this …
+STEADY_DDOT = 0.01  # rad/s, … and |δ'| below this …
+STEADY_TIME = 0.3  # s, … for this long
+STEADY_AY = 1.0  # m/s², |a_y| at least this (below it k is hardly observable)
+STEADY_SAT = 0.5  # the rear axle's saturation at most this (a rear axle sliding out makes v_y grow)
+STEADY_SIGMA = 0.5  # m/s² (1σ per ANCHOR_DT) of v_y' in steady cornering, accelerometer noise included
 STANDSTILL_VARIANCE = 1e-6  # (m/s)², (rad/s)²: the car at rest neither moves sideways nor turns
 VEHICLE_SPEED_VARIANCE = 0.3**2  # (m/s)², a speed the car reports itself
 
@@ -56,6 +67,7 @@ class Observation(Enum):
     GYRO = "gyro"
     LATERAL_ACCELERATION = "lateral_acceleration"
     STANDSTILL = "standstill"
+    STEADY_CORNERING = "steady_cornering"
     VEHICLE_SPEED = "vehicle_speed"
 
 
@@ -77,6 +89,10 @@ class ObservationNoise:
     def axle(self, side: float) -> float:
         """R of an axle speed: one wheel (side ≠ 0) or the mean of both (side = 0)."""
         return self.wheel if side else 0.5 * self.wheel
+
+    def steady(self, elapsed: float) -> float:
+        """R of the steady-cornering a_y standing for ``elapsed`` s, (m/s²)² (before the (b·ṙ)² the caller adds)."""
+        return STEADY_SIGMA * STEADY_SIGMA * (ANCHOR_DT / min(max(elapsed, NOISE_DT), ANCHOR_GAP))
 
     def lateral(self, saturation: float, elapsed: float) -> float:
         """R of the a_y pseudo-measurement standing for ``elapsed`` s of anchoring (m/s²)²."""
@@ -128,6 +144,16 @@ def lateral_acceleration(x: list[float], forces: AxleForces, cos_d: float, mass:
     return g * ay_mod, row
 
 
+def steady_lateral_acceleration(x: list[float], k: float) -> tuple[float, Row]:
+    """m/s² the accelerometer reads in steady cornering (v_y' = 0): ``(1 + k)·r·v_x``.
+
+    ``k``: the scale error as the filter clamps it.
+    """
+    g = 1.0 + k
+    vx, r = x[States.V_X], x[States.YAW_RATE]
+    return g * r * vx, (g * r, 0.0, g * vx, 0.0, r * vx, 0.0)
+
+
 def _gyro_variance(noise: ObservationNoise) -> float:
     return noise.yaw
 
@@ -154,6 +180,7 @@ OBSERVATIONS: dict[Observation, ObservationModel] = {
     Observation.REAR_AXLE_SPEED: ObservationModel(rear_axle_speed, ObservationNoise.axle, "m/s"),
     Observation.GYRO: ObservationModel(gyro, _gyro_variance, "rad/s"),
     Observation.LATERAL_ACCELERATION: ObservationModel(lateral_acceleration, ObservationNoise.lateral, "m/s²"),
+    Observation.STEADY_CORNERING: ObservationModel(steady_lateral_acceleration, ObservationNoise.steady, "m/s²"),
     Observation.STANDSTILL: ObservationModel(standstill, _standstill_variance, "m/s | rad/s"),
     Observation.VEHICLE_SPEED: ObservationModel(vehicle_speed, _vehicle_speed_variance, "m/s"),
 }

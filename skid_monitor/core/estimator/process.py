@@ -7,7 +7,8 @@ Single track at the centre of mass, explicit Euler in sub-steps of at most ``MAX
   else the tyre model's yaw moment ``(a·F_yf·cos δ − b·F_yr)/I_z``;
 - without it: ``v_y' = (F_yf·cos δ + F_yr)/m − r·v_x`` and the same ``r'``;
 - below ``model_speed`` the lateral states relax (time constant ``KIN_TAU``) to the kinematic
-  single track ``r = v_x·tan δ/L``, ``v_y = b·r``, blended in between half of it and it;
+  single track, blended in between half of it and it: ``v_y = b·r`` about the gyro's r while the gyro
+  is fresh and turns the way the steering does, else ``r = v_x·tan δ/L``, ``v_y = b·r``;
 - ``b_g' = k' = μ' = 0`` (random walks).
 """
 
@@ -97,7 +98,7 @@ class ProcessModel:
             dvy, dr = (-r, 0.0, -vx), (0.0, 0.0, 0.0)
         else:
             cd = math.cos(u.delta)
-            f_front, f_rear, d, _, _ = self.tyres.forces(vx, vy, r, u.delta, u.mu, u.capacity, jac)
+            f_front, f_rear, d = self.tyres.forces(vx, vy, r, u.delta, u.mu, u.capacity, jac)[:3]
             r_dot = (a * f_front * cd - b * f_rear) / iz
             dr = ((a * d[0] * cd - b * d[3]) / iz, (a * d[1] * cd - b * d[4]) / iz,
                   (a * d[2] * cd - b * d[5]) / iz) if jac else ()
@@ -109,14 +110,21 @@ class ProcessModel:
                 dvy = ((d[0] * cd + d[3]) / m - r, (d[1] * cd + d[4]) / m,
                        (d[2] * cd + d[5]) / m - vx) if jac else ()
         if w < 1.0:
-            kl = math.tan(u.delta) / self.wheelbase
-            r_kin = vx * kl
             k = 1.0 / KIN_TAU
-            vy_dot = w * vy_dot + (1.0 - w) * (-(vy - b * r_kin) * k)
-            r_dot = w * r_dot + (1.0 - w) * (-(r - r_kin) * k)
-            if jac:
-                dvy = tuple(w * p + (1.0 - w) * q for p, q in zip(dvy, (k * b * kl, -k, 0.0), strict=True))
-                dr = tuple(w * p + (1.0 - w) * q for p, q in zip(dr, (k * kl, 0.0, -k), strict=True))
+            kl = math.tan(u.delta) / self.wheelbase
+            if u.gyro and r * kl > 0.0:  # the rear axle rolls without slip about the measured yaw rate: v_y → b·r
+                vy_dot = w * vy_dot + (1.0 - w) * (-(vy - b * r) * k)
+                r_dot = w * r_dot
+                if jac:
+                    dvy = tuple(w * p + (1.0 - w) * q for p, q in zip(dvy, (0.0, -k, k * b), strict=True))
+                    dr = tuple(w * p for p in dr)
+            else:  # r from the steering angle as well (no gyro, or it turns against the steering: reversing)
+                r_kin = vx * kl
+                vy_dot = w * vy_dot + (1.0 - w) * (-(vy - b * r_kin) * k)
+                r_dot = w * r_dot + (1.0 - w) * (-(r - r_kin) * k)
+                if jac:
+                    dvy = tuple(w * p + (1.0 - w) * q for p, q in zip(dvy, (k * b * kl, -k, 0.0), strict=True))
+                    dr = tuple(w * p + (1.0 - w) * q for p, q in zip(dr, (k * kl, 0.0, -k), strict=True))
         if not jac:
             return u.a_x + r * vy, vy_dot, r_dot, None
         return u.a_x + r * vy, vy_dot, r_dot, ((0.0, r, vy), (dvy[0], dvy[1], dvy[2]), (dr[0], dr[1], dr[2]))

@@ -30,6 +30,7 @@ class AxleForces(NamedTuple):
     partials: tuple[float, ...]  # ∂F_yf/∂(v_x, v_y, r), ∂F_yr/∂(v_x, v_y, r) (N·s/m, N·s/m, N·s); () if not asked
     d_mu: tuple[float, float]  # ∂F_yf/∂μ, ∂F_yr/∂μ, N
     saturation: float  # 0 in the linear range … 1 at the peak (the steeper axle)
+    saturation_rear: float = 0.0  # the same for the rear axle alone
 
 
 class TyreModel:
@@ -95,10 +96,11 @@ class TyreModel:
         # dF/dμ (D ∝ μ, B ∝ 1/D): zero in the linear range, large at the peak
         d_mu = ((fmax_f / mu) * (-math.sin(arg_f) + c * math.cos(arg_f) * xf / (1.0 + xf * xf)),
                 (fmax_r / mu) * (-math.sin(arg_r) + c * math.cos(arg_r) * xr / (1.0 + xr * xr)))
-        saturation = max(1.0 + kf / c_f, 1.0 + kr / c_r)
+        sat_rear = 1.0 + kr / c_r
+        saturation = max(1.0 + kf / c_f, sat_rear)
         nf = vxe * vxe + uf * uf
         nr = vxe * vxe + ur * ur
         moving = vx > 1.0
         d = (kf * (-uf / nf if moving else 0.0), kf * vxe / nf, kf * a * vxe / nf,
              kr * (-ur / nr if moving else 0.0), kr * vxe / nr, -kr * b * vxe / nr)
-        return AxleForces(f_front, f_rear, d, d_mu, saturation)
+        return AxleForces(f_front, f_rear, d, d_mu, saturation, sat_rear)
