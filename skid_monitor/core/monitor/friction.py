@@ -13,7 +13,7 @@ _hypot = math.hypot
 
 
 def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, steer: float,
-                  cfg: MonitorConfig) -> float:
+                  cfg: MonitorConfig, braked: bool = False) -> float:
     """The friction the car shows the road has now: the larger of the two axles' friction in use,
     |F| / F_z, from their force balance (nan: no measurement).
 
@@ -25,8 +25,10 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
       grip); its longitudinal force counts only as drive, F_xr = m·a_x + F_yf·sin δ (the front
       axle's side force drags the car back by tan δ of F_yf·cos δ): eq. (23) evaluates a braked or
       coasting rear axle with S_x = 0, its reaction all side force (cos γ_B = 1), so a brake force on
-      it (engine braking in a lift-off) says nothing of the side grip the model uses. Load
-      F_zr = m·(g·a + a_x·h)/L.
+      it (engine braking in a lift-off) says nothing of the side grip the model uses — unless
+      ``braked``: a rear axle braked beyond gate_slip_ratio (the gate's brake slip) is at its
+      longitudinal limit, its force mostly brake force, and its side force alone would read a road
+      far more slippery than the one it brakes on; then |F_xr| counts. Load F_zr = m·(g·a + a_x·h)/L.
     - The front axle, side force only: F_yf·cos δ = m·(a_y·b + i_z²·ṙ)/L on F_zf = m·(g·b − a_x·h)/L.
       Both axles are on the same road, so what the front uses is a lower bound of μ, and a rear
       axle using less than that is not at the road's limit (at a steering reversal the rear side
@@ -52,7 +54,7 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
     side = ay * a - inertia  # F_yr·L / m
     front = ay * b + inertia  # F_yf·cos δ·L / m
     drive = ax * L + math.tan(steer) * front  # F_xr·L / m
-    if drive < 0.0:
+    if drive < 0.0 and not braked:
         drive = 0.0
     rear = _hypot(drive, side) / load
     load_f = g * b - ax * h
@@ -66,7 +68,7 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
 
 def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tuple[float, float] | None,
                      mu: float, t_mu: float | None, t: float, cfg: MonitorConfig, yaw_acc: float = 0.0,
-                     steer: float = 0.0, rate: float = 0.0) -> tuple[float, float]:
+                     steer: float = 0.0, rate: float = 0.0, braked: bool = False) -> tuple[float, float]:
     """(φ in use, friction in use) at ``t`` (s) with monitor.phi_from_sliding (eq. 21).
 
     The friction in use is ``friction_used`` (the larger of the axles' force over load) of the
@@ -76,9 +78,9 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     braking hard (not eq. (21)'s traction case). It replaces ``phi`` when it is below it (and ≥
     MU_USED_MIN) and the rear slip angle ``angle`` (rad, ≥ 0, the gate's present one), looked ahead
     by ``gate_lead_time`` along its low-passed ``rate`` (rad/s), is beyond
-    limit = max(gate_slip_angle, gate_peak_share · α_peak(μ)), at most gate_slip_angle_max — the axle
-    is, or within the gate's
-    look-ahead will be, at the top of its tyre curve on a road of that grip — or, ``flagged``,
+    limit = max(gate_slip_angle, gate_peak_share · α_peak(μ)), at most gate_slip_angle_max — the
+    axle is, or within the gate's look-ahead will be, at the top of its tyre curve on a road of that
+    grip — or, ``flagged``,
     beyond GATE_KEEP of that.
 
     The look-ahead starts once the angle is past GATE_KEEP of that limit, the curve of the friction
@@ -87,7 +89,7 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     and never below gate_slip_angle (under it the estimate's noise and the hand-over from the
     kinematic model at estimator.model_speed make rates that are no slide).
     """
-    u = friction_used(acceleration, yaw_acc, steer, cfg)
+    u = friction_used(acceleration, yaw_acc, steer, cfg, braked)
     if u != u:
         return phi, _NAN
     if t_mu is None or not t > t_mu:

@@ -213,14 +213,15 @@ class Monitor:
             self._t_reset = t
         return self._evaluate(t)
 
-    def _decide_phi(self, t: float, angle: float, rate: float = 0.0) -> float:
+    def _decide_phi(self, t: float, angle: float, rate: float = 0.0, braked: bool = False) -> float:
         """The φ in use at ``t`` (s), decided once per cycle and handed down to the estimator.
 
         The road's φ (road_friction topic while fresh, else the parameter); with
         ``estimator.estimate_friction`` the filter's μ estimated from it; then, with
         ``monitor.phi_from_sliding`` and a rear slip angle ``angle`` (rad; nan: no state) with its
         low-passed ``rate`` (rad/s), the friction in use where the sliding rear axle says the road is
-        more slippery (friction.phi_from_sliding). The estimator
+        more slippery (friction.phi_from_sliding; ``braked``: the rear axle is braked beyond
+        gate_slip_ratio, its brake force counts). The estimator
         gets the road's φ when it estimates μ itself, else the φ in use (from the next sample on).
         """
         est, cfg, inputs = self.est, self.cfg, self._inputs
@@ -233,7 +234,7 @@ class Monitor:
             phi = est.mu
         if cfg.phi_from_sliding and angle == angle:
             phi, mu = phi_from_sliding(phi, angle, self._flag.on, est.acceleration_in_use(), self._mu_used,
-                                       self._t_used, t, cfg, self._yaw_acc, est.steering_angle, rate)
+                                       self._t_used, t, cfg, self._yaw_acc, est.steering_angle, rate, braked)
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
@@ -284,9 +285,18 @@ class Monitor:
         if cfg.gate_lead_time > 0.0:  # the gate looks ahead along the slip angle's rate
             self._angle_rate = rate = slip_angle_rate(self._angle_rate, self._angle, self._t_angle, t, angle)
             self._angle, self._t_angle = angle, t
+        # the gate's rear slip: drive or brake slip, spike-proof over the last two wheel samples (rear_slip)
+        if circ_ok:
+            v_prev = veh.wheel_radius * self._inputs.w_rear_prev
+            if not (_isfinite(v_prev) and v_prev > 0.1):
+                v_prev = _NAN
+            s_gate = rear_slip(s_x, 1.0 - vx / v_prev, vx, v_circ, v_prev)
+        else:
+            s_gate = s_x
         # the friction in use replaces φ when the rear axle is, or within the gate's look-ahead will be, at
-        # the top of its curve for that friction (the look-ahead from half of that curve's threshold)
-        phi = self._decide_phi(t, angle, rate)
+        # the top of its curve for that friction (the look-ahead from half of that curve's threshold); its
+        # brake force counts while the rear axle is braked beyond gate_slip_ratio
+        phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio)
         model = self.model
         ev = model.evaluate(vx, r, phi, s_eval, delta1)
         singular = bool(ev.singular)
@@ -299,14 +309,6 @@ class Monitor:
             raw = vx > vxs
         if phi != self._gate_phi:
             self._gate_phi, self._gate_threshold = phi, sliding_threshold(phi, cfg)
-        # the gate's rear slip: drive or brake slip, spike-proof over the last two wheel samples (rear_slip)
-        if circ_ok:
-            v_prev = veh.wheel_radius * self._inputs.w_rear_prev
-            if not (_isfinite(v_prev) and v_prev > 0.1):
-                v_prev = _NAN
-            s_gate = rear_slip(s_x, 1.0 - vx / v_prev, vx, v_circ, v_prev)
-        else:
-            s_gate = s_x
         slip_rate = 0.0
         if cfg.gate_lead_time > 0.0:  # its look-ahead, once it has held past GATE_KEEP for SLIP_PERSIST
             self._slip_rate = slip_rate = slip_angle_rate(self._slip_rate, self._slip, self._t_slip, t, s_gate)
