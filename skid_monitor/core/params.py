@@ -125,7 +125,8 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("monitor.min_on_time", 0.0, "the flag stays up at least this long once raised", "s", lo=0.0, hi=10.0),
     _p("monitor.phi_from_sliding", True, "while the rear slip angle says the rear axle is at the top of its "
        "tyre curve on the friction it actually uses (its side force from the yaw balance and its drive "
-       "force over its load, from the accelerometer and the yaw rate; never below what the front axle "
+       "force, or its brake force while braked beyond gate_slip_ratio, over its load, from the "
+       "accelerometer and the yaw rate; never below what the front axle "
        "uses), eq. (23), the gate and the filter's tyre model use min(phi, that friction): a road more "
        "slippery than phi says (eq. 21, R_B = phi·R_z2)"),
     _p("monitor.phi_sliding_tau", 0.1, "low-pass time constant of the used friction "

@@ -289,6 +289,21 @@ def test_friction_in_use_takes_the_yaw_inertia_off_the_rear_axle_and_no_brake_fo
         max(math.hypot(drive, ay * a) / (g * a + 2.0 * h), ay * b / ((g * b - 2.0 * h) * math.cos(delta))))
 
 
+def test_friction_in_use_counts_the_brake_force_of_a_rear_axle_braked_beyond_gate_slip_ratio():
+    """A rear axle locked to a brake slip of 0.5 (a hard lift-off on μ 0.9) transmits mostly brake
+    force: its side force alone reads a road far more slippery than the one it brakes on."""
+    v = DEFAULT.vehicle
+    g, a, h, L = v.gravity, v.a, v.cg_height, v.wheelbase
+    b = L - a
+    ax, ay = -3.0, 6.5
+    light = friction_used((ax, ay), 0.0, 0.0, DEFAULT)
+    braked = friction_used((ax, ay), 0.0, 0.0, DEFAULT, braked=True)
+    assert braked == pytest.approx(max(math.hypot(ax * L, ay * a) / (g * a + ax * h), ay * b / (g * b - ax * h)))
+    assert braked > light + 0.05
+    assert braked == friction_used((ax, ay), 0.0, 0.0, DEFAULT, True)
+    assert friction_used((2.0, ay), 0.0, 0.0, DEFAULT, True) == friction_used((2.0, ay), 0.0, 0.0, DEFAULT)  # drive
+
+
 def test_friction_in_use_is_never_below_what_the_front_axle_uses():
     """At a steering reversal the rear side force passes through zero while the front axle carries
     the yaw: the rear's friction in use is then no measure of the road (both axles are on it)."""
