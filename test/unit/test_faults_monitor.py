@@ -200,11 +200,16 @@ def test_one_absurd_sample_is_rejected_and_leaves_the_flag_alone(channel, field,
     i = next(i for i, s in enumerate(samples) if s.channel == channel and s.t >= t_on + 0.3)
     bad = list(samples)
     bad[i] = replace(bad[i], **{field: value})
+    m0 = Monitor(params)
+    results(samples, None, m0)
+    c0 = m0.counts()[CHANNEL_NAMES[channel]]  # the clean drive's own rejections (its end: a spun car)
     m = Monitor(params)
     res = results(bad, None, m)
     c = m.counts()[CHANNEL_NAMES[channel]]
-    assert c["used"] == m.counts()[CHANNEL_NAMES[channel]]["received"] - 1, c
-    assert sum(v for k, v in c.items() if k.startswith("rejected")) == 1, c
+    assert c["used"] == c0["used"] - 1, (c, c0)
+    assert c.get("rejected_implausible", 0) == c0.get("rejected_implausible", 0) + 1, (c, c0)
+    assert sum(v for k, v in c.items() if k.startswith("rejected")) == sum(
+        v for k, v in c0.items() if k.startswith("rejected")) + 1, (c, c0)
     flips = [t for t in clean if res[t].skid_risk != clean[t].skid_risk]
     assert not flips, flips
     assert all(res[t].status == clean[t].status for t in clean)

@@ -74,20 +74,21 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     The friction in use is ``friction_used`` (the larger of the axles' force over load) of the
     accelerometer ``acceleration`` (a_x, a_y in m/s² as the filter uses it; None: not fresh), the
     yaw acceleration ``yaw_acc`` (rad/s²) and the road-wheel angle ``steer`` (rad), low-passed over
-    ``phi_sliding_tau`` from ``mu`` (seen at ``t_mu``; None: never); nan without a measurement or
-    braking hard (not eq. (21)'s traction case). It replaces ``phi`` when it is below it (and ≥
+    ``phi_sliding_tau`` from ``mu`` (seen at ``t_mu``; None: never; ``braked``: the rear axle is
+    braked beyond gate_slip_ratio, its brake force counts); nan without a measurement or braking
+    hard (not eq. (21)'s traction case). It replaces ``phi`` when it is below it (and ≥
     MU_USED_MIN) and the rear slip angle ``angle`` (rad, ≥ 0, the gate's present one), looked ahead
     by ``gate_lead_time`` along its low-passed ``rate`` (rad/s), is beyond
     limit = max(gate_slip_angle, gate_peak_share · α_peak(μ)), at most gate_slip_angle_max — the
     axle is, or within the gate's look-ahead will be, at the top of its tyre curve on a road of that
-    grip — or, ``flagged``,
-    beyond GATE_KEEP of that.
+    grip — or, ``flagged``, beyond GATE_KEEP of that.
 
     The look-ahead starts once the angle is past GATE_KEEP of that limit, the curve of the friction
     measured, not of ``phi`` (a φ left at 0.8 on a μ 0.4 road would hold it back until half the
-    μ 0.8 curve, later than the road's own top), but never above GATE_KEEP of φ's own threshold
-    and never below gate_slip_angle (under it the estimate's noise and the hand-over from the
-    kinematic model at estimator.model_speed make rates that are no slide).
+    μ 0.8 curve, later than the road's own top), and not below gate_slip_angle (under it the
+    estimate's noise and the hand-over from the kinematic model at estimator.model_speed make rates
+    that are no slide) — but never later than GATE_KEEP of φ's own threshold, which wins where the
+    two meet (a slippery road told as such).
     """
     u = friction_used(acceleration, yaw_acc, steer, cfg, braked)
     if u != u:
