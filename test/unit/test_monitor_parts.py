@@ -18,6 +18,8 @@ from skid_monitor.core.monitor.gate import (
     GATE_KEEP,
     RATE_TAU,
     SIDESLIP_GROWTH,
+    STEER_TAU,
+    STEER_WINDING,
     front_at_peak,
     rear_sliding,
     rear_slip,
@@ -145,12 +147,21 @@ def test_gate_looks_ahead_along_the_rear_slip_rate():
     assert rear_sliding(0.0, 0.0, s, thr, cfg_of(monitor__gate_lead_time=0.0), 10.0)[0] is False
 
 
-def test_front_at_peak_holds_while_the_car_does_not_rotate_out():
+def test_front_at_peak_holds_in_a_turn_in_while_the_car_does_not_rotate_out():
     thr = FRONT_PLOW * 0.1  # the front's plowing threshold for a tyre that peaks at 0.1 rad
     at_top = FRONT_PEAK / FRONT_PLOW * thr
-    assert front_at_peak(at_top + 0.001, thr, 0.0)
-    assert not front_at_peak(at_top - 0.001, thr, 0.0)
-    assert not front_at_peak(at_top + 0.001, thr, SIDESLIP_GROWTH + 0.1)  # rotating out: the rear lets go
+    winding = 2 * STEER_WINDING
+    assert front_at_peak(at_top + 0.001, thr, 0.0, winding)
+    assert not front_at_peak(at_top - 0.001, thr, 0.0, winding)
+    assert not front_at_peak(at_top + 0.001, thr, SIDESLIP_GROWTH + 0.1, winding)  # rotating out: the rear lets go
+    assert not front_at_peak(at_top + 0.001, thr, 0.0, 0.0)  # the steering held: a rear still rising lets go
+    assert not front_at_peak(at_top + 0.001, thr, 0.0, -winding)  # unwinding
+
+
+def test_slip_angle_rate_takes_its_time_constant():
+    fast = slip_angle_rate(0.0, 0.0, 0.0, 0.01, 0.01)
+    slow = slip_angle_rate(0.0, 0.0, 0.0, 0.01, 0.01, STEER_TAU)
+    assert fast == pytest.approx(0.01 / (0.01 + RATE_TAU)) and slow == pytest.approx(0.01 / (0.01 + STEER_TAU))
 
 
 def test_gate_opens_on_drive_slip_above_gate_slip_ratio():

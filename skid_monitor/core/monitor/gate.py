@@ -15,15 +15,18 @@ FRONT_PLOW = 1.5  # the front axle plows beyond this multiple of its tyre curve'
 FRONT_PEAK = 0.9  # the front axle is at the top of its curve beyond this multiple of the peak slip angle
 SIDESLIP_GROWTH = 1.0  # m/s², |ω_z|·v_x − |a_y| above this: the body's sideslip grows (the car rotates out)
 SLIP_PERSIST = 0.03  # s, the rear slip holds above GATE_KEEP of its ratio this long before it is looked ahead
+STEER_TAU = 0.2  # s, low-pass time constant of the rate of the road-wheel angle's magnitude
+STEER_WINDING = 0.02  # rad/s, the driver still winds the steering on above this rate of |δ| (≈ 1.1°/s)
 
 
-def slip_angle_rate(rate: float, angle0: float, t0: float | None, t: float, angle: float) -> float:
-    """The low-passed rate (unit/s, over RATE_TAU) of a gate quantity — the |rear slip angle| (rad) or
-    the rear slip (-) — after seeing ``angle`` at ``t`` (s), from ``rate`` when it was ``angle0`` at
-    ``t0`` (None: never seen)."""
+def slip_angle_rate(rate: float, angle0: float, t0: float | None, t: float, angle: float,
+                    tau: float = RATE_TAU) -> float:
+    """The low-passed rate (unit/s, over ``tau`` s) of a gate quantity — the |rear slip angle| (rad),
+    the rear slip (-), |δ| (rad) — after seeing ``angle`` at ``t`` (s), from ``rate`` when it was
+    ``angle0`` at ``t0`` (None: never seen)."""
     if t0 is not None and t > t0:
         dt = t - t0
-        k = dt / (dt + RATE_TAU)
+        k = dt / (dt + tau)
         return rate + k * ((angle - angle0) / dt - rate)
     return rate
 
@@ -78,15 +81,18 @@ def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: M
             keep or keep_slip)
 
 
-def front_at_peak(front_slip: float, front_threshold: float, yaw_excess: float) -> bool:
-    """The front axle at the top of its tyre curve while the car does not rotate out: |α_f|
+def front_at_peak(front_slip: float, front_threshold: float, yaw_excess: float, steer_rate: float) -> bool:
+    """The front axle at the top of its tyre curve in a turn-in, the car not rotating out: |α_f|
     ``front_slip`` beyond FRONT_PEAK/FRONT_PLOW of ``front_threshold`` (front_sliding_threshold; rad),
-    and ``yaw_excess`` = |ω_z|·v_x − |a_y| (m/s²; the body's sideslip grows where it is positive,
-    β' = a_y/v_x − ω_z) below SIDESLIP_GROWTH. Then the rear slip angle's rise is the approach to
-    the bend's steady state with a saturated front — the yaw moment is capped — so the gate does not
-    look ahead (understeer in the making). Once the car rotates faster than its lateral acceleration
-    carries it round, the rise is a rear axle letting go and the look-ahead is back."""
-    return front_slip > FRONT_PEAK / FRONT_PLOW * front_threshold and yaw_excess < SIDESLIP_GROWTH
+    ``yaw_excess`` = |ω_z|·v_x − |a_y| (m/s²; the body's sideslip grows where it is positive,
+    β' = a_y/v_x − ω_z) below SIDESLIP_GROWTH, and the driver still winding the steering on: the
+    low-passed rate of |δ| ``steer_rate`` (rad/s, over STEER_TAU) above STEER_WINDING. Then the rear
+    slip angle's rise is the approach to the bend's steady state with a saturated front — the yaw
+    moment is capped — so the gate does not look ahead (understeer in the making). Once the car
+    rotates faster than its lateral acceleration carries it round, or the steering has stopped and
+    the rear still rises, the rise is a rear axle letting go and the look-ahead is back."""
+    return (front_slip > FRONT_PEAK / FRONT_PLOW * front_threshold and yaw_excess < SIDESLIP_GROWTH
+            and steer_rate > STEER_WINDING)
 
 
 def front_tyre_slip(vx: float, vy: float, r: float, delta: float, a: float) -> float:

@@ -13,6 +13,7 @@ from skid_monitor.core.monitor.friction import phi_from_sliding
 from skid_monitor.core.monitor.gate import (
     GATE_KEEP,
     SLIP_PERSIST,
+    STEER_TAU,
     front_at_peak,
     front_sliding_threshold,
     front_tyre_slip,
@@ -107,6 +108,9 @@ class Monitor:
         self._t_slip: float | None = None  # s
         self._slip_rate = 0.0  # 1/s, its low-passed rate
         self._t_slip_up = _INF  # s, since when the gate's rear slip is above GATE_KEEP of its ratio
+        self._steer = 0.0  # rad, |road-wheel angle| at _t_steer
+        self._t_steer: float | None = None  # s
+        self._steer_rate = 0.0  # rad/s, its low-passed rate (over STEER_TAU)
         self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
         self._t_used: float | None = None  # s
         self._yaw_acc = 0.0  # rad/s², low-passed rate of the yaw rate (the friction in use's I_z·ṙ)
@@ -327,11 +331,15 @@ class Monitor:
         mu_front = abs(acc[1]) / veh.gravity if acc is not None else _NAN
         front_threshold = front_sliding_threshold(phi, mu_front, cfg)
         plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, self._gate_threshold, cfg)
+        steer = abs(est.steering_angle)
+        self._steer_rate = slip_angle_rate(self._steer_rate, self._steer, self._t_steer, t, steer, STEER_TAU)
+        self._steer, self._t_steer = steer, t
         if plowing:
             sliding = False
         elif (sliding and not kinematic and angle <= self._gate_threshold and s_gate <= cfg.gate_slip_ratio
               and front_at_peak(front_slip, front_threshold,
-                                abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity))):
+                                abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity),
+                                self._steer_rate)):
             sliding = False  # only the look-ahead said sliding
         eps = cast(float, ev.epsilon_z)
         blocked = flag_blocked(bool(stale), moving, rotating, cfg.rear_drive, eps)  # incl. the singular rule
