@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from skid_monitor.core.monitor.config import MonitorConfig
-from skid_monitor.core.monitor.gate import GATE_KEEP
+from skid_monitor.core.monitor.gate import GATE_KEEP, sliding_threshold
 
 MU_USED_MIN = 1e-3  # the friction in use below this is no measurement of the road
 _NAN = math.nan
@@ -100,11 +100,11 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
         mu = mu + dt / (dt + cfg.phi_sliding_tau) * (u - mu)
     if not (MU_USED_MIN <= mu < phi):  # not more slippery than φ, or no force used at all
         return phi, mu
-    floor, cap = cfg.gate_slip_angle, cfg.gate_slip_angle_max
-    limit = min(max(cfg.peak_slip_per_mu * mu, floor), cap)  # sliding_threshold(μ)
+    floor = cfg.gate_slip_angle
+    limit = sliding_threshold(mu, cfg)
     keep = GATE_KEEP * limit
     onset = keep if keep > floor else floor
-    own = GATE_KEEP * min(max(cfg.peak_slip_per_mu * phi, floor), cap)  # of φ's own threshold (sliding_threshold)
+    own = GATE_KEEP * sliding_threshold(phi, cfg)  # of φ's own threshold
     if own < onset:
         onset = own
     ahead = angle + cfg.gate_lead_time * rate if rate > 0.0 and angle > onset else angle

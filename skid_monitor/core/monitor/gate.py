@@ -33,13 +33,12 @@ def slip_angle_rate(rate: float, angle0: float, t0: float | None, t: float, angl
 
 def sliding_threshold(phi: float, cfg: MonitorConfig) -> float:
     """Rear slip angle (rad) above which the axle slides at grip ``phi``:
-    max(gate_slip_angle, gate_peak_share · α_peak(phi)), α_peak the tyre curve's peak slip angle."""
-    angle = cfg.gate_slip_angle
-    share = cfg.gate_peak_share
-    if share > 0.0:
-        est = cfg.estimator
-        angle = max(angle, share * peak_slip_angle(phi, est.shape, est.c_norm))
-    return min(angle, cfg.gate_slip_angle_max)
+    max(gate_slip_angle, gate_peak_share · α_peak(phi)), at most gate_slip_angle_max, α_peak the tyre
+    curve's peak slip angle (∝ φ: ``cfg.peak_slip_per_mu`` is gate_peak_share · α_peak(1))."""
+    angle = cfg.peak_slip_per_mu * phi
+    if angle < cfg.gate_slip_angle:
+        angle = cfg.gate_slip_angle
+    return angle if angle < cfg.gate_slip_angle_max else cfg.gate_slip_angle_max
 
 
 def rear_slip(s_x: float, s_x_prev: float, v_x: float, v_circ: float, v_circ_prev: float) -> float:

@@ -89,7 +89,6 @@ class Monitor:
         if old_drive != cfg.drive:
             self.est.reset()
         self._estimating = self.est.estimates_friction
-        self._gate_phi = _NAN  # φ for which _gate_threshold holds
 
     @property
     def params(self) -> dict[str, Value]:
@@ -116,8 +115,6 @@ class Monitor:
         self._yaw_acc = 0.0  # rad/s², low-passed rate of the yaw rate (the friction in use's I_z·ṙ)
         self._r_prev = 0.0  # rad/s, yaw rate at _t_r
         self._t_r: float | None = None  # s
-        self._gate_phi = _NAN  # φ for which _gate_threshold holds
-        self._gate_threshold = 0.0  # rad, sliding_threshold(_gate_phi)
         self._t_cycle: float | None = None  # s, last cycle time
         self._t_reset = _NINF  # s, last filter reset
         self._any = False  # any sample used yet
@@ -311,8 +308,7 @@ class Monitor:
         if moving and rotating:
             vxs = model.v_xstab(r, phi, s_eval, delta1)
             raw = vx > vxs
-        if phi != self._gate_phi:
-            self._gate_phi, self._gate_threshold = phi, sliding_threshold(phi, cfg)
+        threshold = sliding_threshold(phi, cfg)
         slip_rate = 0.0
         if cfg.gate_lead_time > 0.0:  # its look-ahead, once it has held past GATE_KEEP for SLIP_PERSIST
             self._slip_rate = slip_rate = slip_angle_rate(self._slip_rate, self._slip, self._t_slip, t, s_gate)
@@ -323,20 +319,20 @@ class Monitor:
                 self._t_slip_up = t
             if kinematic or t - self._t_slip_up < SLIP_PERSIST:  # creeping: the slip is the wheels' geometry
                 slip_rate = 0.0
-        sliding, still_sliding = rear_sliding(angle, rate, s_gate, self._gate_threshold, cfg, slip_rate)
+        sliding, still_sliding = rear_sliding(angle, rate, s_gate, threshold, cfg, slip_rate)
         # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then,
         # nor while the front is at the top of its curve and the car does not rotate out (front_at_peak)
         front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, a)
         acc = est.acceleration_in_use()
         mu_front = abs(acc[1]) / veh.gravity if acc is not None else _NAN
         front_threshold = front_sliding_threshold(phi, mu_front, cfg)
-        plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, self._gate_threshold, cfg)
+        plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, threshold, cfg)
         steer = abs(est.steering_angle)
         self._steer_rate = slip_angle_rate(self._steer_rate, self._steer, self._t_steer, t, steer, STEER_TAU)
         self._steer, self._t_steer = steer, t
         if plowing:
             sliding = False
-        elif (sliding and not kinematic and angle <= self._gate_threshold and s_gate <= cfg.gate_slip_ratio
+        elif (sliding and not kinematic and angle <= threshold and s_gate <= cfg.gate_slip_ratio
               and front_at_peak(front_slip, front_threshold,
                                 abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity),
                                 self._steer_rate)):
