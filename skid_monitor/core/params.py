@@ -114,13 +114,14 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("monitor.gate_slip_angle_max", 0.0873, "the rear slip angle that counts as sliding on any road, "
        "however high phi (the skid's definition: |alpha_r| > 5 deg); caps gate_peak_share's threshold",
        "rad", lo=0.0, lo_open=True, hi=1.0),
-    _p("monitor.gate_peak_share", 0.7, "if > 0, the rear slip angle counts as sliding only above this "
+    _p("monitor.gate_peak_share", 1.0, "if > 0, the rear slip angle counts as sliding only above this "
        "share of the tyre model's peak slip angle at the current φ (and above gate_slip_angle, at most "
-       "gate_slip_angle_max)", "",
+       "gate_slip_angle_max); 1: beyond the peak of a tyre model fitted to the car", "",
        lo=0.0, hi=2.0),
     _p("monitor.gate_lead_time", 0.3, "the gate looks at the rear slip angle this far ahead (its rate "
        "times this time added); 0: the present value", "s", lo=0.0, hi=2.0),
-    _p("monitor.gate_slip_ratio", 0.1, "drive slip above which the rear axle counts as sliding", "",
+    _p("monitor.gate_slip_ratio", 0.1, "drive or brake slip above which the rear axle counts as sliding "
+       "on a straight (in a bend the side force the axle carries weighs its slip: the friction circle)", "",
        lo=0.0, hi=1.0),
     _p("monitor.min_on_time", 0.0, "the flag stays up at least this long once raised", "s", lo=0.0, hi=10.0),
     _p("monitor.phi_from_sliding", True, "while the rear slip angle says the rear axle is at the top of its "

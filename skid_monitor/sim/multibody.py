@@ -31,6 +31,7 @@ sensors=None) -> SimRun`` (``SimRun.sim == "mb"``).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -163,11 +164,16 @@ def simulate_mb(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = 
         return simulate_kinematic(scenario, seed, sensors, sim="mb")
     if scenario.recovery is not None:
         raise UserError(f"scenario {scenario.name!r}: the recovery driver is not modelled on the mb simulator")
+    cpu0 = time.process_time()
+    trace, p, notes = _trajectory(scenario)
+    return finish_run(scenario, seed, sensors, trace, p, "mb", cpu0, notes, accel_scale=roll_leakage())
+
+
+def _trajectory(sc: Scenario) -> tuple[Trace, object, dict[str, float]]:
+    """The integrated trajectory of a dynamic scenario on the 1 kHz grid, the model's parameters and notes."""
     from scipy.integrate import solve_ivp
     from vehiclemodels.init_mb import init_mb
 
-    cpu0 = time.process_time()
-    sc = scenario
     p = model_params(float(_interp(sc.mu, np.array([0.0]))[0]))
     drv = _Driver(sc, p)
     L = float(p.a + p.b)
@@ -223,4 +229,19 @@ def simulate_mb(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = 
     notes = {"nfev": float(sum(s.nfev for s in pieces)), "max_roll_deg": float(np.degrees(np.max(np.abs(roll)))),
              "max_pitch_deg": float(np.degrees(np.max(np.abs(pitch)))), "t_end": float(tt[-1]),
              "hub_stop": float(hub_stop)}
-    return finish_run(sc, seed, sensors, trace, p, "mb", cpu0, notes)
+    return trace, p, notes
+
+
+@functools.lru_cache(maxsize=1)
+def roll_leakage() -> float:
+    """The accelerometer's roll leakage k of the simulated car (its a_y reads (1 + k)·a_y), measured as
+    a test engineer measures a roll gradient on a skidpad: the median of the model's own gravity
+    leakage over a_y in the steady part of a bend at 15 m/s on R = 60 m, μ 0.9 (a_y ≈ 0.4 g, the
+    linear range). ``SimRun.vehicle`` hands it to the monitor as ``estimator.accel_scale_prior``."""
+    from skid_monitor.sim.simulator import standard_steady_bend
+
+    tr, _p, _notes = _trajectory(standard_steady_bend(mu=0.9, v=15.0, radius=60.0))
+    if tr.leak is None:  # the trajectory always carries the model's leakage
+        raise RuntimeError("the mb trajectory has no gravity leakage")
+    steady = tr.t > 4.0
+    return float(np.median(tr.leak[steady, 1] / tr.a_y[steady]))

@@ -381,6 +381,7 @@ class RunResult:
     seed: int = 0  # the noise seed (the --seeds value, not the per-scenario one)
     phi: str = "known"  # "known": phi = the road's μ; "unknown": phi left at its default
     share_understeer: float = 0.0  # cycles with status understeer / cycles (informational)
+    t_evidence: float | None = None  # truth: the slide's first sign after t_event (slide_evidence)
 
     def lead(self, detector: str) -> float | None:
         """t_skid − first flag (s); None when not a skid or never flagged."""
@@ -392,6 +393,34 @@ class RunResult:
     def rmse(self, name: str) -> float:
         s, n = self.sq_err.get(name, (0.0, 0))
         return math.sqrt(s / n) if n else math.nan
+
+    def lead_bound(self) -> float | None:
+        """t_skid − t_evidence (s): the lead of a detector that knew the truth and flagged at the slide's
+        first sign; None when not a skid."""
+        if not self.skid or self.t_skid is None or self.t_evidence is None:
+            return None
+        return self.t_skid - self.t_evidence
+
+
+EVIDENCE_SLIP = 0.05  # the true rear slip |S_x| beyond this …
+EVIDENCE_ANGLE = math.radians(1.0)  # … or the true |α_r| this far above its value at the manoeuvre's start
+
+
+def slide_evidence(run: SimRun) -> float | None:
+    """The first time (s) at or after the manoeuvre's start (``Scenario.t_event``) when the truth shows
+    the rear axle starting to slide: its slip |S_x| beyond EVIDENCE_SLIP or its |α_r| EVIDENCE_ANGLE
+    above the value it had at t_event. None for a run that is no skid. No detector on the car's sensors
+    can know more, so t_skid minus this bounds the lead any of them could reach without flagging
+    before the slide shows (``Report`` reports its median beside the monitor's)."""
+    if run.t_skid is None:
+        return None
+    T = run.truth
+    t0 = run.scenario.t_event
+    i0 = min(int(np.searchsorted(T.t, t0)), T.t.size - 1)
+    a = np.abs(T.alpha_r)
+    with np.errstate(invalid="ignore"):
+        sign = (T.t >= t0) & ((np.abs(T.s_x) > EVIDENCE_SLIP) | (a > a[i0] + EVIDENCE_ANGLE))
+    return float(T.t[sign][0]) if sign.any() else run.t_skid
 
 
 @dataclass
@@ -406,6 +435,7 @@ class DetectorSummary:
     n_stable: int
     false_alarms: int
     flagged_share: float
+    median_bound: float = math.nan  # median of the skids' RunResult.lead_bound (the same for every detector)
 
 
 # The issue's targets: (minimum median lead, s) per pass; every skid in time and no non-skid flagged in both.
@@ -437,6 +467,7 @@ class Report:
         skids = [r for r in self.runs if r.skid]
         stable = [r for r in self.runs if not r.skid]
         leads = [x for x in (r.lead(detector) for r in skids) if x is not None]
+        bounds = [x for x in (r.lead_bound() for r in skids) if x is not None]
         flag = (lambda r: r.flag_monitor) if detector == "monitor" else (lambda r: r.flag_baseline)
         share = (lambda r: r.share_monitor) if detector == "monitor" else (lambda r: r.share_baseline)
         pre = (lambda r: r.pre_event_monitor) if detector == "monitor" else (lambda r: r.pre_event_baseline)
@@ -447,6 +478,7 @@ class Report:
             pre_event=sum(bool(pre(r)) for r in skids), n_stable=len(stable),
             false_alarms=sum(flag(r) is not None for r in stable),
             flagged_share=(statistics.fmean(share(r) for r in stable) if stable else math.nan),
+            median_bound=statistics.median(bounds) if bounds else math.nan,
         )
 
     def rmse(self, name: str) -> float:
@@ -505,6 +537,8 @@ class Report:
         row("lead, median", lambda r, s, d: _ms(s.median_lead) + (
             _miss(s.median_lead >= MEDIAN_LEAD_TARGET[r.runs[0].phi]) if d == "monitor" else ""),
             "≥ 300 ms (φ unknown: ≥ 250 ms)")
+        row("lead bound: the truth's first sign of the slide, median",
+            lambda r, s, d: _ms(s.median_bound) if d == "monitor" else "", "")
         row("lead, minimum", lambda r, s, d: _ms(s.min_lead) + (_miss(s.min_lead > 0) if d == "monitor" else ""),
             "> 0")
         row("skids flagged already before the manoeuvre", lambda r, s, d: f"{s.pre_event}/{s.n_skid}", "")
@@ -587,7 +621,7 @@ class Report:
                 "share_monitor", "pre_event_monitor", "flag_baseline", "lead_baseline", "share_baseline",
                 "pre_event_baseline", "rmse_beta_deg", "rmse_delta1_deg", "rmse_s_x", "sim_cpu_s",
                 "monitor_cpu_s", "monitor_error", "t_skid", "max_alpha_r_deg", "sim", "seed", "phi",
-                "share_understeer"]
+                "share_understeer", "t_evidence"]
         with open(path, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(cols)
@@ -598,7 +632,8 @@ class Report:
                             _opt(r.lead("baseline")), r.share_baseline, int(r.pre_event_baseline),
                             math.degrees(r.rmse("beta")), math.degrees(r.rmse("delta1")), r.rmse("s_x"),
                             round(r.sim_cpu, 4), round(r.monitor_cpu, 4), r.monitor_error, _opt(r.t_skid),
-                            math.degrees(r.max_alpha_r), r.sim, r.seed, r.phi, r.share_understeer])
+                            math.degrees(r.max_alpha_r), r.sim, r.seed, r.phi, r.share_understeer,
+                            _opt(r.t_evidence)])
 
 
 def _opt(x: float | None) -> str:
@@ -694,7 +729,8 @@ def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
         pre_event_baseline=flag_b is not None and flag_b < sc.t_event,
         sq_err=sq, monitor_error=err, sim_cpu=run.cpu_seconds, monitor_cpu=monitor_cpu,
         t_skid=run.t_skid, max_alpha_r=run.max_alpha_r, sim=run.sim, seed=run.seed,
-        phi="known" if phi_known else "unknown", share_understeer=float(usteer.mean()) if usteer.size else 0.0)
+        phi="known" if phi_known else "unknown", share_understeer=float(usteer.mean()) if usteer.size else 0.0,
+        t_evidence=slide_evidence(run))
 
 
 def simulate_with(sim: str, sc: Scenario, seed: int = 0, sensors: SensorSpec | None = None) -> SimRun:

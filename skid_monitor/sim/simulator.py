@@ -125,6 +125,15 @@ def vehicle_params(p=None) -> dict[str, float | str]:
     }
 
 
+def tyre_profile(p=None) -> dict[str, float]:
+    """The monitor's tyre model fitted to the simulated car's (estimator.* parameters): the CommonRoad
+    lateral tyre is F_y = D·sin(C·atan(B·α − E·(…))) with E = p_ey1 ≈ 0 and B·C·D = |p_ky1|·F_z, the
+    filter's F_y = D·sin(C·atan(B·α)) with C_α = c·F_z: c = |p_ky1|, C = p_cy1 (the same curve, as an
+    installer fits the tyre of a real car)."""
+    t = (_base_params() if p is None else p).tire
+    return {"estimator.cornering_stiffness": abs(float(t.p_ky1)), "estimator.tyre_shape": float(t.p_cy1)}
+
+
 def cornering_stiffness_per_load() -> float:
     """Linear cornering stiffness of the tyre per unit vertical load, 1/rad (|p_ky1|)."""
     return abs(float(_base_params().tire.p_ky1))
@@ -460,14 +469,19 @@ def make_truth(tt: np.ndarray, delta: np.ndarray, v_x: np.ndarray, v_y: np.ndarr
 
 
 def finish_run(sc: Scenario, seed: int, sensors: SensorSpec, trace: Trace, p, sim: str, cpu0: float,
-               notes: dict[str, float] | None = None) -> SimRun:
-    """Truth, labels and the sensor samples of a simulated trajectory (shared by both simulators)."""
+               notes: dict[str, float] | None = None, accel_scale: float | None = None) -> SimRun:
+    """Truth, labels and the sensor samples of a simulated trajectory (shared by both simulators).
+
+    ``SimRun.vehicle`` is the car's profile as an installer would set it: ``vehicle_params``, the
+    fitted tyre (``tyre_profile``) and the accelerometer's roll leakage ``accel_scale`` as
+    ``estimator.accel_scale_prior`` (None: G·``sensors.roll_gradient``, the sensor model's)."""
     import time
 
     tr = trace
     truth, lab = make_truth(tr.t, tr.delta, tr.v_x, tr.v_y, tr.r, tr.omega_r, tr.a_x, tr.a_y, tr.mu,
                             float(p.R_w), float(p.a), float(p.b), tr.beta)
-    veh = vehicle_params(p)
+    k = G * sensors.roll_gradient if accel_scale is None else accel_scale
+    veh = {**vehicle_params(p), **tyre_profile(p), "estimator.accel_scale_prior": float(k)}
     samples = sensor_samples(sensors, np.random.default_rng(seed), tr, _geometry(veh, p), sc.friction_topic,
                              sc.wheel_spikes)
     max_s_x = lab["max_s_x"]
@@ -636,7 +650,8 @@ def simulate(scenario: Scenario, seed: int = 0, sensors: SensorSpec | None = Non
     return finish_run(sc, seed, sensors, trace, p, "std", cpu0, {"max_u": float(np.max(U))})
 
 
-def simulate_kinematic(sc: Scenario, seed: int = 0, sensors: SensorSpec | None = None, sim: str = "std") -> SimRun:
+def simulate_kinematic(sc: Scenario, seed: int = 0, sensors: SensorSpec | None = None, sim: str = "std",
+                       accel_scale: float | None = None) -> SimRun:
     """A kinematic run (``Scenario.motion``): reversing or slow rolling without tyre slip (the rear axle's
     velocity along the car: v_y = b·r, r = v·tan δ / L, so α_r = 0 while β = atan(b·tan δ / L)), or a car
     standing with its rear wheels spinning (v = 0, ω_r = ``rear_spin`` / R_w). The road-wheel angle follows
@@ -669,7 +684,7 @@ def simulate_kinematic(sc: Scenario, seed: int = 0, sensors: SensorSpec | None =
     a_y = np.gradient(v_y, STEP) + r * v_x
     trace = Trace(t=tt, delta=delta, v_x=v_x, v_y=v_y, r=r, omega_r=om_r, a_x=a_x, a_y=a_y, mu=mu_t,
                   spin_split=sc.spin_split if sc.motion == "standing" else 0.0, reverses=True)
-    return finish_run(sc, seed, sensors, trace, p, sim, cpu0)
+    return finish_run(sc, seed, sensors, trace, p, sim, cpu0, accel_scale=accel_scale)
 
 
 def _geometry(veh: dict[str, float | str], p=None) -> tuple[float, float, float, float]:

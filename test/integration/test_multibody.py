@@ -44,6 +44,23 @@ def test_the_sensors_see_the_four_wheels_and_the_body_roll(bends: tuple[SimRun, 
     assert 9.81 * math.sin(math.radians(0.5)) < leak < 9.81 * math.sin(math.radians(mb.notes["max_roll_deg"]) * 1.2)
 
 
+@pytest.mark.parametrize("which", [0, 1])
+def test_the_cars_profile_tells_the_monitor_the_roll_leakage_its_accelerometer_has(
+        bends: tuple[SimRun, SimRun], which: int) -> None:
+    """SimRun.vehicle holds the accelerometer's roll leakage k as estimator.accel_scale_prior: the sampled
+    a_y reads (1 + k)·a_y in the steady bend (the sensor model's 4°/g on std; the body's own roll on mb,
+    measured once on its skidpad bend), and the fitted tyre (CommonRoad's p_ky1, p_cy1)."""
+    run = bends[which]
+    k = float(run.vehicle["estimator.accel_scale_prior"])
+    late = [s for s in run.samples if isinstance(s, Acceleration) and s.t > 3.5]
+    read = float(np.mean([s.ay for s in late]))
+    true_ay = float(np.mean(np.interp([s.t for s in late], run.truth.t, run.truth.a_y)))
+    assert read / true_ay - 1.0 == pytest.approx(k, abs=0.015)  # the sensor's 0.03 m/s² bias on ~3.75 m/s²
+    assert (0.05 < k < 0.09) if which == 0 else (0.12 < k < 0.2)
+    assert run.vehicle["estimator.cornering_stiffness"] == pytest.approx(21.92)
+    assert run.vehicle["estimator.tyre_shape"] == pytest.approx(1.3507)
+
+
 def test_a_skid_run_stops_after_the_slide_with_the_same_label() -> None:
     sc = standard_power_oversteer(mu=0.5)
     mb, std = simulate_mb(sc, seed=2), simulate(sc, seed=2)

@@ -130,7 +130,10 @@ def test_rotated_imu_declared_gives_the_aligned_flags_undeclared_does_not(drive,
                          "imu.frame_id": "imu_link"}, params)
     rep = _replay(bag, tmp_path / "declared", declared)
     assert _flags(rep) == _flags(aligned)
-    assert rep.events == aligned.events
+    assert [(e.start, e.end) for e in rep.events] == [(e.start, e.end) for e in aligned.events]
+    # the rotation back reproduces a_y to its last bits: the friction in use, and with it ε_z, to 1e-12
+    assert [e.peak_epsilon_z for e in rep.events] == pytest.approx([e.peak_epsilon_z for e in aligned.events],
+                                                                   rel=1e-12)
     assert np.allclose([r.v_x for r in rep.results], [r.v_x for r in aligned.results], atol=1e-9, equal_nan=True)
     undeclared = _replay(bag, tmp_path / "undeclared", params)
     assert _flags(undeclared) != _flags(aligned)

@@ -90,6 +90,23 @@ def test_false_alarms_and_flagged_share_on_stable_runs(skid_run: SimRun, stable_
     assert "monitor" in text and "baseline" in text and "lead, median" in text
 
 
+def test_the_lead_bound_is_the_truths_first_sign_of_the_slide(skid_run: SimRun, stable_run: SimRun) -> None:
+    """t_evidence: the first moment after the throttle when the true rear slip passes 0.05 (a power
+    oversteer spins the rear wheels up first); no bound on a run that is no skid."""
+    from skid_monitor.sim.scenarios import EVIDENCE_SLIP, slide_evidence
+
+    t_ev = slide_evidence(skid_run)
+    T, te = skid_run.truth, skid_run.scenario.t_event
+    assert t_ev is not None and te <= t_ev < skid_run.t_skid
+    i = int(np.searchsorted(T.t, t_ev))
+    assert abs(T.s_x[i]) > EVIDENCE_SLIP and not np.any(np.abs(T.s_x[(T.t >= te) & (T.t < t_ev)]) > EVIDENCE_SLIP)
+    res = evaluate_run(skid_run, runner=_flag_from(te))
+    assert res.t_evidence == t_ev and res.lead_bound() == pytest.approx(skid_run.t_skid - t_ev)
+    assert slide_evidence(stable_run) is None
+    rep = Report([res])
+    assert rep.summary("monitor").median_bound == pytest.approx(skid_run.t_skid - t_ev)
+
+
 def test_rmse_against_truth(stable_run: SimRun) -> None:
     T = stable_run.truth
     bias = 0.01  # rad
@@ -202,6 +219,33 @@ def test_everyday_driving_is_no_skid(name: str, duration: float) -> None:
         T = run.truth
         front_slip = np.abs(T.delta - np.arctan((T.v_y + 1.156 * T.r) / T.v_x))
         assert np.max(front_slip) > 3 * run.max_alpha_r and run.max_alpha_r <= math.radians(1.6)
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_a_long_bend_near_the_limit_on_ice_keeps_the_rear_slip_angle_and_stays_quiet(seed: int) -> None:
+    """Issue 13's near-limit run (benchmark seeds 0 and 2): 7 s at 0.87 of μ 0.3 (φ told, the car's
+    profile). Near the limit the tyre model's anchor stops; the steady-cornering observation holds v_y
+    against the gyro's bias (0.3°/s), so the estimated rear slip angle stays near the true 0.96° and the
+    flag stays down. (With
+    the observation stopped at half the rear axle's saturation the estimate drifted 1° above the truth
+    and the flag rose at 2.7–3.6 s.)"""
+    from skid_monitor.core.monitor import run_offline
+    from skid_monitor.sim.scenarios import scenario_seed
+    from skid_monitor.sim.simulator import rear_slip_angle
+
+    sc = next(s for s in catalogue() if s.name == "near_limit_mu0.3")
+    base = simulate(sc, seed=scenario_seed(sc))
+    run = base if seed == 0 else base.reseeded(scenario_seed(sc, seed))  # the benchmark's run of that seed
+    assert not run.skid
+    res = list(run_offline(run.samples, run.params()))
+    t = np.array([r.t for r in res])
+    late = t > 2.5  # the bend is steady from 2 s on
+    est = np.array([r.rear_slip_angle for r in res])[late]
+    T = run.truth
+    b = float(run.vehicle["vehicle.wheelbase"]) - float(run.vehicle["vehicle.a"])
+    true = np.abs(rear_slip_angle(T.at("v_x", t[late]), T.at("v_y", t[late]), T.at("r", t[late]), b))
+    assert np.max(np.abs(est - true)) < math.radians(0.5)  # 0.78° (seed 0) and 1.9° (seed 2) before
+    assert not any(r.skid_risk for r in res)
 
 
 @pytest.mark.parametrize("name", ["lift_off_oversteer_mu0.6_0.9g_v15", "tight_power_oversteer_mu0.5_v7"])

@@ -323,6 +323,22 @@ def test_phi_unknown_lift_off_oversteer_is_flagged_before_the_rear_slides():
     assert flagged[0].phi == pytest.approx(0.6, abs=0.05)
 
 
+def test_phi_unknown_sine_with_dwell_beyond_the_fronts_peak_is_flagged_before_the_rear_slides():
+    """Issue 13 (φ unknown): a sine with dwell at 12° on μ 0.9 steers the front axle far past its peak
+    (status understeer) while the rear lets go at 10°/s and the car rotates out (yaw excess 3–4 m/s²).
+    A plowing front holds the gate's look-ahead back only while the car does not rotate out; with it
+    held back the flag rose after |α_r| = 5°."""
+    from skid_monitor.sim.scenarios import catalogue, scenario_seed
+
+    sc = next(s for s in catalogue() if s.name == "sine_dwell_mu0.9_12deg")
+    r = sim.simulate(sc, seed=scenario_seed(sc)).reseeded(scenario_seed(sc, 1))  # the benchmark's seed 1
+    assert r.t_skid is not None
+    res = run(r.samples, **r.vehicle)  # no phi: the default 0.8
+    flagged = [x for x in res if x.skid_risk]
+    assert any(x.status == Status.UNDERSTEER for x in res if sc.t_event < x.t < r.t_skid)
+    assert flagged and sc.t_event < flagged[0].t < r.t_skid - 0.1
+
+
 def test_flag_is_never_raised_outside_the_model():
     sim = pytest.importorskip("skid_monitor.sim.simulator")
     run_ = sim.simulate(sim.standard_power_oversteer())

@@ -13,16 +13,21 @@ from skid_monitor.core.model import VehicleParams
 from skid_monitor.core.monitor import Monitor, MonitorConfig, run_offline
 from skid_monitor.core.monitor.friction import MU_USED_MIN, friction_used, phi_from_sliding
 from skid_monitor.core.monitor.gate import (
+    CIRCLE_MAX,
     FRONT_PEAK,
     FRONT_PLOW,
     GATE_KEEP,
+    LOOK_ONSET,
     RATE_TAU,
+    ROTATE_OUT,
     SIDESLIP_GROWTH,
     STEER_TAU,
     STEER_WINDING,
+    circle_slip,
     front_at_peak,
     rear_sliding,
     rear_slip,
+    rotating_out,
     sliding_threshold,
     slip_angle_rate,
 )
@@ -110,7 +115,7 @@ def test_sliding_threshold_scales_with_grip_above_a_floor():
     uncapped = cfg_of(monitor__gate_slip_angle_max=1.0)
     est = DEFAULT.estimator
     high = sliding_threshold(1.0, uncapped)
-    assert high == pytest.approx(0.7 * peak_slip_angle(1.0, est.shape, est.c_norm)) and high > DEFAULT.gate_slip_angle
+    assert high == pytest.approx(peak_slip_angle(1.0, est.shape, est.c_norm)) and high > DEFAULT.gate_slip_angle
     assert sliding_threshold(0.5, uncapped) == pytest.approx(high / 2)
     assert sliding_threshold(0.05, DEFAULT) == DEFAULT.gate_slip_angle  # ice: the floor
 
@@ -118,12 +123,23 @@ def test_sliding_threshold_scales_with_grip_above_a_floor():
 def test_sliding_threshold_never_above_the_skid_angle():
     """On a grippy road the tyre curve peaks beyond 5°; the rear axle sliding at 5° is a skid all the same."""
     est = DEFAULT.estimator
-    assert 0.7 * peak_slip_angle(0.9, est.shape, est.c_norm) > math.radians(5.0)  # the case the cap is for
+    assert peak_slip_angle(0.9, est.shape, est.c_norm) > math.radians(5.0)  # the case the cap is for
     assert DEFAULT.gate_slip_angle_max == pytest.approx(math.radians(5.0), abs=1e-4)
     assert sliding_threshold(0.9, DEFAULT) == DEFAULT.gate_slip_angle_max
     assert sliding_threshold(1.2, DEFAULT) == DEFAULT.gate_slip_angle_max
     low = 0.3
-    assert sliding_threshold(low, DEFAULT) == pytest.approx(0.7 * peak_slip_angle(low, est.shape, est.c_norm))
+    assert sliding_threshold(low, DEFAULT) == pytest.approx(peak_slip_angle(low, est.shape, est.c_norm))
+    assert sliding_threshold(low, cfg_of(monitor__gate_peak_share=0.7)) == pytest.approx(
+        0.7 * peak_slip_angle(low, est.shape, est.c_norm))
+
+
+def test_the_default_threshold_is_the_peak_of_the_fitted_tyre_curve():
+    """Share 1: the rear axle slides beyond the top of its curve; a fitted tyre moves the top."""
+    fitted = cfg_of(estimator__cornering_stiffness=21.92, estimator__tyre_shape=1.3507)
+    est = fitted.estimator
+    assert DEFAULT.gate_peak_share == 1.0
+    assert sliding_threshold(0.3, fitted) == pytest.approx(peak_slip_angle(0.3, est.shape, est.c_norm))
+    assert math.degrees(sliding_threshold(0.3, fitted)) == pytest.approx(2.45, abs=0.05)  # CommonRoad's μ 0.3 peak
 
 
 def test_rear_slip_is_drive_or_brake_slip_and_ignores_a_one_sample_spike():
@@ -179,9 +195,30 @@ def test_gate_opens_on_the_looked_ahead_slip_angle():
     assert rear_sliding(thr - 0.01, -1.0, 0.0, thr, DEFAULT)[0] is False  # a falling angle is not looked back
     no_lead = cfg_of(monitor__gate_lead_time=0.0)
     assert rear_sliding(thr - 0.01, 10.0, 0.0, thr, no_lead)[0] is False
-    # the look-ahead waits until the axle is GATE_KEEP of the way up: a jump near zero is noise
-    assert rear_sliding(0.9 * GATE_KEEP * thr, 10.0, 0.0, thr, DEFAULT)[0] is False
-    assert rear_sliding(1.1 * GATE_KEEP * thr, 10.0, 0.0, thr, DEFAULT)[0] is True
+    # the look-ahead waits until the axle is LOOK_ONSET of the way up: a jump near zero is noise
+    assert LOOK_ONSET < GATE_KEEP
+    assert rear_sliding(0.9 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT)[0] is False
+    assert rear_sliding(1.1 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT)[0] is True
+    assert rear_sliding(1.1 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT)[1] is False  # not held there yet
+
+
+def test_circle_slip_weighs_the_rear_slip_by_the_side_force_it_carries():
+    g = 9.81
+    assert circle_slip(0.05, 0.0, 0.8, g) == 0.05  # a straight: as it is
+    assert circle_slip(0.05, 0.6 * 0.8 * g, 0.8, g) == pytest.approx(0.05 / 0.8)  # u = 0.6: √(1 − 0.36)
+    assert circle_slip(0.05, -0.6 * 0.8 * g, 0.8, g) == pytest.approx(0.05 / 0.8)  # either side
+    capped = 0.05 / math.sqrt(1.0 - CIRCLE_MAX**2)
+    assert circle_slip(0.05, 2.0 * 0.8 * g, 0.8, g) == pytest.approx(capped)  # beyond the grip: capped
+    assert circle_slip(-0.05, 5.0, 0.8, g) == -0.05 and circle_slip(0.0, 5.0, 0.8, g) == 0.0
+    assert circle_slip(0.05, 5.0, 0.0, g) == 0.05  # no grip told: no weighing
+    ratio = DEFAULT.gate_slip_ratio  # a slip of 0.06 opens the gate in a bend at 0.9 of the grip, not on a straight
+    assert not rear_sliding(0.0, 0.0, circle_slip(0.6 * ratio, 0.0, 0.9, g), 0.05, DEFAULT)[0]
+    assert rear_sliding(0.0, 0.0, circle_slip(0.6 * ratio, 0.9 * 0.9 * g, 0.9, g), 0.05, DEFAULT)[0]
+
+
+def test_rotating_out_is_a_yaw_rate_beyond_what_the_lateral_acceleration_carries():
+    assert rotating_out(ROTATE_OUT + 0.1) and not rotating_out(ROTATE_OUT - 0.1)
+    assert ROTATE_OUT > SIDESLIP_GROWTH and not rotating_out(-3.0)  # understeer turns less, never more
 
 
 def test_gate_keeps_a_raised_flag_at_gate_keep_of_its_thresholds():

@@ -17,7 +17,6 @@ from skid_monitor.core.estimator.observations import (
     STEADY_AY,
     STEADY_DDOT,
     STEADY_RDOT,
-    STEADY_SAT,
     STEADY_TAU,
     STEADY_TIME,
     VEHICLE_SPEED_VARIANCE,
@@ -370,9 +369,11 @@ class Estimator:
         """In steady cornering v_y is constant, so the accelerometer reads (1 + k)·r·v_x: learns k.
 
         Steady: the yaw rate's and the steering angle's rates (smoothed over STEADY_TAU) within
-        STEADY_RDOT and STEADY_DDOT for STEADY_TIME, |a_y| at least STEADY_AY and the rear axle (the
-        one that slides in a skid, where v_y grows) within STEADY_SAT of its curve. The variance
-        adds (b·ṙ)², the v_y' a yaw rate still changing that fast could come with.
+        STEADY_RDOT and STEADY_DDOT for STEADY_TIME and |a_y| at least STEADY_AY — at any utilisation
+        of the tyres: near the limit, where the tyre model's anchor stops (SAT_MAX), this is what keeps
+        v_y from drifting on a gyro bias or an accelerometer offset. A rear axle sliding out reads less
+        than r·v_x (v_y grows outwards) and is left out, one-sided (roll leakage only ever adds). The
+        variance adds (b·ṙ)², the v_y' a yaw rate still changing that fast could come with.
         """
         r, delta = x[_R], self._u.delta
         r_prev, d_prev = self._r_anchor, self._d_anchor
@@ -386,9 +387,7 @@ class Estimator:
         self._steady = self._steady + elapsed if abs(rdot) < STEADY_RDOT and abs(ddot) < STEADY_DDOT else 0.0
         if self._steady < STEADY_TIME or abs(ay) < STEADY_AY:
             return
-        cfg, u = self.cfg, self._u
-        if self._tyres.forces(x[_VX], x[_VY], r, delta, self.mu, u.capacity, True).saturation_rear > STEADY_SAT:
-            return
+        cfg = self.cfg
         lever = (cfg.wheelbase - cfg.a) * rdot
         hx, row = steady_lateral_acceleration(x, _clamp_k(x[_K]))
         var = self._noise.steady(elapsed) + lever * lever

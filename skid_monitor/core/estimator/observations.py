@@ -15,7 +15,7 @@ from skid_monitor.core.estimator.states import N_STATES, States
 from skid_monitor.core.estimator.tyre import AxleForces
 
 __all__ = ["ANCHOR_DT", "ANCHOR_GAP", "NOISE_DT", "OBSERVATIONS", "SAT_GAIN", "SAT_MAX", "STANDSTILL_VARIANCE",
-           "STEADY_AY", "STEADY_DDOT", "STEADY_RDOT", "STEADY_SAT", "STEADY_SIGMA", "STEADY_TAU", "STEADY_TIME",
+           "STEADY_AY", "STEADY_DDOT", "STEADY_RDOT", "STEADY_SIGMA", "STEADY_TAU", "STEADY_TIME",
            "VEHICLE_SPEED_VARIANCE", "Observation", "ObservationKind", "ObservationModel", "ObservationNoise",
            "front_axle_speed", "gyro", "lateral_acceleration", "rear_axle_speed", "standstill",
            "steady_lateral_acceleration", "vehicle_speed"]
@@ -31,7 +31,6 @@ STEADY_RDOT = 0.05  # rad/s², |ṙ| below this …
 STEADY_DDOT = 0.01  # rad/s, … and |δ'| below this …
 STEADY_TIME = 0.3  # s, … for this long
 STEADY_AY = 1.0  # m/s², |a_y| at least this (below it k is hardly observable)
-STEADY_SAT = 0.5  # the rear axle's saturation at most this (a rear axle sliding out makes v_y grow)
 STEADY_SIGMA = 0.5  # m/s² (1σ per ANCHOR_DT) of v_y' in steady cornering, accelerometer noise included
 STANDSTILL_VARIANCE = 1e-6  # (m/s)², (rad/s)²: the car at rest neither moves sideways nor turns
 VEHICLE_SPEED_VARIANCE = 0.3**2  # (m/s)², a speed the car reports itself

@@ -15,6 +15,9 @@ FRONT_PLOW = 1.5  # the front axle plows beyond this multiple of its tyre curve'
 FRONT_PEAK = 0.9  # the front axle is at the top of its curve beyond this multiple of the peak slip angle
 SIDESLIP_GROWTH = 1.0  # m/s², |ω_z|·v_x − |a_y| above this: the body's sideslip grows (the car rotates out)
 SLIP_PERSIST = 0.03  # s, the rear slip holds above GATE_KEEP of its ratio this long before it is looked ahead
+LOOK_ONSET = 0.3  # the slip angle is looked ahead once it is past this share of the sliding threshold
+ROTATE_OUT = 2.0  # m/s², |ω_z|·v_x − |a_y| above this: the car rotates out, a plowing front no longer caps the yaw
+CIRCLE_MAX = 0.9  # the side demand weighs the rear slip up to this share of the grip (circle_slip)
 STEER_TAU = 0.2  # s, low-pass time constant of the rate of the road-wheel angle's magnitude
 STEER_WINDING = 0.02  # rad/s, the driver still winds the steering on above this rate of |δ| (≈ 1.1°/s)
 
@@ -59,23 +62,42 @@ def rear_slip(s_x: float, s_x_prev: float, v_x: float, v_circ: float, v_circ_pre
     return brake if brake > drive else drive
 
 
+def circle_slip(slip: float, a_y: float, phi: float, gravity: float) -> float:
+    """The rear slip (-) as the gate weighs it: ``slip`` over √(1 − u²), u = |``a_y``|/(``phi``·g) the
+    car's side demand (m/s², -, m/s²), at most CIRCLE_MAX; a slip ≤ 0 as it is.
+
+    A tyre's force stays within its friction circle: a drive or brake slip that takes the share
+    s/s_max of the longitudinal grip leaves √(1 − (s/s_max)²) of the side grip. A rear axle that
+    already carries the side force u·φ·F_z therefore runs out of grip at s/s_max = √(1 − u²): in a
+    bend at 0.9 of the grip at 0.44 of the slip it takes on a straight (where u = 0 leaves it as is).
+    """
+    if not slip > 0.0 or not phi > 0.0:
+        return slip
+    u = abs(a_y) / (phi * gravity)
+    if u > CIRCLE_MAX:
+        u = CIRCLE_MAX
+    return slip / math.sqrt(1.0 - u * u)
+
+
 def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: MonitorConfig,
                  slip_rate: float = 0.0) -> tuple[bool, bool]:
     """(sliding, still sliding) of the rear axle.
 
-    Sliding: the slip angle above ``threshold`` (sliding_threshold), or, once it is past GATE_KEEP
+    Sliding: the slip angle above ``threshold`` (sliding_threshold), or, once it is past LOOK_ONSET
     of it, looked ahead by ``gate_lead_time`` s along its rate, ``angle`` + lead·max(``rate``, 0)
-    (rad, rad/s), above it; or the rear slip ``s_x`` (rear_slip) above ``gate_slip_ratio``, or, past
-    GATE_KEEP of it, looked ahead along ``slip_rate`` (1/s; the caller hands 0 where the slip is not
-    to be looked ahead). (A slip angle near zero that jumps by the estimate's noise is no slide
-    running away: the look-ahead waits until the axle is half way up its curve.) Still sliding (what
-    holds a raised flag): the present ``angle`` or ``s_x`` above GATE_KEEP of those thresholds.
+    (rad, rad/s), above it; or the rear slip ``s_x`` (rear_slip, weighed by circle_slip) above
+    ``gate_slip_ratio``, or, past GATE_KEEP of it, looked ahead along ``slip_rate`` (1/s; the caller
+    hands 0 where the slip is not to be looked ahead). (A slip angle near zero that jumps by the
+    estimate's noise is no slide running away: the look-ahead waits until the axle is LOOK_ONSET of
+    the way up to its threshold.) Still sliding (what holds a raised flag): the present ``angle`` or
+    ``s_x`` above GATE_KEEP of those thresholds.
     """
     ratio = cfg.gate_slip_ratio
     lead = cfg.gate_lead_time
     keep = angle > GATE_KEEP * threshold
     keep_slip = s_x > GATE_KEEP * ratio
-    return (angle > threshold or (keep and angle + lead * max(rate, 0.0) > threshold) or s_x > ratio
+    onset = angle > LOOK_ONSET * threshold
+    return (angle > threshold or (onset and angle + lead * max(rate, 0.0) > threshold) or s_x > ratio
             or (keep_slip and s_x + lead * max(slip_rate, 0.0) > ratio),
             keep or keep_slip)
 
@@ -114,6 +136,16 @@ def front_sliding_threshold(phi: float, mu_front: float, cfg: MonitorConfig) -> 
     mu = phi if not mu_front < phi else mu_front  # nan keeps φ
     est = cfg.estimator
     return max(cfg.gate_slip_angle, FRONT_PLOW * peak_slip_angle(mu, est.shape, est.c_norm))
+
+
+def rotating_out(yaw_excess: float) -> bool:
+    """The car rotates out of the bend: ``yaw_excess`` = |ω_z|·v_x − |a_y| (m/s²) above ROTATE_OUT.
+
+    With the front axle plowing the yaw moment is capped and the car turns less than its lateral
+    acceleration carries it round (yaw excess ≤ 0). A body whose sideslip grows at more than
+    ROTATE_OUT/v_x rad/s is no understeer: the rear axle lets go as well (a sine with dwell steered
+    far beyond the front's peak), and the gate looks ahead along the rear again."""
+    return yaw_excess > ROTATE_OUT
 
 
 def understeer(front_slip: float, front_threshold: float, rear_angle: float, s_x: float, rear_threshold: float,

@@ -14,11 +14,13 @@ from skid_monitor.core.monitor.gate import (
     GATE_KEEP,
     SLIP_PERSIST,
     STEER_TAU,
+    circle_slip,
     front_at_peak,
     front_sliding_threshold,
     front_tyre_slip,
     rear_sliding,
     rear_slip,
+    rotating_out,
     sliding_threshold,
     slip_angle_rate,
     understeer,
@@ -298,6 +300,10 @@ class Monitor:
         # the top of its curve for that friction (the look-ahead from half of that curve's threshold); its
         # brake force counts while the rear axle is braked beyond gate_slip_ratio
         phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio)
+        # within the rear tyre's friction circle a slip counts the more, the more side force it carries
+        acc = est.acceleration_in_use()
+        if acc is not None:
+            s_gate = circle_slip(s_gate, acc[1], phi, veh.gravity)
         model = self.model
         ev = model.evaluate(vx, r, phi, s_eval, delta1)
         singular = bool(ev.singular)
@@ -320,22 +326,21 @@ class Monitor:
             if kinematic or t - self._t_slip_up < SLIP_PERSIST:  # creeping: the slip is the wheels' geometry
                 slip_rate = 0.0
         sliding, still_sliding = rear_sliding(angle, rate, s_gate, threshold, cfg, slip_rate)
-        # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then,
-        # nor while the front is at the top of its curve and the car does not rotate out (front_at_peak)
+        # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then
+        # (unless the car rotates out all the same), nor while the front is at the top of its curve and the
+        # car does not rotate out (front_at_peak)
         front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, a)
-        acc = est.acceleration_in_use()
         mu_front = abs(acc[1]) / veh.gravity if acc is not None else _NAN
         front_threshold = front_sliding_threshold(phi, mu_front, cfg)
         plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, threshold, cfg)
         steer = abs(est.steering_angle)
         self._steer_rate = slip_angle_rate(self._steer_rate, self._steer, self._t_steer, t, steer, STEER_TAU)
         self._steer, self._t_steer = steer, t
-        if plowing:
-            sliding = False
+        yaw_excess = abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity)  # β' > 0 above 0
+        if plowing and not (rotating_out(yaw_excess) and angle + cfg.gate_lead_time * rate > threshold):
+            sliding = False  # a plowing front caps the yaw moment, unless the car rotates out all the same
         elif (sliding and not kinematic and angle <= threshold and s_gate <= cfg.gate_slip_ratio
-              and front_at_peak(front_slip, front_threshold,
-                                abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity),
-                                self._steer_rate)):
+              and front_at_peak(front_slip, front_threshold, yaw_excess, self._steer_rate)):
             sliding = False  # only the look-ahead said sliding
         eps = cast(float, ev.epsilon_z)
         blocked = flag_blocked(bool(stale), moving, rotating, cfg.rear_drive, eps)  # incl. the singular rule
