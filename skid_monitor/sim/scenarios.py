@@ -394,9 +394,9 @@ class RunResult:
         s, n = self.sq_err.get(name, (0.0, 0))
         return math.sqrt(s / n) if n else math.nan
 
-    def lead_bound(self) -> float | None:
+    def reference_lead(self) -> float | None:
         """t_skid − t_evidence (s): the lead of a detector that knew the truth and flagged at the slide's
-        first sign; None when not a skid."""
+        first sign (slide_evidence), a yardstick for the monitor's; None when not a skid."""
         if not self.skid or self.t_skid is None or self.t_evidence is None:
             return None
         return self.t_skid - self.t_evidence
@@ -409,9 +409,10 @@ EVIDENCE_ANGLE = math.radians(1.0)  # … or the true |α_r| this far above its 
 def slide_evidence(run: SimRun) -> float | None:
     """The first time (s) at or after the manoeuvre's start (``Scenario.t_event``) when the truth shows
     the rear axle starting to slide: its slip |S_x| beyond EVIDENCE_SLIP or its |α_r| EVIDENCE_ANGLE
-    above the value it had at t_event. None for a run that is no skid. No detector on the car's sensors
-    can know more, so t_skid minus this bounds the lead any of them could reach without flagging
-    before the slide shows (``Report`` reports its median beside the monitor's)."""
+    above the value it had at t_event. None for a run that is no skid. t_skid minus this is the lead
+    of a detector that flagged the moment the slide shows in the true state: a yardstick, not a bound
+    (other signs can come earlier: a lift-off unloads the rear axle before its slip angle grows, and
+    the monitor's friction in use sees it). ``Report`` gives its median beside the monitor's."""
     if run.t_skid is None:
         return None
     T = run.truth
@@ -435,7 +436,7 @@ class DetectorSummary:
     n_stable: int
     false_alarms: int
     flagged_share: float
-    median_bound: float = math.nan  # median of the skids' RunResult.lead_bound (the same for every detector)
+    median_reference: float = math.nan  # median of the skids' RunResult.reference_lead (the same for every detector)
 
 
 # The issue's targets: (minimum median lead, s) per pass; every skid in time and no non-skid flagged in both.
@@ -467,7 +468,7 @@ class Report:
         skids = [r for r in self.runs if r.skid]
         stable = [r for r in self.runs if not r.skid]
         leads = [x for x in (r.lead(detector) for r in skids) if x is not None]
-        bounds = [x for x in (r.lead_bound() for r in skids) if x is not None]
+        refs = [x for x in (r.reference_lead() for r in skids) if x is not None]
         flag = (lambda r: r.flag_monitor) if detector == "monitor" else (lambda r: r.flag_baseline)
         share = (lambda r: r.share_monitor) if detector == "monitor" else (lambda r: r.share_baseline)
         pre = (lambda r: r.pre_event_monitor) if detector == "monitor" else (lambda r: r.pre_event_baseline)
@@ -478,7 +479,7 @@ class Report:
             pre_event=sum(bool(pre(r)) for r in skids), n_stable=len(stable),
             false_alarms=sum(flag(r) is not None for r in stable),
             flagged_share=(statistics.fmean(share(r) for r in stable) if stable else math.nan),
-            median_bound=statistics.median(bounds) if bounds else math.nan,
+            median_reference=statistics.median(refs) if refs else math.nan,
         )
 
     def rmse(self, name: str) -> float:
@@ -537,8 +538,8 @@ class Report:
         row("lead, median", lambda r, s, d: _ms(s.median_lead) + (
             _miss(s.median_lead >= MEDIAN_LEAD_TARGET[r.runs[0].phi]) if d == "monitor" else ""),
             "≥ 300 ms (φ unknown: ≥ 250 ms)")
-        row("lead bound: the truth's first sign of the slide, median",
-            lambda r, s, d: _ms(s.median_bound) if d == "monitor" else "", "")
+        row("reference: lead at the truth's first sign of the slide, median",
+            lambda r, s, d: _ms(s.median_reference) if d == "monitor" else "", "")
         row("lead, minimum", lambda r, s, d: _ms(s.min_lead) + (_miss(s.min_lead > 0) if d == "monitor" else ""),
             "> 0")
         row("skids flagged already before the manoeuvre", lambda r, s, d: f"{s.pre_event}/{s.n_skid}", "")

@@ -90,7 +90,7 @@ def test_false_alarms_and_flagged_share_on_stable_runs(skid_run: SimRun, stable_
     assert "monitor" in text and "baseline" in text and "lead, median" in text
 
 
-def test_the_lead_bound_is_the_truths_first_sign_of_the_slide(skid_run: SimRun, stable_run: SimRun) -> None:
+def test_the_reference_lead_is_to_the_truths_first_sign_of_the_slide(skid_run: SimRun, stable_run: SimRun) -> None:
     """t_evidence: the first moment after the throttle when the true rear slip passes 0.05 (a power
     oversteer spins the rear wheels up first); no bound on a run that is no skid."""
     from skid_monitor.sim.scenarios import EVIDENCE_SLIP, slide_evidence
@@ -101,10 +101,10 @@ def test_the_lead_bound_is_the_truths_first_sign_of_the_slide(skid_run: SimRun, 
     i = int(np.searchsorted(T.t, t_ev))
     assert abs(T.s_x[i]) > EVIDENCE_SLIP and not np.any(np.abs(T.s_x[(T.t >= te) & (T.t < t_ev)]) > EVIDENCE_SLIP)
     res = evaluate_run(skid_run, runner=_flag_from(te))
-    assert res.t_evidence == t_ev and res.lead_bound() == pytest.approx(skid_run.t_skid - t_ev)
+    assert res.t_evidence == t_ev and res.reference_lead() == pytest.approx(skid_run.t_skid - t_ev)
     assert slide_evidence(stable_run) is None
     rep = Report([res])
-    assert rep.summary("monitor").median_bound == pytest.approx(skid_run.t_skid - t_ev)
+    assert rep.summary("monitor").median_reference == pytest.approx(skid_run.t_skid - t_ev)
 
 
 def test_rmse_against_truth(stable_run: SimRun) -> None:

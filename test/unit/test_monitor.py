@@ -339,6 +339,22 @@ def test_phi_unknown_sine_with_dwell_beyond_the_fronts_peak_is_flagged_before_th
     assert flagged and sc.t_event < flagged[0].t < r.t_skid - 0.1
 
 
+def test_a_flag_the_look_ahead_raises_does_not_flicker():
+    """A sine with dwell at 6° on μ 0.9: the look-ahead raises the flag while the rear slip angle is
+    still below half its threshold; the flag stays up from there through the skid (it dropped and rose
+    again every other cycle while only the present angle held it)."""
+    from skid_monitor.sim.scenarios import catalogue, scenario_seed
+
+    sc = next(s for s in catalogue() if s.name == "sine_dwell_mu0.9_6deg")
+    r = sim.simulate(sc, seed=scenario_seed(sc))
+    assert r.t_skid is not None
+    res = run(r.samples, **r.params())
+    flags = [x.skid_risk for x in res if x.t <= r.t_skid + 0.2]
+    rises = [res[i].t for i in range(1, len(flags)) if flags[i] and not flags[i - 1]]
+    assert len(rises) == 1 and sc.t_event < rises[0] < r.t_skid - 0.1
+    assert all(flags[[x.t for x in res].index(rises[0]):])
+
+
 def test_flag_is_never_raised_outside_the_model():
     sim = pytest.importorskip("skid_monitor.sim.simulator")
     run_ = sim.simulate(sim.standard_power_oversteer())

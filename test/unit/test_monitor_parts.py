@@ -199,7 +199,9 @@ def test_gate_opens_on_the_looked_ahead_slip_angle():
     assert LOOK_ONSET < GATE_KEEP
     assert rear_sliding(0.9 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT)[0] is False
     assert rear_sliding(1.1 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT)[0] is True
-    assert rear_sliding(1.1 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT)[1] is False  # not held there yet
+    # a flag the look-ahead raised holds while the look-ahead does, also below GATE_KEEP (no flicker)
+    assert rear_sliding(1.1 * LOOK_ONSET * thr, 10.0, 0.0, thr, DEFAULT) == (True, True)
+    assert rear_sliding(1.1 * LOOK_ONSET * thr, 0.0, 0.0, thr, DEFAULT) == (False, False)
 
 
 def test_circle_slip_weighs_the_rear_slip_by_the_side_force_it_carries():

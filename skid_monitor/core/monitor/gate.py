@@ -89,17 +89,18 @@ def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: M
     ``gate_slip_ratio``, or, past GATE_KEEP of it, looked ahead along ``slip_rate`` (1/s; the caller
     hands 0 where the slip is not to be looked ahead). (A slip angle near zero that jumps by the
     estimate's noise is no slide running away: the look-ahead waits until the axle is LOOK_ONSET of
-    the way up to its threshold.) Still sliding (what holds a raised flag): the present ``angle`` or
-    ``s_x`` above GATE_KEEP of those thresholds.
+    the way up to its threshold.) Still sliding (what holds a raised flag): sliding, or the present
+    ``angle`` or ``s_x`` above GATE_KEEP of those thresholds (a flag the look-ahead raised below
+    GATE_KEEP holds while the look-ahead does).
     """
     ratio = cfg.gate_slip_ratio
     lead = cfg.gate_lead_time
     keep = angle > GATE_KEEP * threshold
     keep_slip = s_x > GATE_KEEP * ratio
     onset = angle > LOOK_ONSET * threshold
-    return (angle > threshold or (onset and angle + lead * max(rate, 0.0) > threshold) or s_x > ratio
-            or (keep_slip and s_x + lead * max(slip_rate, 0.0) > ratio),
-            keep or keep_slip)
+    sliding = (angle > threshold or (onset and angle + lead * max(rate, 0.0) > threshold) or s_x > ratio
+               or (keep_slip and s_x + lead * max(slip_rate, 0.0) > ratio))
+    return sliding, sliding or keep or keep_slip
 
 
 def front_at_peak(front_slip: float, front_threshold: float, yaw_excess: float, steer_rate: float) -> bool:
