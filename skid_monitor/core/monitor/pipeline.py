@@ -216,15 +216,16 @@ class Monitor:
             self._t_reset = t
         return self._evaluate(t)
 
-    def _decide_phi(self, t: float, angle: float, rate: float = 0.0, braked: bool = False) -> float:
+    def _decide_phi(self, t: float, angle: float, rate: float = 0.0, braked: bool = False,
+                    acc: tuple[float, float] | None = None) -> float:
         """The φ in use at ``t`` (s), decided once per cycle and handed down to the estimator.
 
         The road's φ (road_friction topic while fresh, else the parameter); with
         ``estimator.estimate_friction`` the filter's μ estimated from it; then, with
         ``monitor.phi_from_sliding`` and a rear slip angle ``angle`` (rad; nan: no state) with its
         low-passed ``rate`` (rad/s), the friction in use where the sliding rear axle says the road is
-        more slippery (friction.phi_from_sliding; ``braked``: the rear axle is braked beyond
-        gate_slip_ratio, its brake force counts). The estimator
+        more slippery (friction.phi_from_sliding, from ``acc``, the estimator's acceleration_in_use;
+        ``braked``: the rear axle is braked beyond gate_slip_ratio, its brake force counts). The estimator
         gets the road's φ when it estimates μ itself, else the φ in use (from the next sample on).
         """
         est, cfg, inputs = self.est, self.cfg, self._inputs
@@ -236,7 +237,7 @@ class Monitor:
                 est.set_phi(phi, informed)
             phi = est.mu
         if cfg.phi_from_sliding and angle == angle:
-            phi, mu = phi_from_sliding(phi, angle, self._flag.on, est.acceleration_in_use(), self._mu_used,
+            phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used,
                                        self._t_used, t, cfg, self._yaw_acc, est.steering_angle, rate, braked)
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
@@ -299,9 +300,9 @@ class Monitor:
         # the friction in use replaces φ when the rear axle is, or within the gate's look-ahead will be, at
         # the top of its curve for that friction (the look-ahead from half of that curve's threshold); its
         # brake force counts while the rear axle is braked beyond gate_slip_ratio
-        phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio)
-        # within the rear tyre's friction circle a slip counts the more, the more side force it carries
         acc = est.acceleration_in_use()
+        phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio, acc)
+        # within the rear tyre's friction circle a slip counts the more, the more side force it carries
         if acc is not None:
             s_gate = circle_slip(s_gate, acc[1], phi, veh.gravity)
         model = self.model
@@ -337,7 +338,7 @@ class Monitor:
         self._steer_rate = slip_angle_rate(self._steer_rate, self._steer, self._t_steer, t, steer, STEER_TAU)
         self._steer, self._t_steer = steer, t
         yaw_excess = abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity)  # β' > 0 above 0
-        if plowing and not (rotating_out(yaw_excess) and angle + cfg.gate_lead_time * rate > threshold):
+        if plowing and not rotating_out(yaw_excess):
             sliding = False  # a plowing front caps the yaw moment, unless the car rotates out all the same
         elif (sliding and not kinematic and angle <= threshold and s_gate <= cfg.gate_slip_ratio
               and front_at_peak(front_slip, front_threshold, yaw_excess, self._steer_rate)):
