@@ -120,6 +120,11 @@ PARAMS: tuple[ParamSpec, ...] = (
        lo=0.0, hi=2.0),
     _p("monitor.gate_lead_time", 0.3, "the gate looks at the rear slip angle this far ahead (its rate "
        "times this time added); 0: the present value", "s", lo=0.0, hi=2.0),
+    _p("monitor.gate_forecast", True, "the gate also runs the estimator's own tyre model gate_lead_time "
+       "ahead from the present state (steering and speed held, the axle loads moved by the drive or brake "
+       "force, the lateral acceleration the car has beyond the model carried along; needs the "
+       "accelerometer): a rear slip angle it takes past the sliding threshold within that time counts as "
+       "sliding"),
     _p("monitor.gate_slip_ratio", 0.1, "drive or brake slip above which the rear axle counts as sliding "
        "on a straight (in a bend the side force the axle carries weighs its slip: the friction circle)", "",
        lo=0.0, hi=1.0),

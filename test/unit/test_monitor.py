@@ -366,3 +366,41 @@ def test_flag_is_never_raised_outside_the_model():
         assert not any(r.skid_risk for r in out)
         assert all(r.status != Status.OK and r.level != Level.OK for r in out if r.raw_risk)
         assert any(r.status == Status.OUTSIDE_MODEL for r in out)
+
+
+@pytest.mark.parametrize(("name", "simulator"), [("lift_off_oversteer_mu0.6_0.9g_v15", "std"),
+                                                  ("sine_dwell_mu0.9_9deg", "mb")])
+def test_the_gates_forecast_flags_a_rear_letting_go_earlier(name, simulator):
+    """monitor.gate_forecast: the estimator's tyre model, run gate_lead_time ahead with the axle loads the
+    brake force moves, sees the rear axle pass its threshold before the slip angle's rate does (a
+    lift-off at 0.9 of the grip on μ 0.6: 70 ms earlier; a sine with dwell at 9° on the multi-body
+    simulator: 100 ms), and the warning comes a quarter of a second or more before the rear passes 5°."""
+    from skid_monitor.sim.scenarios import catalogue, scenario_seed, simulate_with
+
+    sc = next(s for s in catalogue() if s.name == name)
+    r = simulate_with(simulator, sc, seed=scenario_seed(sc))  # the benchmark's seed 0
+    assert r.t_skid is not None
+    first = {}
+    for on in (True, False):
+        res = run(r.samples, **r.params(), **{"monitor.gate_forecast": on})
+        first[on] = next(x.t for x in res if x.skid_risk)
+    assert sc.t_event < first[True] < first[False] - 0.05
+    assert r.t_skid - first[True] > 0.25
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_gates_forecast_keeps_a_limit_understeer_quiet_with_an_inexact_tyre(seed):
+    """A slow turn-in to the limit on μ 0.9 with φ unknown and the filter's default tyre, not the car's
+    (the rear holds 4.4°, the front plows). The model's own steady state there has the rear at the top of
+    its curve; the forecast starts from the lateral acceleration the car has, and stays quiet (from the
+    model's forces alone it flagged every seed)."""
+    from skid_monitor.sim.scenarios import catalogue, scenario_seed
+
+    sc = next(s for s in catalogue() if s.name == "understeer_slow_mu0.9")
+    r = sim.simulate(sc, seed=scenario_seed(sc)).reseeded(scenario_seed(sc, seed))
+    assert r.t_skid is None and r.max_alpha_r > math.radians(4.0)
+    default_tyre = {"estimator.cornering_stiffness": 20.0, "estimator.tyre_shape": 1.3,
+                    "estimator.accel_scale_prior": 0.0}
+    res = run(r.samples, **{**r.vehicle, **default_tyre})  # no phi: the default 0.8
+    assert any(x.status == Status.UNDERSTEER for x in res)
+    assert not any(x.skid_risk for x in res)

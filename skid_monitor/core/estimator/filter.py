@@ -9,6 +9,7 @@ import numpy as np
 
 from skid_monitor.core.estimator.backends import Array, FastBackend, FilterpyBackend, make_backend, state_arrays
 from skid_monitor.core.estimator.config import EstimatorConfig
+from skid_monitor.core.estimator.forecast import load_shares, rear_angle_ahead
 from skid_monitor.core.estimator.observations import (
     ANCHOR_DT,
     ANCHOR_GAP,
@@ -485,6 +486,27 @@ class Estimator:
         when the accelerometer is not fresh or a_y not finite."""
         u = self._inputs()
         return (u.a_x, u.a_y) if u.acc else None
+
+    def forecast_rear_angle(self, horizon: float, mu: float, a_x: float, a_y: float, cg_height: float,
+                            rear_slip: float) -> float:
+        """The largest rear slip angle (rad, > 0 sliding outwards: MODEL.md's δ2) the filter's tyre
+        model reaches within ``horizon`` s from the present state (``forecast.rear_angle_ahead``) at grip
+        ``mu``, the steering and v_x held, the rear axle's grip shrunk by its slip ``rear_slip`` (-).
+
+        ``a_x``, ``a_y``: the measured accelerations (m/s², roll leakage removed). The drive or brake
+        part of a_x (the front tyres' drag in a bend, F_yf·sin δ/m, taken out) moves load between the
+        axles at CG height ``cg_height`` (m); what a_y says beyond the model's present lateral force is
+        added to v_y' over the whole horizon, so that the forecast starts from what the car does now.
+        """
+        x = self.x.tolist()
+        vx, vy, r = state = (x[_VX], x[_VY], x[_R])
+        tyres, cfg, delta = self._tyres, self.cfg, self._u.delta
+        capacity = drive_capacity(abs(rear_slip), cfg.slip_peak)
+        f_front, f_rear = tyres.forces(vx, vy, r, delta, mu, capacity, False)[:2]
+        loads = load_shares(a_x + f_front * math.sin(delta) / cfg.mass, cg_height, tyres.a, tyres.b, cfg.gravity)
+        offset = a_y - (f_front * loads[0] * math.cos(delta) + f_rear * loads[1]) / cfg.mass
+        return rear_angle_ahead(tyres, cfg.mass, self._process.i_z, state, delta, mu, capacity, loads, horizon,
+                                1.0 if r >= 0.0 else -1.0, offset)
 
     def stds(self, lever: float) -> tuple[float, float, float]:
         """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad; lever in m)."""

@@ -41,6 +41,7 @@ class MonitorConfig:
     gate_slip_ratio: float  # drive slip S_x above which the rear axle slides
     gate_peak_share: float  # share of the tyre's peak slip angle the gate also asks for (0: off)
     gate_lead_time: float  # s, look-ahead of the rear slip angle along its rate
+    gate_forecast: bool  # the tyre model's forecast over gate_lead_time also counts (needs it > 0)
     hysteresis: float  # m/s, the flag holds while V ≥ V_Xstab − hysteresis
     min_on_time: float  # s, the flag stays up at least this long
     phi_from_sliding: bool  # use the friction in use while the rear axle slides on a road below φ
@@ -74,7 +75,9 @@ class MonitorConfig:
             gate=str(p["monitor.gate"]), gate_slip_angle=number("monitor.gate_slip_angle"),
             gate_slip_angle_max=number("monitor.gate_slip_angle_max"),
             gate_slip_ratio=number("monitor.gate_slip_ratio"), gate_peak_share=gate_peak_share,
-            gate_lead_time=number("monitor.gate_lead_time"), hysteresis=number("monitor.hysteresis"),
+            gate_lead_time=number("monitor.gate_lead_time"),
+            gate_forecast=bool(p["monitor.gate_forecast"]) and number("monitor.gate_lead_time") > 0.0,
+            hysteresis=number("monitor.hysteresis"),
             min_on_time=number("monitor.min_on_time"), phi_from_sliding=bool(p["monitor.phi_from_sliding"]),
             phi_sliding_tau=number("monitor.phi_sliding_tau"),
             rear_drive=p["drive"] == "rear", gated=p["monitor.gate"] != "none",

@@ -327,6 +327,10 @@ class Monitor:
             if kinematic or t - self._t_slip_up < SLIP_PERSIST:  # creeping: the slip is the wheels' geometry
                 slip_rate = 0.0
         sliding, still_sliding = rear_sliding(angle, rate, s_gate, threshold, cfg, slip_rate)
+        if (cfg.gate_forecast and acc is not None and not sliding and not kinematic and angle > 0.0
+                and est.forecast_rear_angle(cfg.gate_lead_time, phi, acc[0], acc[1], veh.cg_height, s_gate)
+                > threshold):
+            sliding = still_sliding = True  # the tyre model says: sliding within the look-ahead
         # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then
         # (unless the car rotates out all the same), nor while the front is at the top of its curve and the
         # car does not rotate out (front_at_peak)
