@@ -153,6 +153,11 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("vehicle_speed.msg_type", "geometry_msgs/msg/TwistStamped", "type of the optional vehicle_speed "
        "topic: TwistStamped (twist.linear.x) or Odometry (twist.twist.linear.x)",
        choices=("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry"), read_only=True),
+    _p("vehicle_speed.use", "fallback", "when the vehicle_speed input is used: fallback, only while the "
+       "undriven axle's wheel speeds are silent for input_timeout (a car's own speed signal is mostly computed "
+       "from its wheels, and a spinning driven axle takes it along; beside fresh wheels it is counted as "
+       "standby); always, beside the wheels too (an independent ground speed: GNSS/INS, radar)",
+       choices=("fallback", "always")),
     _p("vehicle_speed.frame_id", "", "frame the vehicle speed must be in (TwistStamped header.frame_id, "
        "Odometry child_frame_id), e.g. base_link; other messages are refused, counted; empty: not checked"),
     _p("imu.frame_id", "", "header.frame_id the Imu messages must carry (the frame the mounting describes); "

@@ -76,7 +76,8 @@ def check_counts(m: Monitor, pushed: Counter) -> None:
     counts = m.counts()
     for name, c in counts.items():
         assert c["received"] == pushed[name], (name, c, pushed[name])
-        accounted = c["used"] + c.get("buffered", 0) + sum(v for k, v in c.items() if k.startswith("rejected"))
+        accounted = c["used"] + c.get("buffered", 0) + c.get("standby", 0) + sum(
+            v for k, v in c.items() if k.startswith("rejected"))
         assert accounted == c["received"], (name, c)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -358,3 +359,27 @@ def test_unreadable_log_is_one_clear_error(drive, fmt, content, tmp_path):
     with pytest.raises(UserError) as info:
         process_log(path, setup)
     assert "\n" not in str(info.value) and "bad." in str(info.value)
+
+
+def test_the_cars_own_speed_signal_stands_by_beside_the_front_wheels(tmp_path):
+    """A car's own vehicle-speed signal is computed from its wheels (``simulated_drive`` encodes the mean of
+    all four). In a power oversteer on a dry road (φ 0.9) it climbs with the spinning rear wheels: fused
+    beside them (``vehicle_speed.use: always``) it pulls the estimated v_x up by over 1 m/s for two cycles
+    and splits the skid-risk event in two (the README's fleet example, van-03). By default it stands by
+    while the front wheels are fresh: one event, v_x steady."""
+    setup, _, frames = simulated_drive("bmw_e9x", seed=9)
+    path = tmp_path / "drive.log"
+    _write(frames, path)
+    runs = {use: process_log(path, dataclasses.replace(setup, params={**setup.params, "phi": 0.9,
+                                                                          "vehicle_speed.use": use}))
+            for use in ("fallback", "always")}
+
+    def jump(run) -> float:
+        v = [r.v_x for r in run.results if r.valid]
+        return max(abs(b - a) for a, b in itertools.pairwise(v))
+
+    fallback, always = runs["fallback"], runs["always"]
+    assert fallback.monitor_counts["vehicle_speed"]["standby"] > 0.9 * fallback.monitor_counts["vehicle_speed"][
+        "received"]
+    assert len(fallback.events) == 1 and jump(fallback) < 0.5
+    assert len(always.events) == 2 and jump(always) > 1.0

@@ -158,7 +158,12 @@ def test_joint_state_steering_gives_the_float64_flags(drive, aligned, tmp_path):
 @pytest.mark.parametrize("speed_type", ["twist", "odometry"])
 def test_vehicle_speed_beside_the_wheels_and_instead_of_them(drive, aligned, tmp_path, speed_type):
     samples, speed, params = drive
-    both = _replay(_write(tmp_path / "both", samples, speed=speed, speed_type=speed_type), tmp_path / "o1", params)
+    bag = _write(tmp_path / "both", samples, speed=speed, speed_type=speed_type)
+    standby = _replay(bag, tmp_path / "o0", params)  # vehicle_speed.use: fallback, the default
+    assert standby.monitor_counts["vehicle_speed"]["standby"] == len(speed)
+    assert [(e.start, e.end) for e in standby.events] == [(e.start, e.end) for e in aligned.events]
+    # an independent ground speed (the truth + noise here), fused beside the wheels:
+    both = _replay(bag, tmp_path / "o1", validate({"vehicle_speed.use": "always"}, params))
     used = both.monitor_counts["vehicle_speed"]
     # a cross-check: it agrees with the wheels until the car spins (then the filter's v_x leaves the truth)
     assert used["used"] > 0.85 * len(speed)

@@ -172,7 +172,8 @@ def test_rotated_imu_joint_state_steering_and_odometry_give_the_aligned_flags(st
             assert f"/{ns}/skid_monitor: {topic} input rate" in last, sorted(last)
     kv_a, kv_r = _kv(main_a), _kv(main_r)
     for kv in (kv_a, kv_r):
-        assert int(kv["samples vehicle_speed used"]) == len(SPEED_TICKS), kv
+        # beside fresh front wheels the vehicle speed stands by (vehicle_speed.use: fallback), every one counted
+        assert int(kv["samples vehicle_speed standby"]) == len(SPEED_TICKS), kv
         assert int(kv["samples steering_angle used"]) > 0 and int(kv["samples acceleration used"]) > 0, kv
     assert not any("mismatch" in k or "no_steering_joint" in k for k in kv_r), kv_r
     for node in (aligned, rotated):

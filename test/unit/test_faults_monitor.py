@@ -104,7 +104,7 @@ def test_time_jump_back_resets_the_filter_cleanly():
     assert max(abs(r.v_x - first[round(r.t, 2)].v_x) for r in late) < 0.2
     counts = m.counts()
     assert all(c["received"] == c["used"] + sum(v for n, v in c.items() if n.startswith("rejected"))
-               + c["buffered"] for c in counts.values())
+               + c["buffered"] + c.get("standby", 0) for c in counts.values())
 
 
 def test_road_friction_topic_overrides_phi_then_goes_stale_and_falls_back():

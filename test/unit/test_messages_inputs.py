@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from skid_monitor.core.monitor import Monitor
+from skid_monitor.core.monitor import Monitor, run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.core.result import Status
 from skid_monitor.core.samples import Acceleration, Steering, VehicleSpeed, WheelSpeeds, YawRate
@@ -243,13 +243,49 @@ def test_wheels_gone_mid_drive_switch_to_speed_only_and_back():
     assert _drive(m, 2.0, 2.5, wheels=True, speed=12.0).status != Status.SPEED_ONLY
 
 
-def test_vehicle_speed_disagreeing_with_the_wheels_is_counted_not_used():
+def test_vehicle_speed_beside_fresh_wheels_stands_by_and_is_counted():
+    """vehicle_speed.use: fallback (the default): beside fresh undriven wheels a vehicle speed is kept
+    (it keeps the input fresh) but not used, counted as standby, even 8 m/s off the wheels' 12 m/s."""
     m = Monitor()
+    _drive(m, 0.0, 1.0, wheels=True, speed=None)
+    r = _drive(m, 1.0, 2.0, wheels=True, speed=20.0)
+    c = m.counts()["vehicle_speed"]
+    assert c.get("standby", 0) == 100 and c["used"] == 0 and c["received"] == 100
+    assert r.v_x == pytest.approx(12.0, abs=0.05)
+
+
+def test_vehicle_speed_disagreeing_with_the_wheels_is_counted_not_used():
+    m = Monitor({"vehicle_speed.use": "always"})  # an independent ground speed, fused beside the wheels
     _drive(m, 0.0, 1.0, wheels=True, speed=None)
     r = _drive(m, 1.0, 2.0, wheels=True, speed=20.0)  # 8 m/s off the wheels' 12 m/s
     c = m.counts()["vehicle_speed"]
     assert c.get("rejected_outlier", 0) == 100 and c["used"] == 0
     assert r.v_x == pytest.approx(12.0, abs=0.05)
+
+
+@pytest.mark.parametrize("drive", ["rear", "all"])
+def test_a_vehicle_speed_stands_by_beside_the_undriven_wheels(drive):
+    """By default (vehicle_speed.use: fallback) a vehicle speed beside fresh undriven wheels stands by:
+    the results are those without it, every sample counted as standby. With all-wheel drive no axle is
+    undriven, and the speed is used."""
+    from skid_monitor.sim import simulator as sim
+
+    r = sim.simulate(sim.standard_power_oversteer(), seed=3)
+    rd = float(r.vehicle["vehicle.wheel_radius"])
+    speed = [VehicleSpeed(s.t + 0.001, rd * (s.fl + s.fr) / 2.0) for s in r.samples if isinstance(s, WheelSpeeds)]
+    mixed = sorted([*r.samples, *speed], key=lambda s: s.t)
+    params = {**r.params(), "drive": drive}
+    alone = list(run_offline(r.samples, params))
+    m = Monitor(params)
+    with_speed = list(run_offline(mixed, monitor=m))
+    c = m.counts()["vehicle_speed"]
+    assert c["received"] == len(speed)
+    if drive == "rear":
+        assert c.get("standby", 0) == len(speed) and c["used"] == 0
+        assert [(x.t, x.v_x, x.skid_risk, x.status) for x in with_speed] == [
+            (x.t, x.v_x, x.skid_risk, x.status) for x in alone]
+    else:
+        assert c.get("standby", 0) == 0 and c["used"] > 0.9 * len(speed)
 
 
 def test_reversing_speed_gives_no_risk():

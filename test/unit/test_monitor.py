@@ -41,7 +41,7 @@ def run(samples, **params):
 
 
 def total(c: dict[str, int]) -> int:
-    return sum(n for k, n in c.items() if k == "used" or k == "buffered" or k.startswith("rejected_"))
+    return sum(n for k, n in c.items() if k in ("used", "buffered", "standby") or k.startswith("rejected_"))
 
 
 def test_straight_line_wheels_give_speed_and_slip():

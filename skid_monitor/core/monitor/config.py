@@ -27,6 +27,7 @@ class MonitorConfig:
     phi: float  # grip coefficient φ of the parameter (the road_friction topic overrides it while fresh)
     drive: str  # driven axle: rear | front | all
     steering_ratio: float  # steering-wheel to road-wheel angle
+    vehicle_speed_always: bool  # vehicle_speed.use == "always": beside fresh wheel speeds too
     rate_hz: float  # Hz, cycle rate (run_offline's grid)
     input_timeout: float  # s, a required input silent for longer is stale
     friction_timeout: float  # s, road_friction older than this falls back to phi
@@ -68,7 +69,8 @@ class MonitorConfig:
         gate_peak_share = number("monitor.gate_peak_share")
         return cls(
             vehicle=vehicle, estimator=est, phi=number("phi"), drive=str(p["drive"]),
-            steering_ratio=number("steering_ratio"), rate_hz=number("rate_hz"),
+            steering_ratio=number("steering_ratio"),
+            vehicle_speed_always=p["vehicle_speed.use"] == "always", rate_hz=number("rate_hz"),
             input_timeout=number("input_timeout"), friction_timeout=number("friction_timeout"),
             equations=str(p["model.equations"]), v_lo=number("model.v_lo"), v_hi=number("model.v_hi"),
             v_min=number("model.v_min"), omega_min=number("model.omega_min"),

@@ -26,7 +26,7 @@ from skid_monitor.core.monitor.gate import (
     understeer,
 )
 from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, flag_blocked, lowered, update_flag
-from skid_monitor.core.monitor.inputs import Inputs
+from skid_monitor.core.monitor.inputs import STANDBY, Inputs
 from skid_monitor.core.monitor.status import (
     UNDERSTEER_OVER,
     clamp_slip,
@@ -137,7 +137,8 @@ class Monitor:
         self.est.restart(None)
 
     def counts(self) -> dict[str, dict[str, int]]:
-        """Per channel name: {'received': n, 'used': n, 'rejected_<reason>': n, 'buffered': n}."""
+        """Per channel name: {'received': n, 'used': n, 'rejected_<reason>': n, 'buffered': n}, and for the
+        vehicle speed 'standby': n (kept beside fresh undriven wheels, ``vehicle_speed.use: fallback``)."""
         out = {CHANNEL_NAMES[ch]: dict(c, buffered=0) for ch, c in self._counts.items()}
         for s in self._buf:
             out[CHANNEL_NAMES[s.channel]]["buffered"] += 1
@@ -203,7 +204,11 @@ class Monitor:
                 handler = handlers.get(type(s))
                 why = handler(s) if handler is not None else "unknown"
                 ch = s.channel
-                if why:
+                if why == STANDBY:  # alive, not used: it keeps the input fresh for the fallback
+                    self._count(ch, STANDBY)
+                    if s.t > last.get(ch, _NINF):
+                        last[ch] = s.t
+                elif why:
                     self._count(ch, "rejected_" + why)
                 else:
                     counts[ch]["used"] += 1
