@@ -151,6 +151,7 @@ class Estimator:
         self.set_drive_slip(0.0)
         self._wheel_reject_streak = 0.0  # s of consecutive wheel rejections
         self._last_wheel_t: float | None = None  # s, last wheel sample used (init or update)
+        self.undriven_time = -math.inf  # s, last wheel sample whose undriven axle gave v_x (never: drive all)
         self.resets = 0
         self._reset_pending = False
 
@@ -445,6 +446,8 @@ class Estimator:
                 accepted += self._update(z, hx, row, noise.axle(side))
         if tried and not accepted:
             return self._wheels_rejected(t)
+        if accepted and drive != "all":
+            self.undriven_time = t
         self._wheel_reject_streak = 0.0
         self._last_wheel_t = t
         lim, inf = STANDSTILL, math.inf  # standstill: every measured (finite) wheel below STANDSTILL
@@ -460,7 +463,10 @@ class Estimator:
         """Initialise v_x from the undriven wheels (any finite ones if none), the slowest for all-wheel drive."""
         drive = self.cfg.drive
         use = (fl, fr) if drive == "rear" else ((rl, rr) if drive == "front" else (fl, fr, rl, rr))
-        vals = [w for w in use if _isfinite(w)] or [w for w in (fl, fr, rl, rr) if _isfinite(w)]
+        vals = [w for w in use if _isfinite(w)]
+        if vals and drive != "all":
+            self.undriven_time = t
+        vals = vals or [w for w in (fl, fr, rl, rr) if _isfinite(w)]
         if not vals:
             return REJECT_NONFINITE
         self.x[_VX] = self.cfg.wheel_radius * (min(vals) if drive == "all" else sum(vals) / len(vals))
@@ -502,11 +508,11 @@ class Estimator:
         vx, vy, r = state = (x[_VX], x[_VY], x[_R])
         tyres, cfg, delta = self._tyres, self.cfg, self._u.delta
         capacity = drive_capacity(abs(rear_slip), cfg.slip_peak)
-        f_front, f_rear = tyres.forces(vx, vy, r, delta, mu, capacity, False)[:2]
+        present = f_front, f_rear = tyres.forces(vx, vy, r, delta, mu, capacity, False)[:2]
         loads = load_shares(a_x + f_front * math.sin(delta) / cfg.mass, cg_height, tyres.a, tyres.b, cfg.gravity)
         offset = a_y - (f_front * loads[0] * math.cos(delta) + f_rear * loads[1]) / cfg.mass
         return rear_angle_ahead(tyres, cfg.mass, self._process.i_z, state, delta, mu, capacity, loads, horizon,
-                                1.0 if r >= 0.0 else -1.0, offset)
+                                1.0 if r >= 0.0 else -1.0, offset, present=present)
 
     def stds(self, lever: float) -> tuple[float, float, float]:
         """σ of v_x (m/s), of β = atan(v_y/v_x) and of atan((v_y + lever·r)/v_x) (rad; lever in m)."""

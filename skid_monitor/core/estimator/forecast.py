@@ -36,7 +36,8 @@ def load_shares(a_x: float, cg_height: float, a: float, b: float, gravity: float
 
 def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[float, float, float],
                      delta: float, mu: float, capacity: float, loads: tuple[float, float],
-                     horizon: float, sign: float, offset: float = 0.0, step: float = FORECAST_STEP) -> float:
+                     horizon: float, sign: float, offset: float = 0.0, step: float = FORECAST_STEP,
+                     present: tuple[float, float] | None = None) -> float:
     """The largest rear slip angle −sign·atan((v_y − b·r)/v_x) (rad) within ``horizon`` s, the present
     one included.
 
@@ -45,7 +46,8 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
     ``loads``: the axle loads' shares (``load_shares``); ``mass`` (kg), ``i_z`` (kg·m²);
     ``sign``: +1 in a left turn (r ≥ 0), −1 in a right one, so that the result is > 0 while the rear
     axle slides outwards (MODEL.md's δ2); ``offset``: (m/s²) added to v_y' in every step, the lateral
-    acceleration the car has now beyond the model's; ``step`` (s).
+    acceleration the car has now beyond the model's; ``step`` (s); ``present``: the axle forces (N, at
+    the static loads) at ``state``, where the caller has them already.
     """
     vx, vy, r = state
     a, b = tyres.a, tyres.b
@@ -53,8 +55,9 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
     load_r = loads[1]
     forces = tyres.forces
     worst = -sign * math.atan((vy - b * r) / vx)
-    for _ in range(max(1, round(horizon / step))):
-        f_front, f_rear = forces(vx, vy, r, delta, mu, capacity, False)[:2]
+    for k in range(max(1, round(horizon / step))):
+        f_front, f_rear = present if k == 0 and present is not None else forces(vx, vy, r, delta, mu, capacity,
+                                                                                False)[:2]
         f_front *= load_f
         f_rear *= load_r
         vy += step * ((f_front + f_rear) / mass + offset - r * vx)

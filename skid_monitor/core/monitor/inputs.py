@@ -38,7 +38,6 @@ class Inputs:
         self.w_rear_prev = _NAN  # rad/s, the one before (the gate's drive slip needs two in a row)
         self.friction = _NAN  # road_friction's φ, newest stamp
         self.t_friction = -math.inf  # s, its stamp
-        self.t_undriven = -math.inf  # s, stamp of the last wheel sample used with an undriven wheel measured
 
     def handlers(self) -> dict[type, Handler]:
         """The handler of each sample type."""
@@ -54,22 +53,10 @@ class Inputs:
         if abs(fl) > w_max or abs(fr) > w_max or abs(rl) > w_max or abs(rr) > w_max:  # nan compares False
             return REJECT_IMPLAUSIBLE
         why = self.est.wheels(s.t, fl, fr, rl, rr)
-        if not why and self._undriven_measured(fl, fr, frl, frr):
-            self.t_undriven = s.t
         if not why and (frl or frr):
             self.w_rear_prev = self.w_rear
             self.w_rear = 0.5 * (rl + rr) if frl and frr else (rl if frl else rr)
         return why
-
-    def _undriven_measured(self, fl: float, fr: float, frl: bool, frr: bool) -> bool:
-        """Whether a wheel of the undriven axle (front for rear drive, rear for front drive; none for
-        all-wheel drive) has a speed in this sample."""
-        drive = self.cfg.drive
-        if drive == "rear":
-            return _isfinite(fl) or _isfinite(fr)
-        if drive == "front":
-            return frl or frr
-        return False
 
     def yaw_rate(self, s: YawRate) -> str:
         if not _isfinite(s.r):
@@ -103,6 +90,6 @@ class Inputs:
             return REJECT_NONFINITE
         if abs(s.v) > MAX_SPEED:
             return REJECT_IMPLAUSIBLE
-        if not self.cfg.vehicle_speed_always and s.t - self.t_undriven <= self.cfg.input_timeout:
+        if not self.cfg.vehicle_speed_always and s.t - self.est.undriven_time <= self.cfg.input_timeout:
             return STANDBY  # the undriven wheels give v_x; this speed stands by for when they fall silent
         return self.est.vehicle_speed(s.t, s.v)
