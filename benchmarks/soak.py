@@ -115,7 +115,8 @@ class SoakResult:
 def _unaccounted(counts: dict[str, dict[str, int]]) -> int:
     bad = 0
     for c in counts.values():
-        done = c.get("used", 0) + c.get("buffered", 0) + sum(v for k, v in c.items() if k.startswith("rejected"))
+        done = c.get("used", 0) + c.get("buffered", 0) + c.get("standby", 0) + sum(
+            v for k, v in c.items() if k.startswith("rejected"))
         bad += abs(c.get("received", 0) - done)
     return bad
 
