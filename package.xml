@@ -8,8 +8,11 @@
   <maintainer email="skid-monitor@example.com">skid_monitor developers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- Every third-party import of skid_monitor/ is declared here and in setup.py
-       (test/unit/test_package.py checks both). -->
+  <!-- Every third-party import of skid_monitor/ is declared here (when rosdep has a key for it)
+       and in setup.py (test/unit/test_package.py checks both). Every key here resolves with
+       rosdep install (from the paths, source packages ignored) on Humble, Jazzy, Kilted and Rolling
+       (test/unit/test_rosdep.py checks each against rosdistro's base.yaml, python.yaml and the
+       distros' released packages). What rosdep has no key for is a pip extra of setup.py only. -->
   <buildtool_depend>python3-setuptools</buildtool_depend>
   <!-- ROS 2 packages: -->
   <exec_depend>rclpy</exec_depend>
@@ -23,7 +26,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <!-- optional: can.from_topic (ros2_socketcan's can_msgs/msg/Frame); without it the node says
-       ERROR on /diagnostics. Where it is not released, skip it with rosdep's skip-keys option. -->
+       ERROR on /diagnostics. Released on Humble, Jazzy, Kilted and Rolling. -->
   <exec_depend>can_msgs</exec_depend>
   <!-- not imported: launch/skid_monitor.launch.xml is started with `ros2 launch` -->
   <exec_depend>ros2launch</exec_depend>
@@ -36,32 +39,21 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-filterpy-pip</exec_depend>
   <exec_depend>python3-cantools-pip</exec_depend>
-  <exec_depend>python3-opendbc-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- No rosdep key, so pip extras of setup.py only (the command that needs one says which to
+       install when it is missing): `opendbc` (the DBC files of the CAN profiles toyota and
+       bmw_e9x; or give the DBC file instead), `sim` (skid-monitor scenarios), `mf4` (.mf4 CAN logs),
+       `fleet` (skid-monitor fleet); setup.py's extra `test` brings them for the tests. -->
 
-  <!-- Optional features (setup.py extras; the command says what to install when one is missing)
-       are test dependencies here: `sim` (skid-monitor scenarios), `mf4` (.mf4 logs), `fleet`
-       (pip keys: Debian's dask and fsspec are older than setup.py asks). -->
-  <test_depend>python3-commonroad-vehicle-models-pip</test_depend>
-  <test_depend>python3-asammdf-pip</test_depend>
-  <test_depend>python3-dask-pip</test_depend>
-  <test_depend>python3-distributed-pip</test_depend>
-  <test_depend>python3-pyarrow-pip</test_depend>
-  <test_depend>python3-duckdb-pip</test_depend>
-  <test_depend>python3-fsspec-pip</test_depend>
-  <test_depend>python3-bokeh-pip</test_depend>
-  <!-- The tests (setup.py extra `test`) and `./run test`'s ruff and mypy: -->
+  <!-- The tests (setup.py extra `test`) and `./run test`'s ruff, mypy and colcon build: -->
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-pytest-rerunfailures</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
-  <test_depend>python3-colcon-core</test_depend>
-  <test_depend>python3-colcon-ros</test_depend>
-  <test_depend>python3-colcon-python-setup-py</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
   <test_depend>python3-mypy</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
-  <test_depend>python3-types-pyyaml-pip</test_depend>
+  <test_depend>python3-types-pyyaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

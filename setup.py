@@ -7,7 +7,8 @@ from setuptools import find_packages, setup
 
 PACKAGE = "skid_monitor"
 
-# What the core and the offline tools need (on a ROS machine these come from rosdep, see package.xml).
+# What the core and the offline tools need (on a ROS machine these come from rosdep, see package.xml;
+# each has a rosdep key there). What rosdep has no key for is an extra below, never a requirement.
 REQUIRES = [
     "numpy>=1.24",
     "filterpy>=1.4.5",
@@ -15,7 +16,6 @@ REQUIRES = [
     "PyYAML>=6.0",
     "python-can>=4.3",
     "cantools>=39",
-    "opendbc>=0.2",
     "rosbags>=0.10",
     "matplotlib>=3.7",
     "tqdm>=4.60",
@@ -36,6 +36,9 @@ EXTRAS = {
         "ros-rosgraph-msgs",
         "ros-ament-index-python",
     ],
+    # The DBC files of the shipped CAN profiles (toyota, bmw_e9x): PyPI only, no rosdep key. Without
+    # it a profile says to install it or to give the DBC file (--dbc FILE, parameter can.dbc).
+    "opendbc": ["opendbc>=0.2"],
     # Truth simulator for `skid-monitor scenarios` and the tests.
     "sim": ["commonroad-vehicle-models>=3.0", "scipy>=1.10"],  # scipy: solve_ivp of the multi-body simulator
     # Optional CAN log format (.mf4).
@@ -54,9 +57,11 @@ EXTRAS = {
         "types-PyYAML",
         "scipy>=1.10",
         "psutil>=5",
+        # colcon build of the tests' `colcon_install` fixture (rosdep: python3-colcon-common-extensions)
         "colcon-core",
         "colcon-ros",
         "colcon-python-setup-py",
+        "opendbc>=0.2",
         "asammdf>=7",
         "commonroad-vehicle-models>=3.0",
         "dask>=2024.1",

@@ -66,7 +66,8 @@ def _select(profile: str, dbc: str, signals: str,
         raise UserError(f"give either {n_profile} or {n_dbc} with {n_signals}, not both")
     if profile:
         smap = load_profile(profile)
-        return smap, resolve_dbc(smap.dbc), f"profile {profile}"
+        instead = f"{n_dbc} FILE with {n_signals} MAP.yaml instead of {n_profile}"
+        return smap, resolve_dbc(smap.dbc, f"{n_profile} {profile}", instead), f"profile {profile}"
     if bool(dbc) != bool(signals):
         raise UserError(f"{n_dbc} and {n_signals} go together (or use {n_profile} NAME)")
     if not dbc:

@@ -36,18 +36,27 @@ def load_profile(name: str) -> SignalMap:
     return smap
 
 
-def opendbc_dir() -> Path:
-    """The ``dbc`` folder of the installed opendbc package."""
+OPENDBC_EXTRA = "opendbc"  # setup.py's extra with the opendbc package (PyPI only, no rosdep key)
+CLI_DBC = "--dbc FILE with --signals MAP.yaml"  # how a command line names a DBC of its own
+
+
+def opendbc_dir(needed_by: str = "the opendbc: DBC", instead: str = CLI_DBC) -> Path:
+    """The ``dbc`` folder of the installed opendbc package; UserError in one line without it, naming
+    ``needed_by``, the pip package and the alternative ``instead`` (the DBC file given directly)."""
     try:
         import opendbc
     except ImportError:
-        raise UserError("the opendbc package is not installed (pip install opendbc)") from None
+        raise UserError(f"{needed_by} needs the opendbc package, which is not installed: pip install opendbc "
+                        f"(setup.py's extra {OPENDBC_EXTRA!r}), or give the DBC file: {instead}") from None
     return Path(opendbc.__file__).resolve().parent / "dbc"
 
 
-def resolve_dbc(spec: str) -> Path:
+def resolve_dbc(spec: str, needed_by: str = "", instead: str = CLI_DBC) -> Path:
     """``opendbc:<relative path>`` → the file in the opendbc package; anything else is a path."""
-    path = opendbc_dir() / spec[len("opendbc:"):] if spec.startswith("opendbc:") else Path(spec).expanduser()
+    if spec.startswith("opendbc:"):
+        path = opendbc_dir(needed_by or f"the DBC {spec}", instead) / spec[len("opendbc:"):]
+    else:
+        path = Path(spec).expanduser()
     if not path.is_file():
         raise InputFileError(f"DBC file not found: {path}")
     return path

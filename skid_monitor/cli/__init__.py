@@ -16,10 +16,11 @@ from skid_monitor.errors import UserError
 
 __all__ = ["COMMANDS", "OPTIONAL_MODULES", "build_parser", "main"]
 
-# Imports of optional features → the setup.py extra that installs them (package.xml: test_depend).
-# A command that needs a missing one says so in one line (exit 2) instead of a traceback.
+# Imports of optional features → the setup.py extra that installs them (pip only: rosdep has no key
+# for them, so package.xml does not name them). A command that needs a missing one says so in one
+# line (exit 2) instead of a traceback.
 OPTIONAL_MODULES: dict[str, str] = {
-    "vehiclemodels": "sim", "asammdf": "mf4",
+    "opendbc": "opendbc", "vehiclemodels": "sim", "asammdf": "mf4",
     "dask": "fleet", "distributed": "fleet", "pyarrow": "fleet", "duckdb": "fleet", "fsspec": "fleet",
     "bokeh": "fleet",
 }

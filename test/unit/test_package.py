@@ -27,25 +27,27 @@ REPO = Path(__file__).resolve().parents[2]
 PACKAGE = "skid_monitor"
 LAYOUT = REPO / "config" / "foxglove_layout.json"
 
-# import name → (pip distribution or None when it has no PyPI wheel, rosdep key)
-MODULES: dict[str, tuple[str | None, str]] = {
+# import name → (pip distribution or None when it has no PyPI wheel, rosdep key or None when rosdep
+# has none: then it is a pip extra of setup.py only, never in install_requires or package.xml;
+# test/unit/test_rosdep.py checks that every key of package.xml resolves)
+MODULES: dict[str, tuple[str | None, str | None]] = {
     "numpy": ("numpy", "python3-numpy"),
     "filterpy": ("filterpy", "python3-filterpy-pip"),
     "yaml": ("PyYAML", "python3-yaml"),
     "can": ("python-can", "python3-can"),
     "cantools": ("cantools", "python3-cantools-pip"),
-    "opendbc": ("opendbc", "python3-opendbc-pip"),
+    "opendbc": ("opendbc", None),
     "rosbags": ("rosbags", "python3-rosbags-pip"),
     "matplotlib": ("matplotlib", "python3-matplotlib"),
     "tqdm": ("tqdm", "python3-tqdm"),
-    "vehiclemodels": ("commonroad-vehicle-models", "python3-commonroad-vehicle-models-pip"),
-    "asammdf": ("asammdf", "python3-asammdf-pip"),
-    "dask": ("dask", "python3-dask-pip"),
-    "distributed": ("distributed", "python3-distributed-pip"),
-    "pyarrow": ("pyarrow", "python3-pyarrow-pip"),
-    "duckdb": ("duckdb", "python3-duckdb-pip"),
-    "fsspec": ("fsspec", "python3-fsspec-pip"),
-    "bokeh": ("bokeh", "python3-bokeh-pip"),  # Dask's dashboard, used where installed
+    "vehiclemodels": ("commonroad-vehicle-models", None),
+    "asammdf": ("asammdf", None),
+    "dask": ("dask", None),
+    "distributed": ("distributed", None),
+    "pyarrow": ("pyarrow", None),
+    "duckdb": ("duckdb", None),
+    "fsspec": ("fsspec", None),
+    "bokeh": ("bokeh", None),  # Dask's dashboard, used where installed; with the fleet extra (pip)
     "scipy": ("scipy", "python3-scipy"),
     "pytest": ("pytest", "python3-pytest"),
     "hypothesis": ("hypothesis", "python3-hypothesis"),
@@ -71,15 +73,16 @@ VIA: dict[str, str] = {"lz4": "rosbags", "backports": "rosbags", "cloudpickle": 
 LATER_STDLIB = {"compression"}  # compression.zstd: Python ≥ 3.14, else backports.zstd
 # Repository code that is not installed: benchmarks/ (`skid-monitor bench` runs from a checkout).
 NOT_INSTALLED = {"benchmarks"}
-# Requirements of the extra `test` that are tools, not imports, with their rosdep keys.
-TOOLS: dict[str, str] = {
-    "pytest-rerunfailures": "python3-pytest-rerunfailures",
+# Requirements of the extra `test` that are tools, not imports, with their rosdep keys (None: pip only).
+TOOLS: dict[str, str | None] = {
+    "pytest-rerunfailures": None,
     "ruff": "python3-ruff-pip",
     "mypy": "python3-mypy",
-    "types-PyYAML": "python3-types-pyyaml-pip",
-    "colcon-core": "python3-colcon-core",
-    "colcon-ros": "python3-colcon-ros",
-    "colcon-python-setup-py": "python3-colcon-python-setup-py",
+    "types-PyYAML": "python3-types-pyyaml",
+    # rosdep has one key for the colcon the tests need: colcon-common-extensions brings all three
+    "colcon-core": "python3-colcon-common-extensions",
+    "colcon-ros": "python3-colcon-common-extensions",
+    "colcon-python-setup-py": "python3-colcon-common-extensions",
 }
 # package.xml keys needed for something other than an import.
 NOT_IMPORTED = {"ros2launch": "the launch file (ros2 launch skid_monitor skid_monitor.launch.xml)"}
@@ -173,7 +176,8 @@ def _check_via(found: dict[str, set[str]]) -> None:
 
 def test_every_import_of_the_package_is_declared(monkeypatch):
     """skid_monitor/: each third-party import in the table, package.xml and setup.py: core needs
-    as exec_depend + install_requires; an optional feature (an extra) at least as test_depend."""
+    as exec_depend + install_requires; an optional feature (an extra) as test_depend when rosdep
+    has a key for it, else as a pip extra only (and never in install_requires)."""
     found = third_party(imported_modules(REPO / PACKAGE), {PACKAGE} | NOT_INSTALLED)
     unknown = {m: sorted(f) for m, f in found.items() if m not in MODULES and m not in VIA}
     assert not unknown, f"imports not in MODULES (add them, package.xml and setup.py): {unknown}"
@@ -189,10 +193,14 @@ def test_every_import_of_the_package_is_declared(monkeypatch):
         dist, key = MODULES[module]
         where = [name for name, reqs in extras.items() if dist and norm(dist) in reqs]
         if dist and norm(dist) in required:
-            if key not in exec_keys:
+            if key is None:
+                problems.append(f"{module}: rosdep has no key for {dist}: an extra of setup.py, not install_requires")
+            elif key not in exec_keys:
                 problems.append(f"{module} ({sorted(found[module])[0]}): {key} not an exec_depend")
         elif dist is None or where:
-            if key not in exec_keys | test_keys:
+            if key is None and not [name for name in where if name not in ("ros", "test")]:
+                problems.append(f"{module}: no rosdep key, so it needs an extra of its own in setup.py")
+            elif key is not None and key not in exec_keys | test_keys:
                 problems.append(f"{module}: {key} not in package.xml")
             optional = [name for name in where if name not in ("ros", "test")]
             if optional and OPTIONAL_MODULES.get(module) not in optional:
@@ -230,12 +238,14 @@ def test_every_test_import_and_tool_is_a_declared_test_dependency(monkeypatch):
     pip = {req_name(r) for r in [*kw["install_requires"], *extras["test"], *extras.get("ros", [])]}
     problems = [f"{m}: {MODULES[m][0]} not installed for the tests" for m in sorted(found)
                 if MODULES[m][0] and norm(MODULES[m][0] or "") not in pip]
-    problems += [f"{m}: {MODULES[m][1]} not in package.xml" for m in sorted(found) if MODULES[m][1] not in keys]
+    problems += [f"{m}: {MODULES[m][1]} not in package.xml" for m in sorted(found)
+                 if MODULES[m][1] is not None and MODULES[m][1] not in keys]
     by_dist = {norm(d): key for d, key in MODULES.values() if d} | {norm(d): k for d, k in TOOLS.items()}
     for name in sorted({req_name(r) for r in extras["test"]}):
         if name not in by_dist:
-            problems.append(f"test requirement {name}: no rosdep key in MODULES or TOOLS")
-        elif by_dist[name] not in deps.get("test_depend", set()) | deps.get("exec_depend", set()):
+            problems.append(f"test requirement {name}: not in MODULES or TOOLS")
+        elif by_dist[name] is not None and by_dist[name] not in (deps.get("test_depend", set())
+                                                                 | deps.get("exec_depend", set())):
             problems.append(f"test requirement {name}: {by_dist[name]} not in package.xml")
     assert not problems, "\n".join(problems)
 
