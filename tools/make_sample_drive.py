@@ -66,9 +66,14 @@ def params_yaml(overrides: dict) -> str:
         node[leaf] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
     import yaml
 
-    body = yaml.safe_dump({"skid_monitor": {"ros__parameters": tree}}, sort_keys=True)
+    body = yaml.safe_dump({SECTION: {"ros__parameters": tree}}, sort_keys=True)
     return ("# Parameters of the simulated car of the bundled sample drive (tools/make_sample_drive.py).\n"
-            "# Use with: skid-monitor replay skid_monitor/data/sample_drive.mcap --params THIS_FILE\n" + body)
+            "# Use with: skid-monitor replay skid_monitor/data/sample_drive.mcap --params THIS_FILE\n"
+            "# The key /**/skid_monitor applies to the node in any namespace (launch namespace:=car1);\n"
+            "# a key it does not have is refused (a typo must not keep the default).\n" + body)
+
+
+SECTION = "/**/skid_monitor"  # the node skid_monitor in any namespace (rcl's wildcard)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,6 +1,8 @@
 # Parameters of the simulated car of the bundled sample drive (tools/make_sample_drive.py).
 # Use with: skid-monitor replay skid_monitor/data/sample_drive.mcap --params THIS_FILE
-skid_monitor:
+# The key /**/skid_monitor applies to the node in any namespace (launch namespace:=car1);
+# a key it does not have is refused (a typo must not keep the default).
+/**/skid_monitor:
   ros__parameters:
     drive: rear
     phi: 0.9

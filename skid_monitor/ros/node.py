@@ -53,7 +53,8 @@ from skid_monitor.ros.params import (
     coerce,
     declare_all,
     is_ros_own,
-    monitor_overrides,
+    node_argv,
+    node_overrides,
 )
 from skid_monitor.ros.polled import (
     INPUT_DEPTH,
@@ -100,9 +101,14 @@ class SkidMonitorNode(Node):
     Raises ParameterError (a UserError) at construction for a refused parameter value.
     """
 
-    def __init__(self, **node_kwargs: Any) -> None:
+    def __init__(self, *, argv: Sequence[str] | None = None, **node_kwargs: Any) -> None:
+        """``argv``: the arguments given to ``rclpy.init`` (default ``sys.argv``), for the parameter
+        files' sections; other nodes' keys in a section for every node are ignored with a warning."""
         super().__init__(NODE_NAME, **node_kwargs)
-        overrides = monitor_overrides({n: p.value for n, p in self._parameter_overrides.items()})
+        overrides, ignored = node_overrides({n: p.value for n, p in self._parameter_overrides.items()},
+                                            self.get_fully_qualified_name(), node_argv(argv, node_kwargs))
+        if ignored:
+            self.get_logger().warning(ignored)
         self._values: dict[str, Value] = validate(_with_profile(overrides))
         self._config = NodeConfig.from_params(self._values)
         declare_all(self, self._values)
@@ -512,7 +518,7 @@ def main(args: Sequence[str] | None = None) -> int:
         check_domain_id()
         check_params_files(argv)
         _init_rclpy(argv)
-        run_node()
+        run_node(argv)
     except UserError as exc:
         print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
         return 2
@@ -528,12 +534,13 @@ def _init_rclpy(argv: list[str]) -> None:
         raise UserError(f"cannot start: {_first_line(exc)}") from None
 
 
-def run_node() -> None:
-    """Create the node on rclpy's default context, spin it until SIGINT/SIGTERM, then tear down."""
+def run_node(argv: Sequence[str] | None = None) -> None:
+    """Create the node on rclpy's default context (initialised with ``argv``), spin it until
+    SIGINT/SIGTERM, then tear down."""
     node: SkidMonitorNode | None = None
     executor: Any = None
     try:
-        node = SkidMonitorNode()
+        node = SkidMonitorNode(argv=argv)
         executor = make_executor()
         executor.add_node(node)
         node.start()

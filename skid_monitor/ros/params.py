@@ -16,8 +16,10 @@ from typing import Any, cast
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from skid_monitor.core.params import PARAMS, SPECS, ParamSpec, Value
+from skid_monitor.core.params import NODE_NAME, PARAMS, SPECS, ParamSpec, Value
 from skid_monitor.errors import ParameterError, UserError
+from skid_monitor.io.param_files import foreign_warning, is_ros_own, params_sections, select
+from skid_monitor.io.text_files import read_text
 
 __all__ = [
     "MAX_DOMAIN_ID",
@@ -29,18 +31,11 @@ __all__ = [
     "descriptor",
     "is_ros_own",
     "monitor_overrides",
+    "node_argv",
+    "node_overrides",
+    "param_args",
     "params_files",
 ]
-
-# Parameters that rclpy itself owns: never refused as unknown, never passed to the monitor.
-ROS_OWN_PARAMS = frozenset({"use_sim_time", "start_type_description_service"})
-ROS_OWN_PREFIXES = ("qos_overrides.",)
-
-
-def is_ros_own(name: str) -> bool:
-    """True for parameters rclpy declares or reads itself (use_sim_time, qos_overrides.*)."""
-    return name in ROS_OWN_PARAMS or name.startswith(ROS_OWN_PREFIXES)
-
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """The ParameterDescriptor of one parameter: description with unit, range, choices, read_only."""
@@ -128,6 +123,61 @@ def params_files(argv: Sequence[str]) -> list[str]:
         elif in_ros and arg == "--params-file" and i + 1 < len(args):
             out.append(args[i + 1])
     return out
+
+
+def param_args(argv: Sequence[str], node_name: str = NODE_NAME) -> set[str]:
+    """The names that ``-p NAME:=VALUE`` / ``--param`` inside ``--ros-args`` set for ``node_name``
+    (``-p node:NAME:=VALUE`` for that node, or without a node name for every node of the process)."""
+    out: set[str] = set()
+    in_ros = False
+    args = list(argv)
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg in ("-p", "--param") and i + 1 < len(args):
+            name = args[i + 1].split(":=", 1)[0]
+            node, sep, rest = name.rpartition(":")
+            if not sep or node == node_name:
+                out.add(rest)
+    return out
+
+
+def node_argv(argv: Sequence[str] | None, node_kwargs: Mapping[str, Any]) -> list[str]:
+    """The arguments rcl reads the node's parameters from: the process's (``argv``, default
+    ``sys.argv``, as ``rclpy.init``), unless ``use_global_arguments=False``, then its ``cli_args``."""
+    out = list(sys.argv if argv is None else argv) if node_kwargs.get("use_global_arguments", True) else []
+    cli = list(node_kwargs.get("cli_args") or [])
+    return [*out, "--", *cli] if cli else out  # "--": the process's --ros-args end before the node's
+
+
+def node_overrides(overrides: Mapping[str, Any], fqn: str, argv: Sequence[str]) -> tuple[dict[str, Any], str]:
+    """The node's overrides for the monitor (as :func:`monitor_overrides`) without other nodes' keys,
+    and the one warning line that names those ("" when there are none).
+
+    A name the monitor does not have is another node's when only sections for every node set it
+    (``/**:``, ``/*:``, ``/car1/*:`` of a ``--params-file`` in ``argv``, as a fleet's vehicle_info
+    file beside the node's own section): it is dropped. Set by the node's own section
+    (``skid_monitor:``, ``/**/skid_monitor:``, ``/car1/skid_monitor:``) or by ``-p``, it is kept,
+    for ``core.params.validate`` to refuse (a typo must not silently keep a default).
+    """
+    node_name = fqn.rstrip("/").rsplit("/", 1)[-1]
+    named = param_args(argv, node_name)
+    foreign: dict[str, list[tuple[str, tuple[str, ...]]]] = {}  # name → [(file, its sections for every node)]
+    for path in params_files(argv):
+        found = select(params_sections(read_text(path, "parameter file"), path), lambda s: s.matches(fqn), node_name,
+                       known=lambda n: n in SPECS or is_ros_own(n))
+        named |= found.named
+        for name in found.foreign:
+            foreign.setdefault(name, []).append((path, found.foreign_in))
+    dropped = sorted(n for n in foreign if n not in named and n in overrides)
+    kept = monitor_overrides({n: v for n, v in overrides.items() if n not in dropped})
+    if not dropped:
+        return kept, ""
+    files = sorted({f for n in dropped for f, _ in foreign[n]})
+    where = sorted({p for n in dropped for _, patterns in foreign[n] for p in patterns})
+    return kept, foreign_warning(dropped, where, ", ".join(files))
 
 
 MAX_DOMAIN_ID = 232  # the largest ROS_DOMAIN_ID the DDS port mapping allows (ROS 2 docs)
