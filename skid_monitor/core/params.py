@@ -86,13 +86,13 @@ PARAMS: tuple[ParamSpec, ...] = (
        lo=0.0, lo_open=True, hi=20.0),
     _p("vehicle.track_width", 1.5, "track width (wheel-speed yaw correction)", "m", lo=0.0, lo_open=True, hi=5.0),
     _p("vehicle.kF", 0.58, "aerodynamic drag factor k·F", "N·s²/m²", lo=0.0, hi=100.0),
-    _p("vehicle.c_y", 0.0, "lateral aerodynamic coefficient c_Y (side wind)", "", lo=-10.0, hi=10.0),
+    _p("vehicle.c_y", 0.0, "lateral aerodynamic coefficient c_Y (side wind)", "1", lo=-10.0, hi=10.0),
     _p("vehicle.frontal_area", 2.2, "projected area F for the lateral air force", "m²", lo=0.0, hi=100.0),
     _p("air_density", 1.22, "air density ρ", "kg/m³", lo=0.0, hi=10.0),
     _p("gravity", 9.81, "gravitational acceleration g", "m/s²", lo=0.0, lo_open=True, hi=30.0),
     _p("drive", "rear", "driven axle; eq. (23) assumes rear drive", choices=("rear", "front", "all")),
     # Road and model
-    _p("phi", 0.8, "grip coefficient φ of the road (road_friction topic overrides it while fresh)",
+    _p("phi", 0.8, "grip coefficient φ of the road (road_friction topic overrides it while fresh)", "1",
        lo=0.0, lo_open=True, hi=2.0),
     _p("model.equations", "corrected", "eq. (4)/(23) as corrected in MODEL.md, or as printed",
        choices=("corrected", "printed")),
@@ -116,8 +116,7 @@ PARAMS: tuple[ParamSpec, ...] = (
        "rad", lo=0.0, lo_open=True, hi=1.0),
     _p("monitor.gate_peak_share", 1.0, "if > 0, the rear slip angle counts as sliding only above this "
        "share of the tyre model's peak slip angle at the current φ (and above gate_slip_angle, at most "
-       "gate_slip_angle_max); 1: beyond the peak of a tyre model fitted to the car", "",
-       lo=0.0, hi=2.0),
+       "gate_slip_angle_max); 1: beyond the peak of a tyre model fitted to the car", "1", lo=0.0, hi=2.0),
     _p("monitor.gate_lead_time", 0.3, "the gate looks at the rear slip angle this far ahead (its rate "
        "times this time added); 0: the present value", "s", lo=0.0, hi=2.0),
     _p("monitor.gate_forecast", True, "the gate also runs the estimator's own tyre model gate_lead_time "
@@ -126,7 +125,7 @@ PARAMS: tuple[ParamSpec, ...] = (
        "accelerometer): a rear slip angle it takes past the sliding threshold within that time counts as "
        "sliding"),
     _p("monitor.gate_slip_ratio", 0.1, "drive or brake slip above which the rear axle counts as sliding "
-       "on a straight (in a bend the side force the axle carries weighs its slip: the friction circle)", "",
+       "on a straight (in a bend the side force the axle carries weighs its slip: the friction circle)", "1",
        lo=0.0, hi=1.0),
     _p("monitor.min_on_time", 0.0, "the flag stays up at least this long once raised", "s", lo=0.0, hi=10.0),
     _p("monitor.phi_from_sliding", True, "while the rear slip angle says the rear axle is at the top of its "
@@ -138,7 +137,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("monitor.phi_sliding_tau", 0.1, "low-pass time constant of the used friction "
        "(monitor.phi_from_sliding)", "s", lo=0.0, hi=5.0),
     # Inputs
-    _p("steering_ratio", 1.0, "steering-wheel to road-wheel ratio (1: the input is the road-wheel angle)",
+    _p("steering_ratio", 1.0, "steering-wheel to road-wheel ratio (1: the input is the road-wheel angle)", "1",
        lo=0.0, lo_open=True, hi=50.0),
     _p("joints.fl", "wheel_fl", "JointState name of the front-left wheel"),
     _p("joints.fr", "wheel_fr", "JointState name of the front-right wheel"),
@@ -193,20 +192,20 @@ PARAMS: tuple[ParamSpec, ...] = (
        "scale error (roll leakage)", "1/√s", lo=0.0, lo_open=True, hi=1.0),
     _p("estimator.accel_scale_prior", 0.0, "prior of the lateral accelerometer's scale error k at a filter "
        "start: g times the body's roll gradient (rad per m/s²) for a body-fixed IMU, about 0.07 at 4°/g",
-       "", lo=-0.3, hi=0.3),
+       "1", lo=-0.3, hi=0.3),
     _p("estimator.estimate_friction", False, "estimate the grip coefficient in the filter (prior: phi) "
        "while no road_friction topic is fresh; the model then uses the estimate"),
     _p("estimator.friction_walk", 0.05, "process noise: random walk of the estimated grip coefficient",
        "1/√s", lo=0.0, lo_open=True, hi=10.0),
-    _p("estimator.friction_prior_std", 0.5, "σ of the grip estimate's prior, as a share of phi", "",
+    _p("estimator.friction_prior_std", 0.5, "σ of the grip estimate's prior, as a share of phi", "1",
        lo=0.0, lo_open=True, hi=10.0),
     _p("estimator.cornering_stiffness", 20.0, "axle cornering stiffness per unit axle load (tyre model; "
        "passenger-car tyres 15-25)",
        "1/rad", lo=0.0, lo_open=True, hi=100.0),
     _p("estimator.tyre_shape", 1.3, "shape factor C of the tyre model's lateral curve "
-       "F = D·sin(C·atan(B·α)) (peak at a finite slip angle)", "", lo=1.0, hi=1.9),
+       "F = D·sin(C·atan(B·α)) (peak at a finite slip angle)", "1", lo=1.0, hi=1.9),
     _p("estimator.slip_peak", 0.15, "drive slip at which the driven axle has no lateral grip left "
-       "(friction circle of the tyre model)", "", lo=0.0, lo_open=True, hi=1.0),
+       "(friction circle of the tyre model)", "1", lo=0.0, lo_open=True, hi=1.0),
     _p("estimator.tyre_model_noise", 5.0, "tyre-model error of the lateral acceleration (1σ per 10 ms of "
        "anchoring); weighs the tyre model's a_y pseudo-measurement against the integrated IMU", "m/s²",
        lo=0.0, lo_open=True, hi=100.0),
@@ -242,7 +241,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("diagnostics.rate.can", 0.0, "expected rate of CAN frames (python-can bus or from_can_bus); 0: not checked",
        "Hz", lo=0.0, hi=100000.0),
     _p("diagnostics.rate_tolerance", 0.1, "a measured rate below expected·(1 − this) or above expected·(1 + this) "
-       "is WARN (diagnostic_updater FrequencyStatus)", "", lo=0.0, hi=1.0),
+       "is WARN (diagnostic_updater FrequencyStatus)", "1", lo=0.0, hi=1.0),
     _p("diagnostics.rate_window", 5.0, "window of the measured input rates", "s", lo=1.0, hi=60.0),
 )
 

@@ -228,7 +228,9 @@ def test_launch_file_starts_what_colcon_installed(colcon_install):
     share = colcon_install.share()
     root = ET.parse(share / "launch" / "skid_monitor.launch.xml").getroot()
     args = {a.get("name"): a.get("default") for a in root.iter("arg")}
-    assert set(args) == {"params_file", "namespace", "use_sim_time"}
+    inputs = {f"{t}_topic" for t in ("wheel_speeds", "imu", "steering_angle", "vehicle_speed", "road_friction",
+                                     "from_can_bus")}  # one remap each (test/unit/test_launch.py)
+    assert set(args) == {"params_file", "namespace", "use_sim_time"} | inputs
     assert all(a.get("description") for a in root.iter("arg"))
     (node,) = root.iter("node")
     assert (node.get("pkg"), node.get("name"), node.get("namespace")) == ("skid_monitor", "skid_monitor",
@@ -238,6 +240,6 @@ def test_launch_file_starts_what_colcon_installed(colcon_install):
     default = Path(args["params_file"].replace("$(find-pkg-share skid_monitor)", str(share)))
     assert default.is_file() and load_params_file(default)["phi"] == 0.8
     # rcl applies a file's `skid_monitor:` entry to /skid_monitor only; the default must hold in any namespace
-    assert list(yaml.safe_load(default.read_text(encoding="utf-8"))) == ["/**"]
+    assert list(yaml.safe_load(default.read_text(encoding="utf-8"))) == ["/**/skid_monitor"]
     params = [p.attrib for p in node.iter("param")]
     assert params == [{"from": "$(var params_file)"}, {"name": "use_sim_time", "value": "$(var use_sim_time)"}]
