@@ -25,6 +25,13 @@ PARAM_NAMES: dict[str, str] = {
 }
 
 
+def _default(field: str) -> float:
+    """The default of the parameter behind a field, from the parameter table."""
+    value = SPECS[PARAM_NAMES[field]].default
+    assert isinstance(value, float), field
+    return value
+
+
 @dataclass(frozen=True, slots=True)
 class VehicleParams:
     """The vehicle of eq. (23). Defaults: the paper's vehicle (MODEL.md), no side wind. Ranges: the
@@ -43,17 +50,18 @@ class VehicleParams:
     gravity                 g, m/s²
     """
 
-    mass: float = 1500.0
-    a: float = 1.2
-    wheelbase: float = 2.5
-    cg_height: float = 0.5
-    wheel_radius: float = 0.29
-    yaw_radius_of_gyration: float = 1.3
-    kF: float = 0.58
-    c_y: float = 0.0
-    frontal_area: float = 2.2
-    air_density: float = 1.22
-    gravity: float = 9.81
+    # the defaults are the parameter table's (PARAMS, their one home)
+    mass: float = _default("mass")
+    a: float = _default("a")
+    wheelbase: float = _default("wheelbase")
+    cg_height: float = _default("cg_height")
+    wheel_radius: float = _default("wheel_radius")
+    yaw_radius_of_gyration: float = _default("yaw_radius_of_gyration")
+    kF: float = _default("kF")
+    c_y: float = _default("c_y")
+    frontal_area: float = _default("frontal_area")
+    air_density: float = _default("air_density")
+    gravity: float = _default("gravity")
 
     def __post_init__(self) -> None:
         for f in fields(self):
