@@ -29,6 +29,7 @@ EXTRAS = {
         "ros-builtin-interfaces",
         "ros-std-msgs",
         "ros-std-srvs",
+        "ros-lifecycle-msgs",  # the managed node (ros.lifecycle_node); rclpy's lifecycle module imports it
         "ros-sensor-msgs",
         "ros-diagnostic-msgs",
         "ros-geometry-msgs",
@@ -69,11 +70,13 @@ EXTRAS = {
 
 # `ros2 run skid_monitor node` needs an executable named `node` in lib/skid_monitor (colcon's
 # `setup.py install|develop`, redirected by setup.cfg). A pip install would put it into the venv's
-# bin/ and shadow Node.js, so pip gets `skid-monitor-node` only.
+# bin/ and shadow Node.js, so pip gets `skid-monitor-node` only. The managed node likewise:
+# `lifecycle_node` (colcon), `skid-monitor-lifecycle-node` (pip).
 COLCON_LAYOUT = any(cmd in ("install", "develop") for cmd in sys.argv[1:])
-SCRIPTS = ["skid-monitor = skid_monitor.cli:main", "skid-monitor-node = skid_monitor.ros.node:main"]
+SCRIPTS = ["skid-monitor = skid_monitor.cli:main", "skid-monitor-node = skid_monitor.ros.node:main",
+           "skid-monitor-lifecycle-node = skid_monitor.ros.lifecycle_node:main"]
 if COLCON_LAYOUT:
-    SCRIPTS.append("node = skid_monitor.ros.node:main")
+    SCRIPTS += ["node = skid_monitor.ros.node:main", "lifecycle_node = skid_monitor.ros.lifecycle_node:main"]
 
 setup(
     name=PACKAGE,

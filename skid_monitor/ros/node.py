@@ -31,6 +31,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.timer import Timer
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -102,10 +103,23 @@ class SkidMonitorNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(NODE_NAME, **node_kwargs)
+        self._read_params()
+        self._setup()
+        self._start_timers()
+        self.get_logger().info(f"monitoring at {self._config.rate_hz:g} Hz from {self._source()}")
+
+    # ---- set-up (ros.lifecycle_node calls these from its transitions) ----------------------------
+    def _read_params(self) -> None:
+        """The parameters from the overrides (params file, ``-p``), validated, then declared;
+        ParameterError for a refused value (before any is declared)."""
         overrides = monitor_overrides({n: p.value for n, p in self._parameter_overrides.items()})
         self._values: dict[str, Value] = validate(_with_profile(overrides))
         self._config = NodeConfig.from_params(self._values)
         declare_all(self, self._values)
+
+    def _setup(self) -> None:
+        """Everything of the node but its parameters and timers: the monitor, the publishers, the
+        inputs (subscriptions or CAN reader, not started), ``~/reset``, the parameter callbacks."""
         self._lock = threading.Lock()  # monitor + parameters (the CAN thread and the executor may differ)
         self._queue: deque[Sample] = deque()
         self._in_counts = messages.InputCounts()
@@ -142,16 +156,22 @@ class SkidMonitorNode(Node):
             self._subscribe()
 
         self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
-        self._cycle_timer = self.create_timer(1.0 / self._config.rate_hz, timer_callback(self._on_cycle, self))
-        self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
-                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._cycle_timer: Timer | None = None  # while cycling (_start_timers)
         self.add_pre_set_parameters_callback(self._coerce_params)
         self.add_on_set_parameters_callback(self._check_params)
         self.add_post_set_parameters_callback(self._apply_params)
         self._warn_unused_qos_overrides()
-        source = (f"CAN {self._config.can_interface}" if self._can else
-                  f"CAN frames on {self.resolve_topic_name(CAN_TOPIC)}" if self._config.can_from_topic else "topics")
-        self.get_logger().info(f"monitoring at {self._config.rate_hz:g} Hz from {source}")
+
+    def _start_timers(self) -> None:
+        """The cycle timer (``rate_hz``, node clock) and the /diagnostics timer (steady clock)."""
+        self._cycle_timer = self.create_timer(1.0 / self._config.rate_hz, timer_callback(self._on_cycle, self))
+        self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _source(self) -> str:
+        """Where the samples come from, for the start-up line."""
+        return (f"CAN {self._config.can_interface}" if self._can else
+                f"CAN frames on {self.resolve_topic_name(CAN_TOPIC)}" if self._config.can_from_topic else "topics")
 
     # ---- inputs -------------------------------------------------------------------------------
     def _input_qos(self) -> QoSProfile:
@@ -475,7 +495,7 @@ class SkidMonitorNode(Node):
             self._outputs.hardware_id, self._outputs.frame_id = c.hardware_id, c.frame_id
             for rate in self._rates:
                 rate.set_limits(dict(c.rates).get(rate.name, 0.0), c.rate_tolerance, c.rate_window)
-        if self._config.rate_hz != old_rate:  # same timer, new period (from now)
+        if self._config.rate_hz != old_rate and self._cycle_timer is not None:  # same timer, new period (from now)
             self._cycle_timer.timer_period_ns = round(1e9 / self._config.rate_hz)
             self._cycle_timer.reset()
         self.get_logger().info("parameters set: " + ", ".join(f"{k}={v}" for k, v in changes.items()))
@@ -504,15 +524,16 @@ def _failed_result(t: float, error: str, last: CycleResult | None) -> CycleResul
                        valid=False)
 
 
-def main(args: Sequence[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None, node_class: type[SkidMonitorNode] | None = None) -> int:
     """``ros2 run skid_monitor node``: exit status 0 on SIGINT/SIGTERM; 2, with one line, when it
-    cannot start (a refused parameter, parameter file, ROS argument or ROS_DOMAIN_ID)."""
+    cannot start (a refused parameter, parameter file, ROS argument or ROS_DOMAIN_ID).
+    ``node_class``: the node to run (``ros.lifecycle_node``'s), default ``SkidMonitorNode``."""
     argv = list(sys.argv if args is None else args)
     try:
         check_domain_id()
         check_params_files(argv)
         _init_rclpy(argv)
-        run_node()
+        run_node(node_class)
     except UserError as exc:
         print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
         return 2
@@ -528,12 +549,12 @@ def _init_rclpy(argv: list[str]) -> None:
         raise UserError(f"cannot start: {_first_line(exc)}") from None
 
 
-def run_node() -> None:
+def run_node(node_class: type[SkidMonitorNode] | None = None) -> None:
     """Create the node on rclpy's default context, spin it until SIGINT/SIGTERM, then tear down."""
     node: SkidMonitorNode | None = None
     executor: Any = None
     try:
-        node = SkidMonitorNode()
+        node = (node_class or SkidMonitorNode)()
         executor = make_executor()
         executor.add_node(node)
         node.start()

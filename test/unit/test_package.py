@@ -56,6 +56,7 @@ MODULES: dict[str, tuple[str | None, str]] = {
     "builtin_interfaces": ("ros-builtin-interfaces", "builtin_interfaces"),
     "std_msgs": ("ros-std-msgs", "std_msgs"),
     "std_srvs": ("ros-std-srvs", "std_srvs"),
+    "lifecycle_msgs": ("ros-lifecycle-msgs", "lifecycle_msgs"),  # rclpy.lifecycle needs it; the tests call its services
     "sensor_msgs": ("ros-sensor-msgs", "sensor_msgs"),
     "geometry_msgs": ("ros-geometry-msgs", "geometry_msgs"),
     "nav_msgs": ("ros-nav-msgs", "nav_msgs"),
