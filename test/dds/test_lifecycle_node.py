@@ -9,6 +9,7 @@ through the node's executor; any output received then, or stamped after the tran
 
 from __future__ import annotations
 
+import re
 import signal
 import time
 
@@ -132,6 +133,16 @@ def _silent_after(lc, outs, pubs, t_mono: float, t_wall: float, state: str) -> N
     assert _stamped_after(outs, t_wall) == 0, f"outputs stamped while {state}"
 
 
+def _last_cycle(peer) -> float | None:
+    """The time of the node's last cycle (wall clock, s), as ``~/reset`` answers it; None before any."""
+    from std_srvs.srv import Trigger
+
+    answer = peer.call(Trigger, "/skid_monitor/reset", Trigger.Request())
+    assert answer.success, answer.message
+    m = re.search(r"at t = ([0-9.]+) s", answer.message)
+    return None if m is None else float(m.group(1))
+
+
 def _wait_outputs(outs, pubs, since: dict[str, int]) -> None:
     """Outputs come again: skid_state, velocity_estimate, /diagnostics, and skid_risk (only while
     valid: the inputs fed are read)."""
@@ -161,6 +172,7 @@ def test_outputs_only_while_active(start_node, dds_peer, ros_domain):
     _feed(pubs, SETTLE)
     assert lc.state() == "inactive"
     assert _counts(outs) == dict.fromkeys(OUTPUTS, 0), "outputs before activate"
+    assert _last_cycle(peer) is None, "cycles before activate"
 
     # activate: outputs, every one stamped after the request
     t_act = time.time()
@@ -175,6 +187,8 @@ def test_outputs_only_while_active(start_node, dds_peer, ros_domain):
         type=ParameterType.PARAMETER_DOUBLE, double_value=50.0))])
     assert peer.call(SetParameters, "/skid_monitor/set_parameters", req).results[0].successful
     _silent_after(lc, outs, pubs, t_mono, t_wall, "inactive")
+    last = _last_cycle(peer)
+    assert last is not None and last <= t_wall, "cycles while inactive"
 
     # cleanup releases the publishers; configure and activate again: outputs again
     assert lc.change(Transition.TRANSITION_CLEANUP, "unconfigured")
