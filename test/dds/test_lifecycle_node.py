@@ -5,6 +5,8 @@ Real time: the test feeds a straight drive at 10 m/s (wheel speeds and IMU stamp
 at 100 Hz. "No outputs" is judged after a settled interval: 1.5 s of inputs (150 cycles' worth at
 the default 100 Hz, and more than one /diagnostics period), then a ``get_state`` round trip
 through the node's executor; any output received then, or stamped after the transition, counts.
+Whether a cycle ran at all (publishers silent or not) is asked from ``~/reset``, which answers
+with the time of the last cycle.
 """
 
 from __future__ import annotations
