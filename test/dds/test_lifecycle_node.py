@@ -232,3 +232,20 @@ def test_configure_refuses_bad_parameter(start_node, dds_peer, ros_domain):
     t0 = time.monotonic()
     assert node.stop(signal.SIGINT) == 0
     assert time.monotonic() - t0 < STOP_WITHIN
+
+
+def test_signal_while_active_exits_cleanly(start_node, dds_peer, ros_domain):
+    """SIGINT while cycling: the timers, inputs and publishers are released, exit 0 within 2 s."""
+    from lifecycle_msgs.msg import Transition
+
+    node = start_node(ros_domain, executable="lifecycle_node")
+    peer = dds_peer(ros_domain)
+    outs, pubs = _recorders(peer), _inputs(peer)
+    lc = Lifecycle(peer)
+    assert lc.change(Transition.TRANSITION_CONFIGURE, "inactive")
+    assert lc.change(Transition.TRANSITION_ACTIVATE, "active")
+    _wait_outputs(outs, pubs, dict.fromkeys(OUTPUTS, 0))
+    t0 = time.monotonic()
+    assert node.stop(signal.SIGINT) == 0
+    assert time.monotonic() - t0 < STOP_WITHIN
+    assert "Traceback" not in node.stderr() and "ERROR" not in node.stderr(), node.stderr()
