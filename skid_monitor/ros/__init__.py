@@ -5,6 +5,7 @@
 - ``polled``: input subscriptions read once per cycle.
 - ``executor``: the executor that spins the node, and ``spin``.
 - ``node``: ``SkidMonitorNode`` and ``main`` (``ros2 run skid_monitor node``).
+- ``lifecycle_node``: ``SkidMonitorLifecycleNode``, the managed node (``ros2 run skid_monitor lifecycle_node``).
 
 Importing this package imports no ROS; the node's names load rclpy when first used.
 """
