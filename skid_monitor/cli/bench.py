@@ -3,7 +3,8 @@
 Areas are the modules ``benchmarks.<area>`` (see ``AREAS``) of the repository's ``benchmarks/``
 folder, which is not installed: the command runs from a checkout (an installed copy without the
 folder says so in one line). A missing area, or one that fails, is skipped with a note, never a
-crash. ``--markdown`` prints a table for the README.
+crash. ``--markdown`` prints a Markdown table; ``--markdown FILE`` writes it, headed by the command,
+the machine, the date and the machine's load, as the ``bench`` section of FILE (docs/BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="short runs (seconds, less precise)")
     parser.add_argument("--only", nargs="+", metavar="AREA", choices=AREAS, default=None,
                         help=f"run only these areas ({', '.join(AREAS)})")
-    parser.add_argument("--markdown", action="store_true", help="print a Markdown table for the README")
+    parser.add_argument("--markdown", nargs="?", const="-", default=None, metavar="FILE",
+                        help="a Markdown table: printed, or with FILE written as the 'bench' section of that "
+                        "document (docs/BENCHMARKS.md) with the command, machine, date and load")
 
 
 def versions() -> list[tuple[str, str]]:
@@ -149,14 +152,66 @@ def checkout_root() -> Path:
     return root
 
 
+BENCHMARKS_TITLE = "Benchmarks"
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The ``skid-monitor bench`` command of this run (options in a fixed order)."""
+    parts = ["skid-monitor", "bench"] + (["--quick"] if args.quick else [])
+    parts += ["--only", *dict.fromkeys(args.only)] if args.only else []
+    return " ".join([*parts, "--markdown", args.markdown])
+
+
+def load() -> str:
+    """The 1-minute load average ('unknown' where the OS has none)."""
+    import os
+
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "unknown"
+
+
+def document_section(args: argparse.Namespace, rows: list[Any], notes: list[str], load_start: str) -> str:
+    """The ``bench`` section of docs/BENCHMARKS.md: header, the table, one note per area."""
+    import os
+
+    from skid_monitor.io.generated_docs import header, versions
+
+    how = (f"Wall-clock and CPU times on this machine: load average {load_start} at the start and {load()} at "
+           f"the end, on {os.cpu_count()} cores; other load on the machine slows every figure and its baseline "
+           "(ratios are of the same run).")
+    if args.quick:
+        how += ("\n- **A smoke run (`--quick`: short runs, less precise), not figures to quote: regenerate with "
+                "`./run bench --markdown FILE`.**")
+    lines = ["## Performance, side by side with the baselines", "",
+             *header(command_line(args), versions(("skid_monitor", *VERSIONS)), how), "",
+             "Each area is a module of `benchmarks/` (`python -m benchmarks.<area>` runs one alone); "
+             "a figure's target is in its last column.", "",
+             *format_markdown(rows), "", *("- " + n for n in notes)]
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     checkout_root()
     areas = tuple(dict.fromkeys(args.only)) if args.only else AREAS
+    to_file = args.markdown not in (None, "-")
+    if to_file:
+        from skid_monitor.io.generated_docs import check_writable
+
+        check_writable(args.markdown)
+    load_start = load()
     rows, notes = run_areas(areas, quick=args.quick)
+    if to_file:
+        from skid_monitor.io.generated_docs import write_section
+
+        write_section(args.markdown, BENCHMARKS_TITLE, "bench", document_section(args, rows, notes, load_start))
     bullet, table, note = ("- ", format_markdown, "- ") if args.markdown else ("", format_plain, "note: ")
     print("\n".join(bullet + line for line in header(args.quick)), end="\n\n")
     print("\n".join(table(rows)))
     if notes:
         print("\n" + "\n".join(note + n for n in notes))
+    if to_file:
+        print(f"\nwrote section 'bench' of {args.markdown}")
     sys.stdout.flush()
     return 0

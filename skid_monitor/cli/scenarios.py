@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from skid_monitor.errors import UserError, make_output_dir
 
 if TYPE_CHECKING:
-    from skid_monitor.sim.scenarios import Scenario
+    from skid_monitor.sim.scenarios import Report, RunResult, Scenario
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "simulated car's vehicle parameters")
     parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                         help="override one monitor parameter (YAML value), e.g. --set monitor.hysteresis=0.3")
+    parser.add_argument("--markdown", metavar="FILE", help="write the results as a section of the Markdown "
+                        "document FILE (docs/RESULTS.md): the command, machine, date and tables; a run with "
+                        "--set, --params or --sensors gets a section of its own, the others are kept")
 
 
 def _select(cat: list[Scenario], args: argparse.Namespace) -> list[Scenario]:
@@ -102,6 +105,10 @@ def run(args: argparse.Namespace) -> int:
     sims = ("std", "mb") if args.sim == "both" else (args.sim,)
     passes = ("known", "unknown") if args.phi_unknown else ("known",)
     out_dir = Path(args.out) if args.out else None
+    if args.markdown:
+        from skid_monitor.io.generated_docs import check_writable
+
+        check_writable(args.markdown)
     if out_dir is not None:
         make_output_dir(out_dir)
 
@@ -123,4 +130,230 @@ def run(args: argparse.Namespace) -> int:
         report.write_csv(path)
         (out_dir / "summary.md").write_text(report.summary_markdown() + "\n", encoding="utf-8")
         print(f"\nwrote {path} and {out_dir / 'summary.md'}")
+    if args.markdown:
+        key = write_results(args.markdown, report, args)
+        print(f"\nwrote section {key!r} of {args.markdown}")
     return 0
+
+
+# ------------------------------------------------------------------------------- --markdown FILE
+
+RESULTS_TITLE = "Results"
+PACKAGES = ("skid_monitor", "numpy", "scipy", "filterpy", "commonroad-vehicle-models")
+
+ABOUT = """\
+Each scenario is simulated on two `commonroad-vehicle-models` simulators of the same car (vehicle 2,
+BMW 320i, rear drive; the road's μ scales the Pacejka peak factors `p_dx1` and `p_dy1`):
+`vehicle_dynamics_std` (single-track drift model, fixed-step RK4) and `vehicle_dynamics_mb`
+(multi-body: roll, pitch, load transfer, four wheels each with its own slip; `solve_ivp`, each run
+stopped shortly after its skid starts). **A run is a skid when its rear axle slides**: the true
+|α_r| exceeds {alpha:g}° (`skid_monitor.sim.simulator.ALPHA_SKID`); leads are measured to that
+moment. The catalogue (`skid-monitor scenarios --list`) holds skids — power-on oversteer in a bend
+on several μ, straight-line full throttle, step steer, sine with dwell, μ drops mid-bend, lift-off
+oversteer, power oversteer out of a tight turn — and everyday driving that is no skid: U-turns,
+full-lock circles, parking, roundabouts, limit understeer, braking in a bend, racing lines, lift-offs
+that recover, reversing, a car standing with its rear wheels spinning, bumps and potholes. Each
+scenario is simulated once per simulator and its sensors drawn for each seed (wheel speeds, gyro
+with bias, steering and accelerometer with roll and pitch leakage, each at its own rate and
+quantisation: `skid_monitor.sim.simulator`). The monitor gets the car's profile as an installer
+sets it for a real car (`SimRun.vehicle`: mass, geometry, its tyre model fitted to the simulated
+tyre, the accelerometer's roll leakage as `estimator.accel_scale_prior`), and in the first pass the
+road's μ as `phi`; with `--phi-unknown` a second pass leaves `phi` at its default and drops
+`road_friction`. The ESC-style baseline (|r − r_ss| above a threshold, r_ss the steady-state
+bicycle yaw rate; `skid_monitor.sim.baseline`) runs on the same samples and does not use φ.
+
+Limits of this benchmark: both cars have the same tyres, whose cornering stiffness is proportional
+to load; the monitor is told that tyre and the roll leakage exactly (a real installation fits them
+to its car, docs/ESTIMATOR.md); both axles always see the same μ; engine braking is modelled as brake
+torque on the rear wheels; the driver never catches a slide. Reversing and standing are kinematic
+runs on both simulators (neither model reverses or spins its wheels at standstill)."""
+
+LEGEND = """\
+A run is one scenario with one seed. MISS marks a target the run misses. "reference" is the median
+lead of a detector that knew the true state and flagged the moment the slide first shows there (the
+true rear slip beyond {slip:g}, or the true |α_r| {angle:g}° above its value when the manoeuvre
+starts: `skid_monitor.sim.scenarios.slide_evidence`): a yardstick, not a bound. RMSE over the cycles
+with a true v_x above {vmin:g} m/s and |β| up to {bmax:g}°, S_x where the true |S_x| is below {sxmax:g}."""
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The ``skid-monitor scenarios`` command that reproduces this run (options in a fixed order)."""
+    import shlex
+
+    parts = ["skid-monitor", "scenarios"]
+    if args.jobs != 1:
+        parts += ["--jobs", str(args.jobs)]
+    parts += ["--sim", args.sim] if args.sim != "std" else []
+    parts += ["--seeds", args.seeds] if args.seeds else (["--seed", str(args.seed)] if args.seed else [])
+    parts += ["--phi-unknown"] if args.phi_unknown else []
+    parts += ["--quick"] if args.quick else []
+    for pat in args.only or []:
+        parts += ["--only", pat]
+    parts += ["--sensors", args.sensors] if args.sensors != "realistic" else []
+    parts += ["--params", args.params] if args.params else []
+    for item in args.set:
+        parts += ["--set", item]
+    parts += ["--markdown", args.markdown]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def section_key(args: argparse.Namespace) -> str:
+    """The document section of this run: ``scenarios``, or ``scenarios`` and the options that change
+    the monitor or its inputs (a variant is a section of its own)."""
+    variant = [f"--set {x}" for x in args.set]
+    variant += [f"--params {args.params}"] if args.params else []
+    variant += [f"--sensors {args.sensors}"] if args.sensors != "realistic" else []
+    variant += ["--quick"] if args.quick else []
+    variant += [f"--only {p}" for p in args.only or []]
+    return " ".join(["scenarios", *variant])
+
+
+def _ms(x: float | None) -> str:
+    import math
+
+    return "" if x is None or math.isnan(x) else f"{1e3 * x:.0f}".replace("-", "−")
+
+
+def _median(xs: list[float]) -> float | None:
+    import statistics
+
+    return statistics.median(xs) if xs else None
+
+
+def family_rows(report: Report) -> tuple[list[str], list[list[str]]]:
+    """Per scenario family (kind) and simulator: runs, the skids' median leads (reference, monitor per φ
+    pass, baseline) in ms and the non-skid runs each detector flagged."""
+    from skid_monitor.sim.scenarios import PASSES, SIMULATORS
+
+    phis = [p for p in PASSES if any(r.phi == p for r in report.runs)]
+    head = (["family", "sim", "skid / non-skid runs", "reference lead, median (ms)"]
+            + [f"monitor lead, median (ms){', φ unknown' if p == 'unknown' else ''}" for p in phis]
+            + ["baseline lead, median (ms)", "non-skid runs flagged: monitor"
+               + (" (φ told / unknown)" if len(phis) > 1 else "") + " / baseline"])
+    rows = []
+    kinds = list(dict.fromkeys(r.kind for r in report.runs))
+    for kind in kinds:
+        for sim in SIMULATORS:
+            rs = [r for r in report.runs if r.sim == sim and r.kind == kind]
+            if not rs:
+                continue
+            first = [r for r in rs if r.phi == rs[0].phi]
+            skids = [r for r in first if r.skid]
+            ref = _median([x for x in (r.reference_lead() for r in skids) if x is not None])
+            mon, flagged = [], []
+            for p in phis:
+                leads = [r.lead("monitor") for r in rs if r.phi == p and r.skid]
+                mon.append(_ms(_median([x for x in leads if x is not None])))
+                flagged.append(str(sum(r.flag_monitor is not None for r in rs if r.phi == p and not r.skid)))
+            base = _median([x for x in (r.lead("baseline") for r in skids) if x is not None])
+            flagged.append(str(sum(r.flag_baseline is not None for r in first if not r.skid)))
+            rows.append([kind.replace("_", " "), sim, f"{len(skids)} / {len(first) - len(skids)}", _ms(ref),
+                         *mon, _ms(base), " / ".join(flagged) if len(skids) < len(first) else ""])
+    return head, rows
+
+
+def _num(x: float, fmt: str, unit: str) -> str:
+    """``x`` formatted with its unit; '' when not scored (NaN)."""
+    return "" if x != x else f"{x:{fmt}}{unit}"
+
+
+def _worst(rs: list[RunResult], det: str) -> str:
+    """Over the seeds: a skid's smallest lead (ms; 'missed' if a seed missed it); a non-skid run's
+    largest flagged share ('–' never flagged)."""
+    if not rs:
+        return ""
+    if rs[0].skid:
+        leads = [r.lead(det) for r in rs]
+        return "missed" if any(x is None for x in leads) else _ms(min(x for x in leads if x is not None))
+    shares = [r.share_monitor if det == "monitor" else r.share_baseline for r in rs
+              if (r.flag_monitor if det == "monitor" else r.flag_baseline) is not None]
+    return f"{100 * max(shares):.1f} %" if shares else "–"
+
+
+def scenario_rows(report: Report) -> tuple[list[str], list[list[str]]]:
+    """One row per scenario and simulator (README's old per-scenario view, as a table)."""
+    import math
+
+    from skid_monitor.sim.scenarios import PASSES, SIMULATORS, Report
+
+    phis = [p for p in PASSES if any(r.phi == p for r in report.runs)]
+    head = (["scenario", "sim", "truth", "t_skid (s)", "max |α_r|", "max |β|"]
+            + [f"monitor{', φ unknown' if p == 'unknown' else ''}" for p in phis]
+            + ["baseline", "RMSE β", "RMSE δ1", "RMSE S_x"])
+    rows = []
+    for sim in SIMULATORS:
+        for name in dict.fromkeys(r.name for r in report.runs if r.sim == sim):
+            rs = [r for r in report.runs if r.sim == sim and r.name == name]
+            r0 = rs[0]
+            first = [r for r in rs if r.phi == r0.phi]
+            rmse = {k: Report(first).rmse(k) for k in ("beta", "delta1", "s_x")}
+            rows.append([name, sim, "skid" if r0.skid else "non-skid",
+                         "" if r0.t_skid is None else f"{r0.t_skid:.2f}",
+                         f"{math.degrees(r0.max_alpha_r):.1f}°", f"{math.degrees(r0.max_beta):.1f}°",
+                         *[_worst([r for r in rs if r.phi == p], "monitor") for p in phis],
+                         _worst(first, "baseline"),
+                         *(_num(math.degrees(rmse[k]), ".2f", "°") for k in ("beta", "delta1")),
+                         _num(rmse["s_x"], ".4f", "")])
+    return head, rows
+
+
+def results_markdown(report: Report, args: argparse.Namespace) -> str:
+    """The document section of this run: header, what is simulated, the summary, targets, per family
+    and per scenario (a variant: header, summary and targets)."""
+    import math
+    import re
+
+    from skid_monitor.io.generated_docs import header, md_table, versions
+    from skid_monitor.sim import scenarios as sc
+    from skid_monitor.sim.simulator import ALPHA_SKID
+
+    key = section_key(args)
+    names = list(dict.fromkeys(r.name for r in report.runs))
+    sims = list(dict.fromkeys(r.sim for r in report.runs))
+    n_skid = {s: len({r.name for r in report.runs if r.sim == s and r.skid}) for s in sims}
+    title = ("Simulated skids: the monitor against an ESC-style baseline" if key == "scenarios"
+             else f"Variant: `{key}`")
+    how = ("The figures are deterministic (simulation and sensor noise are seeded): the same command "
+           "with these package versions gives the same tables on any machine; no timing is reported "
+           "(`--out DIR` writes each run's CPU seconds to `scenarios.csv`).")
+    lines = [f"## {title}", "", *header(command_line(args), versions(PACKAGES), how), ""]
+    lines += [f"{len(names)} scenarios × {len(report.seeds)} noise seed(s) ({', '.join(map(str, report.seeds))}) on "
+              + " and ".join(f"`{s}` ({n_skid[s]} skids, {len(names) - n_skid[s]} non-skid)" for s in sims)
+              + (", each with φ told and with φ unknown" if any(r.phi == "unknown" for r in report.runs) else "")
+              + ".", ""]
+    if key == "scenarios":
+        lines += ["### What is simulated", "", ABOUT.format(alpha=math.degrees(ALPHA_SKID)), ""]
+    head, rows = report.summary_rows()
+    rows = [[re.sub(r"(?<!\w)-(?=\d)", "−", c.replace("\\|", "|")) for c in r] for r in rows]
+    lines += ["### Summary", "", *md_table(head, rows), ""]
+    lines += [LEGEND.format(slip=sc.EVIDENCE_SLIP, angle=math.degrees(sc.EVIDENCE_ANGLE), vmin=sc.RMSE_V_MIN,
+                            bmax=math.degrees(sc.RMSE_BETA_MAX), sxmax=sc.RMSE_SX_MAX), ""]
+    lines += ["### Targets", ""]
+    for sim, phi in report.groups():
+        sub = report.select(sim, phi)
+        missed = [f"{name} ({val})" for name, val, ok in sub.targets() if not ok]
+        lines.append(f"- `{sim}`, φ {'told' if phi == 'known' else 'unknown'}: "
+                     + ("every target met" if not missed else "missed: " + "; ".join(missed)))
+    lines.append("")
+    if key == "scenarios":
+        head, rows = family_rows(report)
+        lines += ["### Per scenario family", "",
+                  "Medians over the skid runs of each family (a run = scenario × seed; leads in ms); empty "
+                  "where a family has no skid.", "", *md_table(head, rows), ""]
+        head, rows = scenario_rows(report)
+        lines += ["### Per scenario", "",
+                  "Skid: the smallest lead over the seeds in ms ('missed' when a seed was not flagged). Non-skid: "
+                  "the largest share of cycles flagged ('–': never flagged). RMSE over the φ-told seeds.", "",
+                  "<details><summary>The table</summary>", "", *md_table(head, rows), "", "</details>", ""]
+    for e in report.monitor_errors:
+        lines.append(f"- monitor error: {e}")
+    return "\n".join(lines)
+
+
+def write_results(path: str, report: Report, args: argparse.Namespace) -> str:
+    """Write this run's section of the document ``path``; returns the section's key."""
+    from skid_monitor.io.generated_docs import write_section
+
+    key = section_key(args)
+    write_section(path, RESULTS_TITLE, key, results_markdown(report, args))
+    return key
