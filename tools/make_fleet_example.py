@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Write the README's fleet example: 12 simulated CAN drives of three vans, the sample bag, a corrupt log.
+"""Write the fleet example of docs/RESULTS.md: 12 simulated CAN drives of three vans, the sample bag, a corrupt log.
 
 Each van drives four times the power oversteer of ``skid_monitor.can.encode.simulated_drive``
 (BMW E9x profile, candump ``.log``; seeds 1–4 van-01, 5–8 van-02, 9–12 van-03) on its own road

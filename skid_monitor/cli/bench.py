@@ -183,7 +183,7 @@ def document_section(args: argparse.Namespace, rows: list[Any], notes: list[str]
            "(ratios are of the same run).")
     if args.quick:
         how += ("\n- **A smoke run (`--quick`: short runs, less precise), not figures to quote: regenerate with "
-                "`./run bench --markdown FILE`.**")
+                f"`./run bench --markdown {args.markdown}`.**")
     lines = ["## Performance, side by side with the baselines", "",
              *header(command_line(args), versions(("skid_monitor", *VERSIONS)), how), "",
              "Each area is a module of `benchmarks/` (`python -m benchmarks.<area>` runs one alone); "

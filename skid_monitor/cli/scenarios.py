@@ -271,7 +271,7 @@ def _worst(rs: list[RunResult], det: str) -> str:
 
 
 def scenario_rows(report: Report) -> tuple[list[str], list[list[str]]]:
-    """One row per scenario and simulator (README's old per-scenario view, as a table)."""
+    """One row per scenario and simulator (the worst over the seeds)."""
     import math
 
     from skid_monitor.sim.scenarios import PASSES, SIMULATORS, Report

@@ -191,3 +191,63 @@ def test_cited_documents_and_sections_exist() -> None:
             elif _slug(heading) not in _anchors(doc):
                 missing.append(f'{f.relative_to(ROOT)}: docs/{name}, "{heading}"')
     assert not missing, "cited documents or sections that do not exist: " + "; ".join(missing)
+
+
+# ---------------------------------------------------------------- README for users; generated results
+
+README_MAX_LINES = 300
+LOG_PATTERNS = {
+    "a date": re.compile(r"\b(?:19|20)\d\d-[01]\d-[0-3]\d\b"),
+    "a time of day": re.compile(r"\b[0-2]\d:[0-5]\d(?::[0-5]\d)? ?UTC\b"),
+    "a commit hash": re.compile(r"\b(?=[0-9a-f]*\d)(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}\b"),
+    "an issue number": re.compile(r"\bissues? #?\d+\b|(?<![\w&])#\d+\b", re.I),
+}
+GENERATED = {"docs/RESULTS.md": "Results", "docs/BENCHMARKS.md": "Benchmarks"}
+SECTION = re.compile(r"<!-- generated: (.+?) -->\n(.*?)<!-- end generated: \1 -->\n?", re.S)
+WRITTEN_BY = re.compile(r"^Written by `([^`]+)` on (\d{4}-\d\d-\d\d) \(UTC\)\.$", re.M)
+
+
+def test_readme_is_for_users_not_a_log() -> None:
+    """README.md: at most 300 lines, and no dates, times, commit hashes or issue numbers (the figures
+    and their dates live in the generated docs/RESULTS.md and docs/BENCHMARKS.md)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    lines = text.splitlines()
+    assert len(lines) <= README_MAX_LINES, f"README.md has {len(lines)} lines (at most {README_MAX_LINES})"
+    hits = [f"line {i}: {what}: {m.group(0)!r}" for i, line in enumerate(lines, 1)
+            for what, pat in LOG_PATTERNS.items() for m in pat.finditer(line)]
+    assert not hits, "README.md reads like a lab notebook:\n" + "\n".join(hits)
+
+
+@pytest.mark.parametrize("rel", sorted(GENERATED))
+def test_generated_docs_name_the_command_that_wrote_them(rel: str) -> None:
+    """docs/RESULTS.md and docs/BENCHMARKS.md hold nothing but their title, the fixed introduction and
+    sections written by a command: each section names that command (one that exists, with options
+    that parse, writing into this very file), the date once, and the machine."""
+    import shlex
+
+    from skid_monitor.cli import COMMANDS, build_parser
+    from skid_monitor.io.generated_docs import INTRO
+
+    text = (ROOT / rel).read_text(encoding="utf-8")
+    sections = SECTION.findall(text)
+    assert sections, f"{rel}: no generated section"
+    outside = SECTION.sub("", text).strip()
+    assert outside == f"# {GENERATED[rel]}\n\n{INTRO}", f"{rel}: text outside the generated sections:\n{outside}"
+    for key, body in sections:
+        written = WRITTEN_BY.findall(body)
+        assert len(written) == 1, f"{rel}, section {key!r}: {len(written)} 'Written by `command` on date' lines"
+        command, _date = written[0]
+        assert len(LOG_PATTERNS["a date"].findall(body)) == 1, f"{rel}, section {key!r}: more than one date"
+        assert re.search(r"^- machine: .+, \d+ cores, Python \d", body, re.M), f"{rel}, {key!r}: no machine line"
+        argv = shlex.split(command)
+        if argv[0] == "skid-monitor":
+            assert argv[1] in COMMANDS, f"{rel}, {key!r}: no command {argv[1]!r}"
+            try:
+                args = build_parser(argv[1]).parse_args(argv[1:])
+            except SystemExit:
+                pytest.fail(f"{rel}, section {key!r}: `{command}` does not parse")
+            assert args.markdown == rel, f"{rel}, {key!r}: `{command}` writes {args.markdown}, not {rel}"
+        else:
+            tool = next((a for a in argv if a.endswith(".py")), "")
+            assert (ROOT / tool).is_file(), f"{rel}, section {key!r}: `{command}` runs no script of the repository"
+            assert argv[argv.index("--markdown") + 1] == rel, f"{rel}, {key!r}: `{command}` does not write {rel}"
