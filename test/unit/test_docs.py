@@ -237,7 +237,8 @@ def test_generated_docs_name_the_command_that_wrote_them(rel: str) -> None:
         written = WRITTEN_BY.findall(body)
         assert len(written) == 1, f"{rel}, section {key!r}: {len(written)} 'Written by `command` on date' lines"
         command, _date = written[0]
-        assert len(LOG_PATTERNS["a date"].findall(body)) == 1, f"{rel}, section {key!r}: more than one date"
+        prose = "\n".join(x for x in FENCE.sub("", body).splitlines() if not x.startswith("|"))  # data has dates
+        assert len(LOG_PATTERNS["a date"].findall(prose)) == 1, f"{rel}, section {key!r}: more than one date"
         assert re.search(r"^- machine: .+, \d+ cores, Python \d", body, re.M), f"{rel}, {key!r}: no machine line"
         argv = shlex.split(command)
         if argv[0] == "skid-monitor":
