@@ -1,4 +1,6 @@
-"""Eq. (23) and V_Xstab against docs/MODEL.md (its reference values), a brute-force search and direct transcriptions."""
+"""Eq. (23) and V_Xstab against the team's MODEL.md (its reference values), an independent solver of
+eq. (23) written here from MODEL.md's formulas (no package code), the paper's published range, and
+direct transcriptions."""
 
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from skid_monitor.errors import ParameterError
 CAR = VehicleParams.paper()
 KMH = 3.6
 
-# MODEL.md "Reference values": ω (1/s), φ, S_x, δ1 (deg), V_Xstab (km/h)
+# The team's MODEL.md (/work/shared/docs), "Reference values": ω (1/s), φ, S_x, δ1 (deg), V_Xstab (km/h)
 REFERENCE = [
     (0.1, 0.2, 0.2, 0.0, 15.75),
     (0.1, 0.2, 0.2, 2.0, 21.00),
@@ -30,6 +32,8 @@ REFERENCE = [
     (0.2, 0.5, 0.4, 0.0, 15.33),
     (0.5, 0.8, 0.2, 2.0, 32.49),
 ]
+# docs/MODEL.md "Reference values", the printed equations' column (same states)
+PRINTED_KMH = [7.11, 8.15, 9.07, 9.73, 14.74]
 
 
 # ---------------------------------------------------------------- independent transcriptions
@@ -53,22 +57,61 @@ def transcribed_eps(V, w, phi, sx, d1, p=CAR, printed=False):
     return first - (a * g * Omega / (h - rd) + bracket * Omega) / den
 
 
-def brute_v_xstab(w, phi, sx, d1, p=CAR, equations="corrected", n=200_000, v_lo=0.1, v_hi=100.0):
-    """Dense grid (200k nodes, plus V* where tan Θ_B = 0) and brentq on the first sign change of N."""
-    grid = np.linspace(v_lo, v_hi, n)
+# ---------------------------------------------------------------- an independent solver of eq. (23)
+# Typed in from the team's MODEL.md ("The equations", "V_Xstab and the flag"), plain numpy and
+# scipy: none of the package's model code. The vehicle is a plain dict of the paper's constants
+# (MODEL.md, "Paper's vehicle"); ``car_of`` only copies the fields of another VehicleParams.
+
+PAPER_CAR = {"m": 1500.0, "a": 1.2, "L": 2.5, "h": 0.5, "rd": 0.29, "iz": 1.3, "kF": 0.58, "cY": 0.0,
+             "F": 2.2, "rho": 1.22, "g": 9.81}
+
+
+def car_of(p: VehicleParams) -> dict[str, float]:
+    """The constants of ``p`` as the solver's plain dict (field values only)."""
+    return {"m": p.mass, "a": p.a, "L": p.wheelbase, "h": p.cg_height, "rd": p.wheel_radius,
+            "iz": p.yaw_radius_of_gyration, "kF": p.kF, "cY": p.c_y, "F": p.frontal_area, "rho": p.air_density,
+            "g": p.gravity}
+
+
+def ref_numerator(V, w, phi, sx, d1, car=PAPER_CAR, equations="corrected"):
+    """N(V) of eq. (23) (the sign of ε_z where D > 0), vectorised over V; ω = |ω_z|, S_x clamped to [0, 1].
+    corrected: tan γ_B = S_x·cot Θ_B/(1 − S_x) and −Ω·(…); printed: cot Θ_B/(1 − S_x) and +Ω·(…)."""
+    V = np.asarray(V, dtype=float)
+    w, s, t1 = abs(w), min(max(sx, 0.0), 1.0), math.tan(d1)
+    c = car
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan_theta = t1 + c["L"] * w / V
+    # tan γ_B = p / q with q = (1 − S_x)·tan Θ_B: cos γ_B = |q| / hypot(p, q), 1 when p = q = 0
+    p = s if equations == "corrected" else 1.0
+    q = (1.0 - s) * tan_theta
+    hyp = np.hypot(p, q)
+    cos_g = np.where(hyp > 0, np.abs(q) / np.where(hyp > 0, hyp, 1.0), 1.0)
+    omega = phi * cos_g * (c["h"] - c["rd"])
+    p_wy = c["cY"] * c["rho"] / 2 * c["F"] * V**2  # eq. (25)
+    bracket = c["a"] * w**2 + w * V * t1 + c["kF"] * V**2 / c["m"]
+    sign = -1.0 if equations == "corrected" else 1.0
+    return c["a"] * (w * V + p_wy / c["m"]) - c["a"] * c["g"] * phi * cos_g + sign * omega * bracket
+
+
+def ref_v_xstab(w, phi, sx, d1, car=PAPER_CAR, equations="corrected", v_lo=0.1, v_hi=100.0):
+    """V_Xstab by its definition: the smallest V in [v_lo, v_hi] with N(V) > 0 (v_lo if N > 0 there,
+    +inf if nowhere). A grid of 20 000 geometric and 20 000 linear nodes with V* (tan Θ_B = 0, where N
+    can turn positive in a narrow band) added, then brentq to 1e-10 m/s on the first sign change."""
+    grid = np.union1d(np.geomspace(v_lo, v_hi, 20_000), np.linspace(v_lo, v_hi, 20_000))
     t1 = math.tan(d1)
-    if t1 < 0 and w > 0:
-        vstar = -p.wheelbase * abs(w) / t1
+    if t1 < 0 and w != 0:
+        vstar = -car["L"] * abs(w) / t1
         if v_lo < vstar < v_hi:
-            grid = np.sort(np.append(grid, vstar))
-    N = np.asarray(evaluate(grid, w, phi, sx, d1, p, equations).n)
-    pos = np.nonzero(N > 0)[0]
+            grid = np.union1d(grid, [vstar])
+    N = ref_numerator(grid, w, phi, sx, d1, car, equations)
+    pos = np.flatnonzero(N > 0)
     if pos.size == 0:
         return math.inf
     j = pos[0]
     if j == 0:
         return v_lo
-    return brentq(lambda v: evaluate(v, w, phi, sx, d1, p, equations).n, grid[j - 1], grid[j], xtol=1e-8)
+    return brentq(lambda v: float(ref_numerator(v, w, phi, sx, d1, car, equations)), grid[j - 1], grid[j],
+                  xtol=1e-10)
 
 
 # ---------------------------------------------------------------- MODEL.md reference values
@@ -77,9 +120,20 @@ def brute_v_xstab(w, phi, sx, d1, p=CAR, equations="corrected", n=200_000, v_lo=
 @pytest.mark.parametrize(("w", "phi", "sx", "d_deg", "ref_kmh"), REFERENCE)
 def test_reference_table(w, phi, sx, d_deg, ref_kmh):
     d1 = math.radians(d_deg)
+    want = ref_v_xstab(w, phi, sx, d1)
+    assert want * KMH == pytest.approx(ref_kmh, abs=0.05)  # the independent solver gives the table
+    assert abs(v_xstab(w, phi, sx, d1, CAR) - want) <= 2e-5  # the package's resolution: 1e-5 m/s
     assert v_xstab(w, phi, sx, d1, CAR) * KMH == pytest.approx(ref_kmh, abs=0.05)
     assert v_xstab(-w, phi, sx, d1, CAR) * KMH == pytest.approx(ref_kmh, abs=0.05)  # mirror
     assert StabilityModel(CAR).v_xstab(w, phi, sx, d1) * KMH == pytest.approx(ref_kmh, abs=0.05)
+
+
+@pytest.mark.parametrize(("state", "ref_kmh"), zip(REFERENCE, PRINTED_KMH, strict=True))
+def test_reference_table_printed(state, ref_kmh):
+    w, phi, sx, d1 = state[0], state[1], state[2], math.radians(state[3])
+    want = ref_v_xstab(w, phi, sx, d1, equations="printed")
+    assert want * KMH == pytest.approx(ref_kmh, abs=0.05)
+    assert abs(v_xstab(w, phi, sx, d1, CAR, "printed") - want) <= 2e-5
 
 
 def test_reference_table_vectorised():
@@ -100,12 +154,13 @@ def test_paper_range_at_omega_01_on_slippery_road():
     """Paper: V_Xstab = 0…24 km/h at ω_z = 0.1 1/s depending on the slip angle (here φ = 0.2, S_x = 0.2,
     δ1 from −6° to 3°); V_Xstab rises with δ1."""
     d = np.radians(np.arange(-6.0, 3.01, 0.5))
-    vs = v_xstab(0.1, 0.2, 0.2, d) * KMH
-    assert np.all(vs > 0) and np.all(vs < 24.5)
-    assert np.all(np.diff(vs) > 0)
+    for vs in (v_xstab(0.1, 0.2, 0.2, d) * KMH, np.array([ref_v_xstab(0.1, 0.2, 0.2, x) for x in d]) * KMH):
+        assert np.all(vs > 0) and np.all(vs < 24.5)
+        assert np.all(np.diff(vs) > 0)
+        assert vs[-1] > 23.0  # "0…24 km/h": the top of the range is reached at δ1 = 3°
 
 
-# ---------------------------------------------------------------- against brute force
+# ---------------------------------------------------------------- against the independent solver
 
 EXTRA = [
     # (ω, φ, S_x, δ1 rad, equations): ordinary, printed, clamped slip, V* inside the range (narrow band),
@@ -127,18 +182,37 @@ EXTRA = [
 
 
 @pytest.mark.parametrize(("w", "phi", "sx", "d1", "eq"), EXTRA)
-def test_against_brute_force(w, phi, sx, d1, eq):
-    want = brute_v_xstab(w, phi, sx, d1, equations=eq)
+def test_against_the_independent_solver(w, phi, sx, d1, eq):
+    want = ref_v_xstab(w, phi, sx, d1, equations=eq)
     got = v_xstab(w, phi, sx, d1, equations=eq)
     got_vec = v_xstab(np.array([w, w]), phi, sx, d1, equations=eq)
     for g in (got, *got_vec):
         if math.isinf(want):
             assert math.isinf(g)
         else:
-            assert abs(g - want) <= 1e-3
+            assert abs(g - want) <= 2e-5
 
 
-def test_against_brute_force_other_vehicles():
+@pytest.mark.parametrize("equations", ["corrected", "printed"])
+def test_random_states_agree_with_the_independent_solver(equations):
+    """150 random states per form (ω 0–0.8 1/s, φ 0.05–1, S_x −0.1–1.1, δ1 −0.5–0.3 rad): the package's V_Xstab
+    within 2e-5 m/s of the independent solver's (measured: at most 1.5e-5 relative, 1e-5 m/s absolute)."""
+    rng = np.random.default_rng(1)
+    finite = 0
+    for _ in range(150):
+        w, phi = rng.uniform(0.0, 0.8), rng.uniform(0.05, 1.0)
+        sx, d1 = rng.uniform(-0.1, 1.1), rng.uniform(-0.5, 0.3)
+        want = ref_v_xstab(w, phi, sx, d1, equations=equations)
+        got = v_xstab(w, phi, sx, d1, equations=equations)
+        if math.isinf(want):
+            assert math.isinf(got), (w, phi, sx, d1)
+            continue
+        assert abs(got - want) <= 2e-5, (w, phi, sx, d1, got, want)
+        finite += 1
+    assert finite > 100
+
+
+def test_other_vehicles_against_the_independent_solver():
     cars = [
         VehicleParams(mass=900, a=1.0, wheelbase=2.3, cg_height=0.6, wheel_radius=0.28, kF=0.4),
         VehicleParams(c_y=1.2, frontal_area=2.5),  # side wind pushing
@@ -151,9 +225,9 @@ def test_against_brute_force_other_vehicles():
     for car in cars:
         for w, phi, sx, d1 in [(0.1, 0.3, 0.2, 0.01), (0.3, 0.8, 0.1, -0.1), (0.05, 0.5, 0.4, 0.05)]:
             for eq in ("corrected", "printed"):
-                want = brute_v_xstab(w, phi, sx, d1, car, eq, n=50_000)
+                want = ref_v_xstab(w, phi, sx, d1, car_of(car), eq)
                 got = v_xstab(w, phi, sx, d1, car, eq)
-                assert (math.isinf(want) and math.isinf(got)) or abs(got - want) <= 1e-3, (car, w, phi, sx, d1)
+                assert (math.isinf(want) and math.isinf(got)) or abs(got - want) <= 2e-5, (car, w, phi, sx, d1)
 
 
 def test_search_range_ends():
