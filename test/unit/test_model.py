@@ -128,7 +128,7 @@ def test_reference_table(w, phi, sx, d_deg, ref_kmh):
     assert StabilityModel(CAR).v_xstab(w, phi, sx, d1) * KMH == pytest.approx(ref_kmh, abs=0.05)
 
 
-@pytest.mark.parametrize(("state", "ref_kmh"), zip(REFERENCE, PRINTED_KMH, strict=True))
+@pytest.mark.parametrize(("state", "ref_kmh"), list(zip(REFERENCE, PRINTED_KMH, strict=True)))
 def test_reference_table_printed(state, ref_kmh):
     w, phi, sx, d1 = state[0], state[1], state[2], math.radians(state[3])
     want = ref_v_xstab(w, phi, sx, d1, equations="printed")
