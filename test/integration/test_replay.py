@@ -10,12 +10,14 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from interface_doc import diagnostics_keys
 
 from skid_monitor.bag.inputbag import as_read_back, write_input_bag
 from skid_monitor.bag.replay import replay_bag
 from skid_monitor.cli import main
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
+from skid_monitor.core.result import Level
 from skid_monitor.core.samples import Steering, WheelSpeeds
 from skid_monitor.io import outputs
 from skid_monitor.io.events import events
@@ -43,6 +45,27 @@ def drive():
     offline = list(run_offline(as_read_back(samples), params))
     assert any(r.skid_risk for r in offline), "the drive must contain a skid-risk event"
     return samples, params, offline
+
+
+# docs/INTERFACE.md's /diagnostics keys → the cycle's value they carry (the doc's meaning of each name)
+_DIAG_FIELD = {"V [m/s]": "v_x", "V_Xstab [m/s]": "v_xstab", "epsilon_z [rad/s^2]": "epsilon_z",
+               "omega_z [rad/s]": "omega_z", "S_x": "slip_ratio", "delta1 [rad]": "front_slip_angle",
+               "rear slip angle [rad]": "rear_slip_angle", "beta [rad]": "sideslip_angle", "phi": "phi"}
+
+
+def _same_number(text: str, x: float) -> bool:
+    """The key value ``text`` is the number ``x`` (to the 6 significant digits a status shows)."""
+    y = float(text)
+    return (math.isnan(x) and math.isnan(y)) or y == x or abs(y - x) <= 5e-6 * abs(x)
+
+
+def _documented_float(r, name: str) -> tuple[bool, float]:
+    """(sent, value) of Float64 output ``name`` for cycle ``r`` by INTERFACE.md's "Valid and blind": a valid
+    cycle (level OK or WARN) sends the value unless it is nan (not sent); a blind one sends NaN."""
+    if r.level not in (Level.OK, Level.WARN):
+        return True, math.nan
+    x = getattr(r, name)
+    return not math.isnan(x), x
 
 
 def _bag_name(tmp: Path, fmt: str) -> Path:
@@ -81,15 +104,18 @@ def test_output_bag_has_what_the_node_publishes_at_cycle_times(drive, tmp_path):
     assert rep.cycles == len(offline)
     assert [(t, m.data) for t, m in got["/skid_risk"]] == [(round(r.t * 1e9), r.skid_risk) for r in offline
                                                            if outputs.is_valid(r)]
-    eps = [(round(r.t * 1e9), repr(outputs.float_output(r, "epsilon_z"))) for r in offline
-           if outputs.float_output(r, "epsilon_z") is not None]
-    assert [(t, repr(m.data)) for t, m in got["/epsilon_z"]] == eps
+    for name in outputs.FLOAT_OUTPUTS:
+        want = [(round(r.t * 1e9), repr(float(x))) for r in offline for sent, x in [_documented_float(r, name)]
+                if sent]
+        assert [(t, repr(m.data)) for t, m in got["/" + name]] == want, name
+    # V_Xstab unbounded (no speed in range unstable) is published as +inf, not dropped
+    inf_at = [round(r.t * 1e9) for r in offline if math.isinf(r.v_xstab) and r.level == Level.OK]
+    assert inf_at and [t for t, m in got["/v_xstab"] if m.data == math.inf] == inf_at
     for topic in ("/skid_state", "/velocity_estimate"):
         assert [(t, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) for t, m in got[topic]] == [
             (round(r.t * 1e9), round(r.t * 1e9)) for r in offline]
     assert [dict((kv.key, kv.value) for kv in m.status[0].values)["valid"] for _, m in got["/skid_state"]] == [
         "1" if outputs.is_valid(r) else "0" for r in offline]
-    assert any(math.isinf(m.data) for _, m in got["/v_xstab"]) or got["/v_xstab"]
     # /diagnostics: the first cycle, each change of level/status/stale inputs, else at least 1 Hz
     diag = got[ros_io.DIAGNOSTICS_TOPIC]
     stamps = [t for t, _ in diag]
@@ -98,12 +124,26 @@ def test_output_bag_has_what_the_node_publishes_at_cycle_times(drive, tmp_path):
     changes = [round(r.t * 1e9) for p, r in itertools.pairwise(offline)
                if (p.level, p.status, p.stale) != (r.level, r.status, r.stale)]
     assert set(changes) <= set(stamps) and len(diag) < len(offline) / 5
+    # the status: named '<node>: skid risk', the cycle's level, a reason, and the documented key values
+    base, estimator, _conditional = diagnostics_keys()
+    with_estimator = 0
     for t, arr in diag:
         r = by_ns[t]
         st = arr.status[0]
         assert arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec == t
-        assert (st.level, st.name, st.message) == (int(r.level), ros_io.DIAGNOSTIC_NAME, ros_io.diagnostic_message(r))
-        assert [(kv.key, kv.value) for kv in st.values] == ros_io.diagnostic_values(r)
+        assert (st.level, st.name) == (int(r.level), "/skid_monitor: skid risk")
+        assert st.message and (st.message == r.message or not r.message)
+        kv = {k.key: k.value for k in st.values}
+        moving = math.isfinite(r.v_x) and r.v_x > 0
+        assert [k.key for k in st.values] == base + (estimator if moving else []), r.status
+        with_estimator += moving
+        assert kv["status"] == r.status and kv["stale inputs"] == ",".join(r.stale)
+        assert (kv["skid_risk"], kv["raw_risk"]) == (str(r.skid_risk).lower(), str(r.raw_risk).lower())
+        for key, name in _DIAG_FIELD.items():
+            assert _same_number(kv[key], getattr(r, name)), (key, kv[key], getattr(r, name))
+        for key in estimator if moving else ():
+            assert _same_number(kv[key], r.extras[key]), (key, kv[key], r.extras[key])
+    assert with_estimator > 0
 
 
 def test_packed_cdr_is_what_rosbags_serializes():
