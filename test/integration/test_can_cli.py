@@ -72,13 +72,16 @@ def test_canlog_with_own_dbc_and_signal_map_and_params(logs, tmp_path, capsys):
     (["LOG", "--profile", "toyota", "--phi", "7"], "phi"),
     (["LOG.txt", "--profile", "toyota"], "unknown log format"),
 ])
-def test_canlog_mistakes_are_one_line_and_nonzero(logs, tmp_path, capsys, argv, match):
+def test_canlog_mistakes_are_one_line_and_exit_2(logs, tmp_path, capsys, argv, match):
+    """INTERFACE.md: a mistake is one line on stderr starting `skid-monitor COMMAND: error:`, exit status 2."""
     txt = tmp_path / "x.txt"
     txt.write_text("(1.0) can0 0AA#00\n")
     argv = [{"LOG": str(logs[0]), "LOG.txt": str(txt)}.get(a, a) for a in argv]
     rc = main(["canlog", *argv, "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc != 0 and len(err) == 1 and match in err[0] and "Traceback" not in err[0]
+    assert rc == 2, (rc, err)
+    assert len(err) == 1 and err[0].startswith("skid-monitor canlog: error: ") and match in err[0], err
+    assert not (tmp_path / "o").exists()  # refused before any work: nothing written
 
 
 def test_one_unreadable_log_among_several_is_reported_the_others_written(logs, tmp_path, capsys):
