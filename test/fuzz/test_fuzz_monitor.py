@@ -203,8 +203,10 @@ def test_mutated_sim_drive_offline(data):
             check_result(r, r.t)
     pushed = Counter(CHANNEL_NAMES[s.channel] for s in stream)
     check_counts(m, pushed)
-    assert m.counts()  # the run consumed what it was given
-    assert all(c.get("buffered", 0) == 0 for c in m.counts().values())
+    # the run consumed what it was given: every channel pushed is counted, each sample once, none left buffered
+    counts = m.counts()
+    assert {n: counts[n]["received"] for n in pushed if n in counts} == dict(pushed), (counts, pushed)
+    assert all(c.get("buffered", 0) == 0 for c in counts.values())
 
 
 @PROFILE
