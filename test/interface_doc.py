@@ -71,22 +71,31 @@ class DocParam:
     hi_open: bool
     choices: tuple[str, ...]
 
-    def admits(self, value: object) -> bool:
-        """Whether ``value`` is of the documented type and inside the documented range or choices."""
-        kind = {"double": float, "integer": int, "bool": bool, "string": str}[self.type]
-        if type(value) is not kind:
+    def accepts(self, value: object) -> bool:
+        """Whether a value given as ``value`` is of the documented type and inside the documented range
+        or choices: a double takes an integer too, nothing takes a bool but a bool parameter."""
+        if isinstance(value, bool) or self.type == "bool":
+            return self.type == "bool" and isinstance(value, bool)
+        if self.type == "string":
+            return isinstance(value, str) and (not self.choices or value in self.choices)
+        if not (isinstance(value, int) or (self.type == "double" and isinstance(value, float))):
             return False
-        if self.choices:
-            return value in self.choices
-        if kind in (int, float):
-            x = float(value)  # type: ignore[arg-type]
-            if math.isnan(x):
-                return False
-            if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
-                return False
-            if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
-                return False
-        return True
+        x = float(value)
+        if math.isnan(x):
+            return False
+        if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+            return False
+        return self.hi is None or x < self.hi or (x == self.hi and not self.hi_open)
+
+    def near_a_bound(self, value: object) -> bool:
+        """``value`` is within the table's rounding (6 significant digits) of a documented bound."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return False
+        x = float(value)
+        return any(b is not None and abs(x - b) <= 1e-5 * max(1.0, abs(b)) for b in (self.lo, self.hi))
+
+    def python_type(self) -> type:
+        return {"double": float, "integer": int, "bool": bool, "string": str}[self.type]
 
 
 def _cells(row: str) -> list[str]:

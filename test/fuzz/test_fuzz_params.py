@@ -16,6 +16,7 @@ import yaml
 from bounded import bounded
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from interface_doc import param_table
 
 from skid_monitor.core import params as pm
 from skid_monitor.errors import ParameterError, UserError
@@ -69,14 +70,94 @@ def test_validate_accepts_only_values_in_range(overrides):
     assert_in_range(out)
 
 
+# the checks that involve several parameters (INTERFACE.md, "Parameters": "Besides the ranges below")
+CROSS_CHECKS = ("vehicle.a must be < vehicle.wheelbase", "model.v_lo must be < model.v_hi", "joints.")
+
+
+def _short_drive(n: int = 30) -> list:
+    """n cycles of a plain left bend at 15 m/s, 100 Hz, every required input."""
+    from skid_monitor.core.samples import Acceleration, Steering, WheelSpeeds, YawRate
+
+    w = 15.0 / 0.29
+    return [s for k in range(n) for s in (WheelSpeeds(0.01 * k, w, w, w * 1.05, w * 1.05), YawRate(0.01 * k, 0.25),
+                                          Steering(0.01 * k, 0.05), Acceleration(0.01 * k, 0.0, 3.7))]
+
+
+def documented(doc) -> st.SearchStrategy:
+    """Values of the documented type, mostly inside the documented range or choices."""
+    if doc.choices:
+        return st.sampled_from(doc.choices)
+    if doc.type == "bool":
+        return st.booleans()
+    if doc.type == "string":
+        return st.text(max_size=12)
+    lo = -1e6 if doc.lo is None else doc.lo
+    hi = 1e6 if doc.hi is None else doc.hi
+    if doc.type == "integer":
+        return st.integers(int(lo) - 2, int(hi) + 2)
+    return st.floats(lo - 0.01 * (hi - lo), hi + 0.01 * (hi - lo))
+
+
 @PROFILE
-@given(st.sampled_from(sorted(pm.SPECS)), values)
-def test_every_parameter_refuses_with_its_name(name, value):
+@given(st.sampled_from(sorted(pm.SPECS)), st.data())
+def test_every_parameter_refuses_with_its_name_or_takes_the_value(name, data):
+    """A value is refused with the parameter's name exactly when INTERFACE.md's table says its type or
+    range does not admit it; an accepted one is stored as given and the monitor runs with it."""
+    from skid_monitor.core.monitor import Monitor
+
+    doc = param_table()[name]
+    value = data.draw(documented(doc) if data.draw(st.booleans()) else values)
     with bounded(5.0):
         try:
-            pm.SPECS[name].check(value)
+            got = pm.SPECS[name].check(value)
         except ParameterError as exc:
-            assert name in str(exc)
+            assert str(exc).startswith(f"{name}: ") and "\n" not in str(exc), str(exc)
+            assert doc.near_a_bound(value) or not doc.accepts(value), (name, value, str(exc))
+            return
+        assert doc.near_a_bound(value) or doc.accepts(value), (name, value)
+        assert type(got) is doc.python_type() and got == value, (name, value, got)
+        try:
+            params = pm.validate({name: value})
+        except ParameterError as exc:  # in range, but not beside the other parameters' defaults
+            assert str(exc).startswith(CROSS_CHECKS), str(exc)
+            return
+        assert params[name] == value
+        m = Monitor(params)
+        assert m.params[name] == value
+        for s in _short_drive():
+            m.push(s)
+        results = [m.cycle(0.01 * k) for k in range(1, 31)]
+    assert [r.t for r in results] == [0.01 * k for k in range(1, 31)]
+    counts = m.counts()
+    assert sum(c["received"] for c in counts.values()) == 120
+
+
+def test_extreme_values_in_the_documented_ranges_run_the_monitor():
+    """Each double at the edges of its documented range (just above an open lower end, 1e-300, the upper
+    end) is accepted and the monitor cycles with it: a value the table admits never breaks a cycle."""
+    from skid_monitor.core.monitor import Monitor
+
+    ran = 0
+    for name, doc in param_table().items():
+        if doc.type != "double":
+            continue
+        for v in {x for x in (doc.lo, doc.hi, 1e-300, 5e-324) if x is not None}:
+            if doc.near_a_bound(v) and not doc.accepts(v):
+                v = math.nextafter(v, math.inf)  # just inside an open lower end
+            if not doc.accepts(v):
+                continue
+            try:
+                params = pm.validate({name: v})
+            except ParameterError as exc:
+                assert str(exc).startswith(CROSS_CHECKS), str(exc)
+                continue
+            m = Monitor(params)
+            for s in _short_drive(20):
+                m.push(s)
+            for k in range(1, 21):
+                m.cycle(0.01 * k)
+            ran += 1
+    assert ran > 150
 
 
 def _tree(draw_leaf):

@@ -55,6 +55,8 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
     load_r = loads[1]
     forces = tyres.forces
     worst = -sign * math.atan((vy - b * r) / vx)
+    if not i_z > 0.0:  # a yaw radius so small that m·i_z² underflows: no yaw dynamics to run ahead
+        return worst
     for k in range(max(1, round(horizon / step))):
         f_front, f_rear = present if k == 0 and present is not None else forces(vx, vy, r, delta, mu, capacity,
                                                                                 False)[:2]
