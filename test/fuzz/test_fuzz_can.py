@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from functools import cache
 
 import can
@@ -178,18 +179,43 @@ def test_mutated_candump_log(profile, data, tmp_path_factory):
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
     dec = setup.decoder()
     out = []
+    as_read = path.read_bytes().decode("ascii", errors="replace")  # as the reader sees it
     with bounded():
         try:
             out = list(read_samples(path, dec))
         except UserError as exc:
-            assert "no CAN frames" in str(exc) or str(exc)
+            # the one refusal of a candump log that exists: nothing in it is a frame
+            assert str(exc).startswith(f"{path}: no CAN frames could be read") and "\n" not in str(exc), str(exc)
+            assert not any(CLEAN_CANDUMP.fullmatch(x) for x in as_read.split("\n")), "a clean frame line was refused"
             return
     acc = dec.finish()
     assert acc.balanced(), acc.as_dict()
-    as_read = path.read_bytes().decode("ascii", errors="replace")  # as the reader sees it
     n_lines = sum(1 for x in as_read.split("\n") if x.split())
     assert acc.read == n_lines, (acc.read, n_lines)
     check_samples(out, ranges_of(dec))
+
+
+# a candump -l line as the drive's log has them: (seconds) channel id#hex data
+CLEAN_CANDUMP = re.compile(r"\(\d+\.\d{6}\) can0 (?:[0-9A-F]{3}|[0-9A-F]{8})#(?:[0-9A-F]{2}){0,8}")
+
+
+def test_candump_log_without_a_frame_is_one_user_error(tmp_path):
+    """Empty, blank or garbage-only logs are refused in one line; one clean line among garbage is read."""
+    from skid_monitor.can.logs import read_samples
+
+    setup, _ = drive("bmw_e9x")
+    for i, text in enumerate(["", "\n\n  \n", "garbage\n(1.0)\n#\n", "(1.0) can0 zz#00\n"]):
+        path = tmp_path / f"bad{i}.log"
+        path.write_text(text)
+        with pytest.raises(UserError) as exc:
+            list(read_samples(path, setup.decoder()))
+        assert str(exc.value).startswith(f"{path}: no CAN frames could be read"), str(exc.value)
+    path = tmp_path / "one.log"
+    path.write_text("garbage\n" + candump_lines("bmw_e9x")[0] + "\n")
+    assert CLEAN_CANDUMP.fullmatch(candump_lines("bmw_e9x")[0])
+    dec = setup.decoder()
+    list(read_samples(path, dec))
+    assert dec.finish().read == 2
 
 
 def fast_candump(path, dec):
@@ -345,9 +371,52 @@ def test_random_signal_maps_against_a_real_dbc_only_user_errors(profile, entries
     with bounded():
         try:
             smap = parse_signal_map({"signals": real[:2] + entries})
+        except UserError as exc:  # a mistake in one of the random entries (the first two are the profile's)
+            m = re.match(r"signal map: signals\[(\d+)\]", str(exc))
+            assert m and int(m.group(1)) >= 2 and "\n" not in str(exc), str(exc)
+            return
+        try:
             Decoder(setup.db, smap, setup.params)
         except UserError as exc:
-            assert str(exc)
+            assert "\n" not in str(exc)
+            assert _names_a_real_fault(str(exc), smap, setup), str(exc)
+            return
+    # built: every entry names a message of the DBC (cantools' own lookup) and one of its signals
+    for e in smap.entries:
+        msg = _dbc_message(setup.db, e.message)
+        assert msg is not None and e.signal in [s.name for s in msg.signals], e
+
+
+def _dbc_message(db, key):
+    """The DBC's message of a frame id or name (cantools), or None."""
+    try:
+        return db.get_message_by_frame_id(key) if isinstance(key, int) else db.get_message_by_name(key)
+    except KeyError:
+        return None
+
+
+def _names_a_real_fault(msg: str, smap, setup) -> bool:
+    """The decoder's refusal names a fault the map really has, judged against the DBC with cantools."""
+    inputs = {e.input for e in smap.entries}
+    ratio = float(setup.params.get("steering_ratio", 1.0))
+    if "set steering_ratio to 1" in msg:
+        return "steering_angle" in inputs and ratio != 1.0
+    if "steering_ratio = 1" in msg:
+        return "steering_wheel_angle" in inputs and ratio == 1.0
+    for e in smap.entries:
+        found = _dbc_message(setup.db, e.message)
+        if msg == f"signal map: message {e.message!r} is not in the DBC":
+            return found is None
+        if found is not None and msg == f"signal map: message {found.name} has no signal {e.signal!r}":
+            return e.signal not in [s.name for s in found.signals]
+        if found is None or e.signal not in [s.name for s in found.signals]:
+            continue
+        unit = found.get_signal_by_name(e.signal).unit or ""
+        if msg == f"signal map: {found.name}.{e.signal} has unit {unit!r} in the DBC; give 'unit' in the map":
+            return e.unit is None and unit not in UNITS
+        if msg.startswith(f"signal map: {found.name}.{e.signal} in ") and msg.endswith(f" cannot feed {e.input}"):
+            return True  # the unit's dimension does not fit the input
+    return False
 
 
 def test_signal_map_file_yaml_oddities_are_user_errors(tmp_path):
