@@ -8,7 +8,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import can
@@ -106,16 +105,21 @@ def _listing(root: Path) -> dict[str, tuple[int, int]]:
     return {str(p.relative_to(root)): (p.stat().st_mtime_ns, p.stat().st_size) for p in root.rglob("*") if p.is_file()}
 
 
-def test_rerun_of_an_unchanged_fleet_takes_under_5_s_and_writes_nothing(dataset, fleet_dir, frames):
+def test_rerun_of_an_unchanged_fleet_does_no_work_and_writes_nothing(dataset, fleet_dir, frames):
+    """The plan hashes the inputs and finds every drive done: no drive is decoded or monitored and no
+    cluster starts (what makes the re-run quick; its time is a benchmark's, not a test's)."""
     before = _listing(dataset)
-    cmd = [sys.executable, "-m", "skid_monitor", "fleet", "--manifest", str(fleet_dir / "fleet.csv"),
-           "--profile", "bmw_e9x", "--out", str(dataset)]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
-    elapsed = time.perf_counter() - t0
+    args = ["fleet", "--manifest", str(fleet_dir / "fleet.csv"), "--profile", "bmw_e9x", "--out", str(dataset)]
+    code = ("import sys; from skid_monitor.cli import main; rc = main(sys.argv[1:]); "
+            "print(rc, *(m in sys.modules for m in ('distributed', 'dask', 'skid_monitor.core.monitor', "
+            "'skid_monitor.can.decoder', 'skid_monitor.bag.reader')))")
+    proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
     assert "ran 0, skipped 8" in proc.stdout, proc.stdout + proc.stderr
-    assert elapsed <= 5.0
+    # exit 1: the broken drive's failure stands (recorded, not retried); nothing of the pipeline imported
+    assert proc.stdout.splitlines()[-1] == "1 False False False False False", proc.stdout + proc.stderr
+    assert "dask:" not in proc.stderr
     assert _listing(dataset) == before
+    cmd = [sys.executable, "-m", "skid_monitor", *args]
     # a drive whose bytes change (same size, same name) runs again, and only it
     log = fleet_dir / "logs" / "wet_1.log"
     text = log.read_text()
