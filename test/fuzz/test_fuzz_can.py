@@ -355,7 +355,7 @@ def test_random_signal_maps_only_user_errors(doc):
         try:
             smap = parse_signal_map(doc)
         except UserError as exc:
-            assert str(exc)
+            assert str(exc).startswith("signal map: ") and "\n" not in str(exc), str(exc)
             return
     assert smap.entries and all(e.input in INPUTS for e in smap.entries)
 
@@ -431,4 +431,10 @@ def test_signal_map_file_yaml_oddities_are_user_errors(tmp_path):
             load_signal_map(p)
     with pytest.raises(UserError, match="not found"):
         load_signal_map(tmp_path / "missing.yaml")
-    assert yaml  # the loader uses yaml.safe_load (test_faults_safety greps for it)
+    # a tag that a full YAML loader would execute is refused, and nothing runs (yaml.safe_load)
+    marker = tmp_path / "ran"
+    p = tmp_path / "evil.yaml"
+    p.write_text(yaml.safe_dump({"signals": []}) + f"x: !!python/object/apply:os.system ['touch {marker}']\n")
+    with bounded(), pytest.raises(UserError):
+        load_signal_map(p)
+    assert not marker.exists()

@@ -65,7 +65,7 @@ def test_validate_accepts_only_values_in_range(overrides):
         try:
             out = pm.validate(overrides)
         except ParameterError as exc:
-            assert str(exc)  # a reason, never an empty message
+            assert str(exc) and "\n" not in str(exc), str(exc)  # a reason in one line, never empty
             return
     assert_in_range(out)
 
@@ -179,7 +179,7 @@ def test_parameter_file_documents_only_user_errors(doc):
         try:
             pm.validate({k: v for k, v in pf.parse_params_yaml(text).items() if k != "use_sim_time"})
         except UserError as exc:
-            assert str(exc)
+            assert str(exc) and "\n" not in str(exc), str(exc)  # one line, never empty
 
 
 VALID = Path(__file__).resolve().parents[2] / "config" / "skid_monitor.yaml"
@@ -213,7 +213,7 @@ def test_mutated_parameter_file_only_user_errors(data):
         try:
             pm.validate({k: v for k, v in pf.parse_params_yaml(text).items() if k != "use_sim_time"})
         except UserError as exc:
-            assert str(exc)
+            assert str(exc) and "\n" not in str(exc), str(exc)  # one line, never empty
 
 
 @pytest.mark.parametrize("text", [
