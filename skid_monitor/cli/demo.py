@@ -120,6 +120,7 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
           f"playing {SAMPLE_BAG.name} with /clock at {rate:g}× ...", flush=True)
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    deadline = time.monotonic() + timeout  # from the node's start: this process's own set-up counts too
     stopped = ""
     try:
         node = rclpy.create_node("skid_monitor_demo", context=context)
@@ -138,7 +139,6 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
         with BagInput(SAMPLE_BAG, params) as source:
             player = Player(node, source)
             collector = Collector(node, lambda: player.now_ns)
-            deadline = time.monotonic() + timeout
             while not (collector.matched() and player.wait_for_subscribers(0.05)):
                 if proc.poll() is not None:
                     tail = log_path.read_text(errors="replace").strip().splitlines()[-1:] or ["(no output)"]

@@ -22,15 +22,15 @@ def test_demo_gives_up_on_the_node_after_timeout_and_replays_offline(ros_domain,
                PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.pop("ROS_LOCALHOST_ONLY", None)
     env.pop("AMENT_PREFIX_PATH", None)  # the node from this checkout (python -m skid_monitor.ros.node)
-    # 0.3 s: far less than a Python ROS node needs to start and be discovered (seconds), so the demo
-    # must stop waiting at its own timeout
+    # 0.1 s from the node's start: far less than a Python ROS node needs to start and be discovered
+    # (seconds), so the demo must stop waiting at its own timeout
     done = subprocess.run([sys.executable, "-m", "skid_monitor", "demo", "--out", str(tmp_path),
-                           "--domain", str(ros_domain), "--timeout", "0.3"],
+                           "--domain", str(ros_domain), "--timeout", "0.1"],
                           env=env, capture_output=True, text=True, timeout=180, cwd=tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
     out = done.stdout
     assert ("demo: offline (the node is not started: the live run failed: the node did not connect within "
-            f"0.3 s (see {tmp_path / 'node.log'}))") in out, out
+            f"0.1 s (see {tmp_path / 'node.log'}))") in out, out
     assert "1 skid-risk event(s):" in out and (tmp_path / "result.csv").exists()
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "live_outputs").exists()
