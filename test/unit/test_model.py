@@ -196,7 +196,7 @@ def test_against_the_independent_solver(w, phi, sx, d1, eq):
 @pytest.mark.parametrize("equations", ["corrected", "printed"])
 def test_random_states_agree_with_the_independent_solver(equations):
     """150 random states per form (ω 0–0.8 1/s, φ 0.05–1, S_x −0.1–1.1, δ1 −0.5–0.3 rad): the package's V_Xstab
-    within 2e-5 m/s of the independent solver's (measured: at most 1.5e-5 relative, 1e-5 m/s absolute)."""
+    within 2e-5 m/s of the independent solver's (measured: at most 1.7e-5 relative, 8.9e-6 m/s)."""
     rng = np.random.default_rng(1)
     finite = 0
     for _ in range(150):
