@@ -5,12 +5,19 @@ sensor_msgs/JointState (velocity, rad/s), YawRate (+ an Acceleration at the same
 sensor_msgs/Imu, Steering → std_msgs/Float64, RoadFriction → std_msgs/Float64, VehicleSpeed →
 geometry_msgs/TwistStamped (twist.linear.x, frame base_link). Header stamps and record times are the
 sample times (ns); Float64 has no header, so its record time is its time.
+
+``types`` picks another of the types an input may have (``ros_io.INPUT_TYPES``), as the drivers
+publish them: steering as JointState (joint ``steering``) or Autoware's SteeringReport
+(``steering_tire_angle``: the sample's angle is taken as the road-wheel angle, so write it with
+``steering_ratio`` 1), the vehicle speed as Odometry, TwistWithCovarianceStamped (``twist.covariance[0]``
+= the sample's ``var``, 0 when it has none) or Autoware's VelocityReport. Autoware's types come from
+the shipped definitions (``bag.msgtypes``); ROS 1 bags take the default types only.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -69,11 +76,12 @@ def _messages(samples: Sequence[Sample]) -> list[tuple[str, int, Sample, Acceler
 class _Builder:
     """Message objects of one typestore (ROS 2 or ROS 1 definitions)."""
 
-    def __init__(self, typestore: Any, ros1: bool, joints: Sequence[str]) -> None:
+    def __init__(self, typestore: Any, ros1: bool, joints: Sequence[str], types: Mapping[str, str]) -> None:
         T = typestore.types
         self.T = T
         self.ros1 = ros1
         self.joints = list(joints)
+        self.types = types  # input name → message type
         self.seq = 0
 
     def header(self, ns: int, frame: str) -> Any:
@@ -108,33 +116,66 @@ class _Builder:
                 angular_velocity_covariance=zero.copy() if isinstance(s, YawRate) else absent.copy(),
                 linear_acceleration=lin,
                 linear_acceleration_covariance=zero.copy() if acc is not None else absent.copy())
+        typ = self.types[topic]
         if topic == "vehicle_speed":
             assert isinstance(s, VehicleSpeed)
+            if typ == "autoware_vehicle_msgs/msg/VelocityReport":
+                return T[typ](header=self.header(ns, "base_link"), longitudinal_velocity=s.v, lateral_velocity=0.0,
+                              heading_rate=0.0)
             V3 = T["geometry_msgs/msg/Vector3"]
             twist = T["geometry_msgs/msg/Twist"](linear=V3(x=s.v, y=0.0, z=0.0), angular=V3(x=0.0, y=0.0, z=0.0))
-            return T["geometry_msgs/msg/TwistStamped"](header=self.header(ns, "base_link"), twist=twist)
+            if typ == "geometry_msgs/msg/TwistStamped":
+                return T[typ](header=self.header(ns, "base_link"), twist=twist)
+            cov = np.zeros(36)
+            cov[0] = 0.0 if math.isnan(s.var) else s.var
+            with_cov = T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov)
+            if typ == "nav_msgs/msg/Odometry":
+                P, Q = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
+                pose = T["geometry_msgs/msg/PoseWithCovariance"](
+                    pose=T["geometry_msgs/msg/Pose"](position=P(x=0.0, y=0.0, z=0.0),
+                                                     orientation=Q(x=0.0, y=0.0, z=0.0, w=1.0)),
+                    covariance=np.zeros(36))
+                return T[typ](header=self.header(ns, "odom"), child_frame_id="base_link", pose=pose, twist=with_cov)
+            return T[typ](header=self.header(ns, "base_link"), twist=with_cov)
+        if topic == "steering_angle" and typ != "std_msgs/msg/Float64":
+            assert isinstance(s, Steering)
+            if typ == "autoware_vehicle_msgs/msg/SteeringReport":
+                stamp = T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+                return T[typ](stamp=stamp, steering_tire_angle=s.angle)
+            return T[typ](header=self.header(ns, "base_link"), name=["steering"], position=np.array([s.angle]),
+                          velocity=np.zeros(0), effort=np.zeros(0))
         value = s.angle if isinstance(s, Steering) else s.phi  # type: ignore[union-attr]
         return T["std_msgs/msg/Float64"](data=float(value))
 
 
 def write_input_bag(path: str | Path, samples: Sequence[Sample], fmt: str = "mcap", *, namespace: str = "",
-                    joints: Sequence[str] = JOINTS, compress: bool = False) -> Path:
-    """Write ``samples`` to a new bag at ``path`` (a directory for rosbag2, a .bag file for ROS 1)."""
+                    joints: Sequence[str] = JOINTS, compress: bool = False,
+                    types: Mapping[str, str] | None = None) -> Path:
+    """Write ``samples`` to a new bag at ``path`` (a directory for rosbag2, a .bag file for ROS 1);
+    ``types``: input name → one of the types it may have (``ros_io.INPUT_TYPES``), else its default."""
     from rosbags.typesys import Stores, get_typestore
+
+    from skid_monitor.bag.msgtypes import input_typestore
+    from skid_monitor.ros.messages import INPUT_TOPICS, accepted_types
 
     if fmt not in FORMATS:
         raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")
+    chosen = {**INPUT_TOPICS, **(types or {})}
+    for name, typ in (types or {}).items():
+        if name not in INPUT_TOPICS or typ not in accepted_types(name):
+            raise ValueError(f"input {name!r} cannot be written as {typ!r}")
     path = Path(path)
     ns_prefix = "/" + namespace.strip("/") + "/" if namespace.strip("/") else "/"
-    from skid_monitor.ros.messages import INPUT_TOPICS
 
     msgs = _messages(samples)
     used = [t for t in INPUT_TOPICS if any(m[0] == t for m in msgs)]
     if fmt == "ros1":
         from rosbags.rosbag1 import Writer as Writer1
 
+        if chosen != INPUT_TOPICS:
+            raise ValueError("ROS 1 bags take the default input types only")
         ts = get_typestore(Stores.ROS1_NOETIC)
-        b = _Builder(ts, True, joints)
+        b = _Builder(ts, True, joints, chosen)
         with Writer1(path) as w:
             conns = {t: w.add_connection(ns_prefix + t, INPUT_TOPICS[t], typestore=ts) for t in used}
             for topic, ns, s, acc in msgs:
@@ -144,15 +185,15 @@ def write_input_bag(path: str | Path, samples: Sequence[Sample], fmt: str = "mca
     from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
     from rosbags.rosbag2 import Writer as Writer2
 
-    ts = get_typestore(Stores.ROS2_KILTED)
-    b = _Builder(ts, False, joints)
+    ts = input_typestore() if chosen != INPUT_TOPICS else get_typestore(Stores.ROS2_KILTED)
+    b = _Builder(ts, False, joints, chosen)
     plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
     w2 = Writer2(path, version=9, storage_plugin=plugin)
     if compress and fmt == "mcap":
         w2.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     with w2:
-        conns = {t: w2.add_connection(ns_prefix + t, INPUT_TOPICS[t], typestore=ts) for t in used}
+        conns = {t: w2.add_connection(ns_prefix + t, chosen[t], typestore=ts) for t in used}
         for topic, ns, s, acc in msgs:
-            typ = INPUT_TOPICS[topic]
+            typ = chosen[topic]
             w2.write(conns[topic], ns, ts.serialize_cdr(b.build(topic, ns, s, acc), typ))
     return path

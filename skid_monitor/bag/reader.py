@@ -120,7 +120,8 @@ class BagInput:
 
     def open(self) -> None:
         from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
+
+        from skid_monitor.bag.msgtypes import input_typestore
 
         if not self.path.exists():
             raise InputFileError(f"bag not found: {self.path}")
@@ -131,7 +132,8 @@ class BagInput:
                 raise InputFileError(f"{self.path}: neither a rosbag2 directory (no metadata.yaml) nor ROS 1 bags")
             paths = ros1
         try:
-            reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_KILTED))
+            # Kilted's types and the shipped ones (Autoware's reports) for a bag without definitions
+            reader = AnyReader(paths, default_typestore=input_typestore())
             reader.open()
         except Exception as exc:  # rosbags' readers raise many kinds (their own, struct, zstd, yaml) on broken files
             reader = self._salvage(exc)
@@ -267,11 +269,10 @@ class BagInput:
                     c.rejected["not_deserializable"] = c.rejected.get("not_deserializable", 0) + 1
                     continue
                 c.fallback += declined
-            header = getattr(msg, "header", None)
-            t = ros_io.stamp_seconds(header) if header is not None else None  # the node's rule (ros_io)
-            if t is None:  # no header or a zero stamp: the record time, as the node's receive time
+            t = ros_io.message_stamp(msg)  # the node's rule (ros_io): header.stamp, or a stamp field
+            if t is None:  # no stamp or a zero one: the record time, as the node's receive time
                 t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
-                c.record_time += header is not None
+                c.record_time += hasattr(msg, "header") or hasattr(msg, "stamp")
             if t < c.last_t:
                 c.backwards += 1
             c.last_t = t

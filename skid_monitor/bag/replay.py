@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from skid_monitor.bag.reader import BagInput
-from skid_monitor.core.params import Value
+from skid_monitor.core.params import Value, validate
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import make_output_dir
 from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
@@ -96,7 +96,7 @@ def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value]
         keep = plot or keep_results
         results = report.results
         csv_path = out_dir / "result.csv"
-        bag_out = OutputBag(out_dir / "output_bag") if write_bag else None
+        bag_out = OutputBag.from_params(out_dir / "output_bag", validate(params)) if write_bag else None
         bar = None
         n = 0
         if progress:

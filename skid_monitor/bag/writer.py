@@ -5,8 +5,9 @@ decides each message, for the node and this bag alike): ``skid_risk`` (std_msgs/
 cycle; each Float64 output every cycle, NaN while blind, not sent when its value does not exist in a
 valid cycle; ``skid_state`` (DiagnosticArray) and ``velocity_estimate`` (TwistStamped) every
 cycle, stamped with the cycle's time; /diagnostics (DiagnosticArray, ros_io's status and key
-values) at the first cycle, whenever level, status or the stale inputs change, and otherwise once
-per second of input time (the node: 1 Hz and at once on a change).
+values) when the node would publish it (``ros.diagnostics.DiagnosticsSchedule`` on the input clock):
+at the first cycle, once per ``diag_period`` (``diagnostics.period``, 1 s) and at once on a change of
+level, never sooner than 0.1 s after the last one.
 
 All messages are packed directly as little-endian CDR (the bytes rosbags' serializer gives,
 checked by the tests). rosbags' Writer opens the bag, registers the connections and closes it
@@ -18,9 +19,9 @@ ones, every message goes through ``Writer.write``.
 
 from __future__ import annotations
 
-import math
 import shutil
 import struct
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +30,12 @@ from skid_monitor.errors import OutputError
 from skid_monitor.io import outputs
 from skid_monitor.io.outputs import BOOL_CDR, CDR_LE, float64_cdr
 from skid_monitor.ros import messages as ros_io
+from skid_monitor.ros.diagnostics import DiagnosticsSchedule
 
 __all__ = ["BOOL_CDR", "CDR_LE", "OutputBag", "diagnostic_array", "diagnostic_array_cdr", "float64_cdr",
            "typestore"]
 
-DIAG_PERIOD = 1.0  # s of input time between /diagnostics without a change
+DIAG_PERIOD = 1.0  # s of input time between /diagnostics without a level change (diagnostics.period's default)
 DIAG_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 _MCAP_CHUNK_LIMIT = 2**20  # McapWriter closes the pending chunk once it is larger
 # mcap Message record: opcode, record length, channel id, sequence, log time, publish time, data
@@ -78,14 +80,16 @@ class OutputBag:
 
     ``namespace`` is prefixed to the relative output topic names ('' → '/skid_risk', ...) and names
     the node in the status names ('/skid_monitor: skid risk'); ``hardware_id`` and ``frame_id`` are
-    the node's ``diagnostics.hardware_id`` and ``outputs.frame_id``. An existing output bag at
+    the node's ``diagnostics.hardware_id`` and ``outputs.frame_id``, ``diag_period`` and ``use_fqn``
+    its ``diagnostics.period`` and ``diagnostics.use_fqn`` (:meth:`from_params`). An existing output bag at
     ``path`` (a directory with metadata.yaml) is replaced. ``fast`` False: every message through
     rosbags (``serialize_cdr`` for /diagnostics and ``Writer.write``) — the reference the tests
     compare the fast path with.
     """
 
     def __init__(self, path: str | Path, namespace: str = "", *, fast: bool = True,
-                 hardware_id: str = ros_io.HARDWARE_ID, frame_id: str = "base_link") -> None:
+                 hardware_id: str = ros_io.HARDWARE_ID, frame_id: str = "base_link",
+                 diag_period: float = DIAG_PERIOD, use_fqn: bool = True) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -100,19 +104,19 @@ class OutputBag:
         ns = namespace.strip("/")
         prefix = f"/{ns}/" if ns else "/"
         fqn = outputs.node_fqn(ns)
-        self.diag_name = outputs.status_name(fqn, outputs.RISK_TASK)
-        self.state_name = outputs.status_name(fqn, outputs.STATE_TASK)
+        self.diag_name = outputs.status_name(fqn, outputs.RISK_TASK, use_fqn)
+        self.state_name = outputs.status_name(fqn, outputs.STATE_TASK, use_fqn)
         self.hardware_id, self.frame_id = hardware_id, frame_id
         add = self._writer.add_connection
         self._outputs = [(name, add(prefix + name, typ, typestore=self.typestore), typ)
                          for name, typ in ros_io.OUTPUT_TOPICS.items()]
-        self._diag = add(ros_io.DIAGNOSTICS_TOPIC, DIAG_TYPE, typestore=self.typestore)
+        self._diag_conn = add(ros_io.DIAGNOSTICS_TOPIC, DIAG_TYPE, typestore=self.typestore)
         # topic (relative) → connection, for io.outputs.cycle_messages
         self._conns = {name: conn for name, conn, _ in self._outputs}
         self._conns.update({name: add(prefix + name, typ, typestore=self.typestore)
                             for name, typ in outputs.STAMPED_TOPICS.items()})
-        self._diag_key: tuple[object, ...] | None = None
-        self._diag_t = -math.inf
+        self._diag = self._diag_conn
+        self.schedule = DiagnosticsSchedule(diag_period)
         self.messages = 0
         self.fast = fast and self._storage_is_known()
         self._last_ns: int | None = None
@@ -145,6 +149,14 @@ class OutputBag:
                                                  "close_chunk"))
                 and all(hasattr(self._writer, a) for a in ("counts", "min_timestamp", "max_timestamp")))
 
+    @classmethod
+    def from_params(cls, path: str | Path, params: Mapping[str, Any], namespace: str = "", *,
+                    fast: bool = True) -> OutputBag:
+        """An output bag named and timed as the node with these (validated) parameters would publish."""
+        return cls(path, namespace, fast=fast, hardware_id=str(params["diagnostics.hardware_id"]),
+                   frame_id=str(params["outputs.frame_id"]), diag_period=float(params["diagnostics.period"]),
+                   use_fqn=bool(params["diagnostics.use_fqn"]))
+
     def __enter__(self) -> OutputBag:
         return self
 
@@ -154,10 +166,7 @@ class OutputBag:
     def write(self, r: CycleResult) -> None:
         """Record cycle ``r`` at its time ``r.t`` (s)."""
         t_ns = round(r.t * 1e9)
-        key = (r.level, r.status, r.stale)
-        diag = key != self._diag_key or r.t - self._diag_t >= DIAG_PERIOD or r.t < self._diag_t
-        if diag:
-            self._diag_key, self._diag_t = key, r.t
+        diag = self.schedule.step(r.t, int(r.level))
         recs = self._cycle_records(r, t_ns, diag)
         if self.fast:
             self._write_fast(recs, t_ns)

@@ -146,13 +146,18 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("joints.rr", "wheel_rr", "JointState name of the rear-right wheel"),
     _p("imu.use_acceleration", True, "use Imu.linear_acceleration (a_x, a_y) in the estimator"),
     _p("steering.msg_type", "std_msgs/msg/Float64", "type of the steering_angle topic: Float64 (data = the "
-       "angle) or JointState (the position of joint joints.steering)",
-       choices=("std_msgs/msg/Float64", "sensor_msgs/msg/JointState"), read_only=True),
+       "angle), JointState (the position of joint joints.steering) or Autoware's SteeringReport "
+       "(steering_tire_angle, a road-wheel angle: steering_ratio does not apply)",
+       choices=("std_msgs/msg/Float64", "sensor_msgs/msg/JointState", "autoware_vehicle_msgs/msg/SteeringReport"),
+       read_only=True),
     _p("joints.steering", "steering", "JointState name of the steering joint (steering.msg_type JointState): "
        "its position is the angle, positive left, as the Float64 input (steering_ratio applies)"),
     _p("vehicle_speed.msg_type", "geometry_msgs/msg/TwistStamped", "type of the optional vehicle_speed "
-       "topic: TwistStamped (twist.linear.x) or Odometry (twist.twist.linear.x)",
-       choices=("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry"), read_only=True),
+       "topic: TwistStamped (twist.linear.x), Odometry or TwistWithCovarianceStamped (twist.twist.linear.x, "
+       "twist.covariance[0] its variance where given) or Autoware's VelocityReport (longitudinal_velocity)",
+       choices=("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry",
+                "geometry_msgs/msg/TwistWithCovarianceStamped", "autoware_vehicle_msgs/msg/VelocityReport"),
+       read_only=True),
     _p("vehicle_speed.use", "fallback", "when the vehicle_speed input is used: fallback, only while the "
        "undriven axle's wheel speeds are silent for input_timeout (a car's own speed signal is mostly computed "
        "from its wheels, and a spinning driven axle takes it along; beside fresh wheels it is counted as "
@@ -178,6 +183,9 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("estimator.yaw_rate_noise", 0.005, "gyro yaw rate noise (1σ)", "rad/s", lo=0.0, lo_open=True, hi=10.0),
     _p("estimator.steering_noise", 0.002, "road-wheel steering angle noise (1σ)", "rad", lo=0.0, lo_open=True, hi=1.0),
     _p("estimator.accel_noise", 0.3, "accelerometer noise (1σ)", "m/s²", lo=0.0, lo_open=True, hi=100.0),
+    _p("estimator.vehicle_speed_noise", 0.3, "vehicle_speed input noise (1σ) where the message gives no "
+       "variance of its own (TwistWithCovarianceStamped and Odometry give one in twist.covariance[0])", "m/s",
+       lo=0.0, lo_open=True, hi=100.0),
     _p("estimator.process_accel", 3.0, "process noise: unmodelled longitudinal/lateral acceleration (1σ)",
        "m/s²", lo=0.0, lo_open=True, hi=100.0),
     _p("estimator.process_yaw_accel", 2.0, "process noise: unmodelled yaw acceleration (1σ)", "rad/s²",
@@ -230,6 +238,12 @@ PARAMS: tuple[ParamSpec, ...] = (
     # Node outputs and /diagnostics
     _p("outputs.frame_id", "base_link", "header.frame_id of velocity_estimate (the body frame of the estimate)"),
     _p("diagnostics.hardware_id", "skid_monitor", "hardware_id of the node's /diagnostics statuses"),
+    _p("diagnostics.period", 1.0, "time between /diagnostics reports on the node clock (diagnostic_updater's "
+       "period); a change of level is reported at once, but never sooner than 0.1 s after the last report",
+       "s", lo=0.1, hi=3600.0),
+    _p("diagnostics.use_fqn", True, "status names start with the node's fully qualified name "
+       "(/car1/skid_monitor: skid risk), else with its name (skid_monitor: skid risk), as diagnostic_updater's "
+       "use_fqn", read_only=True),
     _p("diagnostics.rate.wheel_speeds", 0.0, "expected rate of the wheel_speeds input (/diagnostics frequency "
        "status); 0: measured, not checked", "Hz", lo=0.0, hi=10000.0),
     _p("diagnostics.rate.imu", 0.0, "expected rate of the imu input; 0: not checked", "Hz", lo=0.0, hi=10000.0),

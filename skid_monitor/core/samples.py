@@ -8,6 +8,7 @@ timestamp, bag time). A missing value inside a sample is ``nan``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -57,10 +58,13 @@ class YawRate:
 @dataclass(slots=True, frozen=True)
 class Steering:
     """Measured steering angle, rad, positive left. Road-wheel angle when the monitor's
-    ``steering_ratio`` is 1, else steering-wheel angle (the monitor divides by the ratio)."""
+    ``steering_ratio`` is 1, else steering-wheel angle (the monitor divides by the ratio).
+    ``road_wheel`` True: the source states a road-wheel angle itself (Autoware's
+    SteeringReport.steering_tire_angle), taken as it is whatever ``steering_ratio`` says."""
 
     t: float
     angle: float
+    road_wheel: bool = False
     channel = Channel.STEERING
 
 
@@ -85,10 +89,15 @@ class RoadFriction:
 
 @dataclass(slots=True, frozen=True)
 class VehicleSpeed:
-    """A speed the car reports itself (e.g. a CAN speedometer signal), m/s; optional aid."""
+    """A speed the car reports itself (e.g. a CAN speedometer signal), m/s; optional aid.
+
+    ``var``: the variance of ``v`` the source gives with it, (m/s)² (a TwistWithCovariance's
+    covariance[0]); ``nan`` (the default): not given, the parameter ``estimator.vehicle_speed_noise``
+    applies."""
 
     t: float
     v: float
+    var: float = math.nan
     channel = Channel.SPEED
 
 

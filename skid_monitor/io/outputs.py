@@ -243,6 +243,9 @@ def node_fqn(namespace: str = "", name: str = "skid_monitor") -> str:
     return f"/{ns}/{name}" if ns else f"/{name}"
 
 
-def status_name(fqn: str, task: str) -> str:
-    """A DiagnosticStatus name unique per node instance, as diagnostic_updater forms it: '<node>: <task>'."""
-    return f"{fqn}: {task}"
+def status_name(fqn: str, task: str, use_fqn: bool = True) -> str:
+    """A DiagnosticStatus name as diagnostic_updater forms it, '<node>: <task>': <node> the fully
+    qualified name ``fqn`` ('/car1/skid_monitor') with ``use_fqn`` (its parameter
+    ``diagnostic_updater.use_fqn``; here ``diagnostics.use_fqn``), else the node's name alone
+    ('skid_monitor', diagnostic_updater's default)."""
+    return f"{fqn if use_fqn else fqn.rsplit('/', 1)[-1]}: {task}"

@@ -9,9 +9,12 @@ tables: ``INPUT_TOPICS`` (name → default type), ``INPUT_TYPES`` / ``INPUT_TYPE
 input can have and the parameter that picks one), ``input_types(params)`` (name → the type to
 subscribe) and ``input_converter(name, msgtype, params)`` (the conversion for it: the node and the bag
 replay call the same one). The conversions themselves: ``steering_from_joint_state(msg, t, joint_name)``,
-``vehicle_speed_from_twist(msg, t)``, ``vehicle_speed_from_odometry(msg, t)`` (a sample, or the reason
-string of a counted skip) and ``ImuReader`` (mounting rotation, lever arm and frame_id check from the
-``imu.*`` parameters: ``ImuReader.from_params``).
+``steering_from_report(msg, t)`` (Autoware's SteeringReport), ``vehicle_speed_from_twist(msg, t)``,
+``vehicle_speed_from_twist_covariance(msg, t)``, ``vehicle_speed_from_odometry(msg, t)``,
+``vehicle_speed_from_report(msg, t)`` (Autoware's VelocityReport) (a sample, or the reason string of a
+counted skip) and ``ImuReader`` (mounting rotation, lever arm and frame_id check from the ``imu.*``
+parameters: ``ImuReader.from_params``). ``message_stamp(msg)``: the stamp of a message with a header or,
+as SteeringReport, a ``stamp`` field.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ __all__ = [
     "INPUT_TOPICS",
     "INPUT_TYPES",
     "INPUT_TYPE_PARAMS",
+    "INVALID_COVARIANCE",
     "LEVER_ARM_GAP",
     "LEVER_ARM_TAU",
     "OUTPUT_TOPICS",
@@ -54,12 +58,17 @@ __all__ = [
     "imu_samples",
     "input_converter",
     "input_types",
+    "message_stamp",
     "road_friction",
     "stamp_seconds",
     "steering",
     "steering_from_joint_state",
+    "steering_from_report",
+    "twist_variance",
     "vehicle_speed_from_odometry",
+    "vehicle_speed_from_report",
     "vehicle_speed_from_twist",
+    "vehicle_speed_from_twist_covariance",
     "wheel_speeds",
 ]
 
@@ -79,9 +88,12 @@ INPUT_TYPE_PARAMS: dict[str, str] = {
 }
 # … and the types it may be (the bag replay takes whichever of them the bag has).
 INPUT_TYPES: dict[str, tuple[str, ...]] = {
-    "steering_angle": ("std_msgs/msg/Float64", "sensor_msgs/msg/JointState"),
-    "vehicle_speed": ("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry"),
+    "steering_angle": ("std_msgs/msg/Float64", "sensor_msgs/msg/JointState",
+                       "autoware_vehicle_msgs/msg/SteeringReport"),
+    "vehicle_speed": ("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry",
+                      "geometry_msgs/msg/TwistWithCovarianceStamped", "autoware_vehicle_msgs/msg/VelocityReport"),
 }
+INVALID_COVARIANCE = "invalid_covariance"  # a twist.covariance[0] (v_x variance) < 0, nan or inf
 
 # Output topics (relative names) and their types.
 OUTPUT_TOPICS: dict[str, str] = {
@@ -119,6 +131,17 @@ def stamp_seconds(header: Any) -> float | None:
     if sec == 0 and nsec == 0:
         return None
     return sec + nsec * 1e-9
+
+
+def message_stamp(msg: Any) -> float | None:
+    """The stamp (s) of a message with a ``header`` or, as Autoware's SteeringReport, a ``stamp``
+    field; None when it has neither (Float64) or the stamp is zero."""
+    header = getattr(msg, "header", None)
+    if header is None:
+        header = msg if hasattr(msg, "stamp") else None
+        if header is None:
+            return None
+    return stamp_seconds(header)
 
 
 class WheelJointIndex:
@@ -335,6 +358,24 @@ def steering_from_joint_state(msg: Any, t: float, joint_name: str) -> Steering |
     return Steering(t, float(pos[i]))
 
 
+def steering_from_report(msg: Any, t: float) -> Steering:
+    """A Steering sample at ``t`` (s) from Autoware's SteeringReport: ``steering_tire_angle``, the
+    road-wheel (tyre) angle in rad, positive left; ``road_wheel``, so ``steering_ratio`` does not apply."""
+    return Steering(t, float(msg.steering_tire_angle), True)
+
+
+def twist_variance(covariance: Sequence[float]) -> float | None:
+    """The v_x variance of a TwistWithCovariance's row-major 6×6 ``covariance`` ((m/s)²): element 0
+    when > 0 (and finite); ``nan`` when it is not given (0: the all-zero matrix of a publisher that
+    fills none, or one that fills other terms only); None when it cannot be a variance (< 0, nan, inf)."""
+    var = float(covariance[0]) if len(covariance) else 0.0
+    if var == 0.0:
+        return math.nan
+    if not 0.0 < var < math.inf:
+        return None
+    return var
+
+
 def vehicle_speed_from_twist(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:
     """A VehicleSpeed at ``t`` (s) from a TwistStamped: twist.linear.x, m/s, signed (negative reversing),
     in the body frame; ``frame_id_mismatch`` when ``frame_id`` is set and header.frame_id differs.
@@ -346,10 +387,39 @@ def vehicle_speed_from_twist(msg: Any, t: float, frame_id: str = "") -> VehicleS
 
 def vehicle_speed_from_odometry(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:
     """A VehicleSpeed at ``t`` (s) from an Odometry: twist.twist.linear.x, m/s, signed, in the frame
-    child_frame_id (REP-105: the body); ``frame_id_mismatch`` when ``frame_id`` is set and differs."""
+    child_frame_id (REP-105: the body), with twist.covariance[0] as its variance where given
+    (``twist_variance``; ``invalid_covariance`` when negative or nan); ``frame_id_mismatch`` when
+    ``frame_id`` is set and differs."""
     if frame_id and msg.child_frame_id != frame_id:
         return "frame_id_mismatch"
-    return VehicleSpeed(t, float(msg.twist.twist.linear.x))
+    var = twist_variance(msg.twist.covariance)
+    if var is None:
+        return INVALID_COVARIANCE
+    return VehicleSpeed(t, float(msg.twist.twist.linear.x), var)
+
+
+def vehicle_speed_from_twist_covariance(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:
+    """A VehicleSpeed at ``t`` (s) from a TwistWithCovarianceStamped (robot_localization, Autoware's
+    converters): twist.twist.linear.x, m/s, signed, in header.frame_id, with twist.covariance[0] as its
+    variance where given (``twist_variance``; ``invalid_covariance`` when negative or nan);
+    ``frame_id_mismatch`` when ``frame_id`` is set and differs. linear.y and the angular terms are
+    not used."""
+    if frame_id and msg.header.frame_id != frame_id:
+        return "frame_id_mismatch"
+    var = twist_variance(msg.twist.covariance)
+    if var is None:
+        return INVALID_COVARIANCE
+    return VehicleSpeed(t, float(msg.twist.twist.linear.x), var)
+
+
+def vehicle_speed_from_report(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:
+    """A VehicleSpeed at ``t`` (s) from Autoware's VelocityReport: ``longitudinal_velocity``, m/s,
+    signed, in header.frame_id (base_link); ``frame_id_mismatch`` when ``frame_id`` is set and differs.
+    ``lateral_velocity`` is not used (as a TwistStamped's linear.y), nor ``heading_rate`` (the yaw
+    rate comes from the IMU's gyro)."""
+    if frame_id and msg.header.frame_id != frame_id:
+        return "frame_id_mismatch"
+    return VehicleSpeed(t, float(msg.longitudinal_velocity))
 
 
 Converter = Callable[[Any, float], "Sample | list[Sample] | str"]
@@ -383,12 +453,16 @@ def input_converter(name: str, msgtype: str, params: Mapping[str, Any]) -> Conve
         if msgtype == "sensor_msgs/msg/JointState":
             joint = str(p["joints.steering"])
             return lambda msg, t: steering_from_joint_state(msg, t, joint)
+        if msgtype == "autoware_vehicle_msgs/msg/SteeringReport":
+            return steering_from_report
         return steering
     if name == "vehicle_speed":
         frame = str(p["vehicle_speed.frame_id"])
-        if msgtype == "nav_msgs/msg/Odometry":
-            return lambda msg, t: vehicle_speed_from_odometry(msg, t, frame)
-        return lambda msg, t: vehicle_speed_from_twist(msg, t, frame)
+        speed = {"nav_msgs/msg/Odometry": vehicle_speed_from_odometry,
+                 "geometry_msgs/msg/TwistWithCovarianceStamped": vehicle_speed_from_twist_covariance,
+                 "autoware_vehicle_msgs/msg/VelocityReport": vehicle_speed_from_report,
+                 }.get(msgtype, vehicle_speed_from_twist)
+        return lambda msg, t: speed(msg, t, frame)
     if name == "road_friction":
         return road_friction
     raise ValueError(f"unknown input {name!r}")

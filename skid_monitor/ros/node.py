@@ -11,6 +11,7 @@ keeps rclpy's CPU small: docs/ARCHITECTURE.md, "The node at run time".
 from __future__ import annotations
 
 import math
+import os
 import re
 import sys
 import threading
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TwistStamped
+from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock
@@ -43,7 +44,7 @@ from skid_monitor.errors import ParameterError, UserError
 from skid_monitor.io import cdr
 from skid_monitor.io.outputs import RISK_TASK, STATE_TASK, status_name
 from skid_monitor.ros import messages
-from skid_monitor.ros.diagnostics import FrequencyStatus, worst
+from skid_monitor.ros.diagnostics import DiagnosticsSchedule, FrequencyStatus, worst
 from skid_monitor.ros.executor import make_executor, spin
 from skid_monitor.ros.outputs import CycleOutputs, overridable
 from skid_monitor.ros.params import (
@@ -68,7 +69,7 @@ if TYPE_CHECKING:
 __all__ = ["CAN_TOPIC", "DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "main", "run_node"]
 
 MAX_QUEUE = 20000  # samples waiting for the next cycle; beyond this, new samples are dropped (counted)
-DIAG_PERIOD = 1.0  # s (steady clock) between /diagnostics reports; also the least time between failure logs
+DIAG_PERIOD = 1.0  # s (steady clock), the least time between failure logs
 CAN_TOPIC = "from_can_bus"  # can_msgs/msg/Frame input (can.from_topic), ros2_socketcan's name
 MSG_CLASSES: dict[str, Any] = {
     "sensor_msgs/msg/JointState": JointState,
@@ -76,6 +77,15 @@ MSG_CLASSES: dict[str, Any] = {
     "std_msgs/msg/Float64": Float64,
     "geometry_msgs/msg/TwistStamped": TwistStamped,
     "nav_msgs/msg/Odometry": Odometry,
+    "geometry_msgs/msg/TwistWithCovarianceStamped": TwistWithCovarianceStamped,
+}
+# input types from packages the node may lack: imported when selected (module, class, apt package
+# where <distro> is $ROS_DISTRO; autoware_vehicle_msgs is released for Humble to Rolling)
+OPTIONAL_MSG_CLASSES: dict[str, tuple[str, str, str]] = {
+    "autoware_vehicle_msgs/msg/SteeringReport": ("autoware_vehicle_msgs.msg", "SteeringReport",
+                                                 "ros-<distro>-autoware-vehicle-msgs"),
+    "autoware_vehicle_msgs/msg/VelocityReport": ("autoware_vehicle_msgs.msg", "VelocityReport",
+                                                 "ros-<distro>-autoware-vehicle-msgs"),
 }
 # parameters whose change rebuilds the input conversions (ros.messages.input_converter)
 CONVERTER_PARAMS = ("joints.", "imu.", "steering.", "vehicle_speed.")
@@ -112,7 +122,8 @@ class SkidMonitorNode(Node):
         self.monitor = Monitor(self._values)
         self._last_t: float | None = None  # s, node clock of the last cycle
         self._last: CycleResult | None = None
-        self._last_key: tuple[Level, str, tuple[str, ...]] | None = None  # what a change of is reported at once
+        self._diag_schedule = DiagnosticsSchedule(_seconds(self._values["diagnostics.period"]))  # node clock
+        self._diag_seen: float | None = None  # the last cycle's time at the previous steady fallback tick
         self._cycle_error = ""  # the last failure of Monitor.cycle (a bug), for /diagnostics
         self._cycles_failed = 0  # since start
         self._failed_unreported = 0  # since the last /diagnostics: any → that report is ERROR
@@ -120,9 +131,9 @@ class SkidMonitorNode(Node):
         self._faults: list[str] = []  # the node's own faults that stay (/diagnostics ERROR)
         self._convert: dict[str, messages.Converter] = {}
         self._make_converters()
-        fqn = self.get_fully_qualified_name()
-        self._diag_name = status_name(fqn, RISK_TASK)
-        self._outputs = CycleOutputs(self, status_name(fqn, STATE_TASK), self._config.hardware_id,
+        fqn, self._use_fqn = self.get_fully_qualified_name(), bool(self._values["diagnostics.use_fqn"])
+        self._diag_name = status_name(fqn, RISK_TASK, self._use_fqn)
+        self._outputs = CycleOutputs(self, status_name(fqn, STATE_TASK, self._use_fqn), self._config.hardware_id,
                                      self._config.frame_id)
         self._diag_pub = self.create_publisher(DiagnosticArray, messages.DIAGNOSTICS_TOPIC, 10,
                                                qos_overriding_options=overridable())
@@ -143,7 +154,9 @@ class SkidMonitorNode(Node):
 
         self._reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
         self._cycle_timer = self.create_timer(1.0 / self._config.rate_hz, timer_callback(self._on_cycle, self))
-        self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
+        # /diagnostics follows the node clock from the cycles (DiagnosticsSchedule); this steady timer
+        # reports only while that clock stands (use_sim_time without /clock, a paused simulation)
+        self._diag_timer = self.create_timer(self._diag_schedule.period, timer_callback(self._diag_fallback, self),
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_pre_set_parameters_callback(self._coerce_params)
         self.add_on_set_parameters_callback(self._check_params)
@@ -172,11 +185,33 @@ class SkidMonitorNode(Node):
         # Taken serialized and decoded by io.cdr where it has a decoder (the fields ros.messages
         # reads), rclpy otherwise and as the fallback: bytes that neither can read are counted
         # (`undecodable`), not lost in a typed take.
-        inputs = [(MSG_CLASSES[typ], name, self._input_handler(name, typ != "std_msgs/msg/Float64"),
-                   cdr.DECODERS.get(typ)) for name, typ in messages.input_types(self._values).items()]
+        inputs = []
+        for name, typ in messages.input_types(self._values).items():
+            cls = self._msg_class(name, typ)
+            if cls is not None:
+                inputs.append((cls, name, self._input_handler(name, typ != "std_msgs/msg/Float64"),
+                               cdr.DECODERS.get(typ)))
         self._make_subscriptions(inputs)
         for _, name, _, _ in inputs:
             self._add_rate(name, self._received_count(name))
+
+    def _msg_class(self, name: str, typ: str) -> Any:
+        """The rclpy class of ``typ``; None, with one ERROR line naming what to install and an ERROR
+        on /diagnostics, when it is an optional package's type that is not installed."""
+        cls = MSG_CLASSES.get(typ)
+        if cls is not None:
+            return cls
+        module, attr, install = OPTIONAL_MSG_CLASSES[typ]
+        try:
+            return getattr(__import__(module, fromlist=[attr]), attr)
+        except (ImportError, AttributeError):
+            param = messages.INPUT_TYPE_PARAMS.get(name, name)
+            apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
+            fault = (f"{param}: {typ} is not installed (no {module.split('.')[0]} package: install {apt} or "
+                     f"source a workspace that has it): {self.resolve_topic_name(name)} is not read")
+            self._faults.append(fault)
+            self.get_logger().error(fault)
+            return None
 
     def _make_subscriptions(self, inputs: list[tuple[Any, str, Callable[[Any], None], Any]]) -> None:
         """Polled subscriptions (``PolledSubscription``) with qos_overrides; plain callbacks where
@@ -200,7 +235,7 @@ class SkidMonitorNode(Node):
 
         def handle(msg: Any) -> None:
             counts.add(name, "received")
-            t = self._stamp(msg.header) if stamped else self._receive_time()
+            t = self._stamp(msg) if stamped else self._receive_time()
             out = convert[name](msg, t)
             if isinstance(out, str):
                 counts.add(name, out)
@@ -294,8 +329,8 @@ class SkidMonitorNode(Node):
         """Stamp (s) of a message without one: the cycle that reads it (polled) or the callback's time."""
         return self._t_read if self._polled else self._now()
 
-    def _stamp(self, header: Any) -> float:
-        t = messages.stamp_seconds(header)
+    def _stamp(self, msg: Any) -> float:
+        t = messages.message_stamp(msg)  # header.stamp, or the stamp field of a SteeringReport
         return self._receive_time() if t is None else t
 
     def _enqueue(self, sample: Sample, topic: str = "can") -> None:
@@ -343,9 +378,9 @@ class SkidMonitorNode(Node):
             self._publish(r, now_ns)
             return
         self._outputs.publish(_failed_result(t, self._cycle_error, self._last), now_ns)
-        if report_failure:  # outside the lock: the report reads the monitor's counts
+        if report_failure:
             self.get_logger().error(self._cycle_error)
-            self._publish_diagnostics()
+        self._diagnostics_if_due(now_ns)  # ERROR: a level change, reported at once (outside the lock)
 
     def _advance(self, t: float) -> bool:
         """False when the clock (s) has not advanced since the last cycle; a jump back is logged
@@ -359,8 +394,7 @@ class SkidMonitorNode(Node):
         return True
 
     def _cycle_failed(self, exc: Exception) -> bool:
-        """Count a failed cycle; True when it is to be logged and reported now (at most once per
-        DIAG_PERIOD)."""
+        """Count a failed cycle; True when it is to be logged now (at most once per DIAG_PERIOD)."""
         now = time.monotonic()
         first = now - self._t_failure_said >= DIAG_PERIOD
         if first:
@@ -371,15 +405,34 @@ class SkidMonitorNode(Node):
         return first
 
     def _publish(self, r: CycleResult, t_ns: int) -> None:
-        """The outputs of one cycle (``ros.outputs``); /diagnostics at once on a change."""
+        """The outputs of one cycle (``ros.outputs``); /diagnostics when due."""
         self._outputs.publish(r, t_ns)
         self._last = r
-        key = (r.level, r.status, r.stale)
-        if key != self._last_key:
-            self._last_key = key
-            self._publish_diagnostics()
+        self._diagnostics_if_due(t_ns)
 
     # ---- diagnostics ----------------------------------------------------------------------------
+    def _report_level(self) -> Level:
+        """The level the main status would have now (``_diagnostic_status``'s rule, without its values)."""
+        if self._failed_unreported or self._faults:
+            return Level.ERROR
+        r = self._last
+        level = Level.STALE if r is None else Level(r.level)
+        if self._can is not None:
+            level = worst(level, Level(self._can.status()[0]))
+        return level
+
+    def _diagnostics_if_due(self, t_ns: int) -> None:
+        """/diagnostics at node-clock time ``t_ns`` when ``DiagnosticsSchedule`` says it is due:
+        once per diagnostics.period, at once on a level change, never faster than 10 Hz."""
+        if self._diag_schedule.due(t_ns * 1e-9, int(self._report_level())):
+            self._publish_diagnostics(t_ns)
+
+    def _diag_fallback(self) -> None:
+        """Steady timer: a report while the node clock stands (no cycle since the last tick)."""
+        seen, self._diag_seen = self._diag_seen, self._last_t
+        if seen == self._last_t:
+            self._publish_diagnostics()
+
     def _diagnostic_status(self) -> DiagnosticStatus:
         """The node's main DiagnosticStatus: the last result, failed cycles, the node's own faults,
         the CAN input, sample counts."""
@@ -427,17 +480,24 @@ class SkidMonitorNode(Node):
         fqn, hw = self.get_fully_qualified_name(), self._config.hardware_id
         out = []
         for rate in self._rates:
-            level, name, message, hardware_id, values = rate.status(status_name(fqn, f"{rate.name} input rate"), hw)
+            level, name, message, hardware_id, values = rate.status(
+                status_name(fqn, f"{rate.name} input rate", self._use_fqn), hw)
             out.append(DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
                                         values=[KeyValue(key=k, value=v) for k, v in values]))
         return out
 
-    def _publish_diagnostics(self) -> None:
+    def _publish_diagnostics(self, t_ns: int | None = None) -> None:
+        """One DiagnosticArray stamped ``t_ns`` (node clock; None: now), recorded in the schedule."""
+        if t_ns is None:
+            t_ns = self.get_clock().now().nanoseconds
         msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [self._diagnostic_status(), *self._rate_statuses()]
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        main = self._diagnostic_status()
+        msg.status = [main, *self._rate_statuses()]
         self._failed_unreported = 0
         self._diag_pub.publish(msg)
+        if t_ns:  # not before the first /clock (use_sim_time): the first cycle reports then
+            self._diag_schedule.sent(t_ns * 1e-9, main.level[0])
 
     # ---- parameters -----------------------------------------------------------------------------
     def _coerce_params(self, params: list[Parameter[Any]]) -> list[Parameter[Any]]:
@@ -475,6 +535,11 @@ class SkidMonitorNode(Node):
             self._outputs.hardware_id, self._outputs.frame_id = c.hardware_id, c.frame_id
             for rate in self._rates:
                 rate.set_limits(dict(c.rates).get(rate.name, 0.0), c.rate_tolerance, c.rate_window)
+        period = _seconds(self._values["diagnostics.period"])
+        if period != self._diag_schedule.period:  # from the next report on; the fallback timer too
+            self._diag_schedule.period = period
+            self._diag_timer.timer_period_ns = round(1e9 * period)
+            self._diag_timer.reset()
         if self._config.rate_hz != old_rate:  # same timer, new period (from now)
             self._cycle_timer.timer_period_ns = round(1e9 / self._config.rate_hz)
             self._cycle_timer.reset()
@@ -493,6 +558,12 @@ class SkidMonitorNode(Node):
         for sub in self._polled:
             sub.destroy()
         self._polled = []
+
+
+def _seconds(v: Value) -> float:
+    """A validated numeric parameter as float seconds."""
+    assert isinstance(v, (int, float))
+    return float(v)
 
 
 def _failed_result(t: float, error: str, last: CycleResult | None) -> CycleResult:

@@ -90,14 +90,19 @@ def test_output_bag_has_what_the_node_publishes_at_cycle_times(drive, tmp_path):
     assert [dict((kv.key, kv.value) for kv in m.status[0].values)["valid"] for _, m in got["/skid_state"]] == [
         "1" if outputs.is_valid(r) else "0" for r in offline]
     assert any(math.isinf(m.data) for _, m in got["/v_xstab"]) or got["/v_xstab"]
-    # /diagnostics: the first cycle, each change of level/status/stale inputs, else at least 1 Hz
+    # /diagnostics (diagnostics.period 1 s): the first cycle, then 1 s after the last report, or at a
+    # level change once 0.1 s have passed since the last report (never faster than 10 Hz)
     diag = got[ros_io.DIAGNOSTICS_TOPIC]
     stamps = [t for t, _ in diag]
-    assert stamps[0] == round(offline[0].t * 1e9)
-    assert max(b - a for a, b in itertools.pairwise(stamps)) <= 1.0e9 + 1
-    changes = [round(r.t * 1e9) for p, r in itertools.pairwise(offline)
-               if (p.level, p.status, p.stale) != (r.level, r.status, r.stale)]
-    assert set(changes) <= set(stamps) and len(diag) < len(offline) / 5
+    want, last, last_level = [], None, None
+    for r in offline:
+        ns = round(r.t * 1e9)
+        if last is None or ns - last >= 1_000_000_000 - 1000 or (r.level != last_level
+                                                                 and ns - last >= 100_000_000 - 1000):
+            want.append(ns)
+            last, last_level = ns, r.level
+    assert stamps == want and len(diag) < len(offline) / 5
+    assert min(b - a for a, b in itertools.pairwise(stamps)) >= 100_000_000 - 1000
     for t, arr in diag:
         r = by_ns[t]
         st = arr.status[0]
@@ -209,7 +214,8 @@ def test_wrong_type_and_backwards_stamps_are_counted(drive, tmp_path, capsys):
     assert main(["replay", str(wrong), "--out", str(tmp_path / "o"), "--no-plot"]) == 1  # no steering read
     out = capsys.readouterr().out
     assert ("steering_angle: topic /steering_angle has type std_msgs/msg/Float32, expected "
-            "std_msgs/msg/Float64 or sensor_msgs/msg/JointState; skipped 7 message(s)") in out
+            "std_msgs/msg/Float64 or sensor_msgs/msg/JointState or autoware_vehicle_msgs/msg/SteeringReport; "
+            "skipped 7 message(s)") in out
     assert "stamp_backwards 1" in out
 
 

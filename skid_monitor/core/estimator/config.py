@@ -47,6 +47,7 @@ class EstimatorConfig:
     use_acceleration: bool = True  # the accelerometer drives the process model
     acc_timeout: float = 0.25  # s, an older accelerometer sample is not fresh
     backend: str = "fast"  # one of BACKENDS
+    speed_noise: float = 0.3  # m/s (1σ), a vehicle speed that comes without its own variance
 
     @classmethod
     def from_params(cls, p: Mapping[str, Value]) -> EstimatorConfig:
@@ -77,5 +78,5 @@ class EstimatorConfig:
             slip_peak=f("estimator.slip_peak"), model_noise=f("estimator.tyre_model_noise"),
             model_speed=f("estimator.model_speed"), gravity=f("gravity"),
             use_acceleration=bool(d["imu.use_acceleration"]), acc_timeout=f("input_timeout"),
-            backend=str(d["estimator.backend"]),
+            backend=str(d["estimator.backend"]), speed_noise=f("estimator.vehicle_speed_noise"),
         )

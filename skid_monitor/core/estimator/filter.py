@@ -20,7 +20,6 @@ from skid_monitor.core.estimator.observations import (
     STEADY_RDOT,
     STEADY_TAU,
     STEADY_TIME,
-    VEHICLE_SPEED_VARIANCE,
     ObservationKind,
     ObservationNoise,
     Row,
@@ -246,7 +245,7 @@ class Estimator:
             return self._acceleration(t, z[0], z[1])
         if kind is _WHEELS:
             return self._wheels(t, z[0], z[1], z[2], z[3])
-        return self._vehicle_speed(z[0], VEHICLE_SPEED_VARIANCE if len(z) < 2 else z[1])
+        return self._vehicle_speed(z[0], self._noise.speed if len(z) < 2 else z[1])
 
     def wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
         """Wheel angular speeds (rad/s, nan = not measured)."""
@@ -264,9 +263,10 @@ class Estimator:
         """Accelerometer sample a_x, a_y (m/s²)."""
         return self.predict_and_observe(t, _ACCELERATION, (ax, ay))
 
-    def vehicle_speed(self, t: float, v: float, var: float = VEHICLE_SPEED_VARIANCE) -> str:
-        """A speed the car reports itself (m/s), with variance var ((m/s)²)."""
-        return self.predict_and_observe(t, _VEHICLE_SPEED, (v, var))
+    def vehicle_speed(self, t: float, v: float, var: float | None = None) -> str:
+        """A speed the car reports itself (m/s), with variance var ((m/s)²; None: the
+        configuration's, ``estimator.vehicle_speed_noise``²)."""
+        return self.predict_and_observe(t, _VEHICLE_SPEED, (v,) if var is None else (v, var))
 
     # ---------------------------------------------------------------- time and prediction
     def _inputs(self) -> ProcessInput:

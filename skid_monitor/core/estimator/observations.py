@@ -33,7 +33,7 @@ STEADY_TIME = 0.3  # s, … for this long
 STEADY_AY = 1.0  # m/s², |a_y| at least this (below it k is hardly observable)
 STEADY_SIGMA = 0.5  # m/s² (1σ per ANCHOR_DT) of v_y' in steady cornering, accelerometer noise included
 STANDSTILL_VARIANCE = 1e-6  # (m/s)², (rad/s)²: the car at rest neither moves sideways nor turns
-VEHICLE_SPEED_VARIANCE = 0.3**2  # (m/s)², a speed the car reports itself
+VEHICLE_SPEED_VARIANCE = 0.3**2  # (m/s)², a speed the car reports itself (estimator.vehicle_speed_noise's default²)
 
 Row = tuple[float, float, float, float, float, float]  # H over the States
 
@@ -78,12 +78,13 @@ class ObservationNoise:
     yaw: float  # (rad/s)², the gyro
     accel: float  # (m/s²)²
     tyre_model: float  # m/s², σ of the tyre model's a_y per NOISE_DT of anchoring
+    speed: float = VEHICLE_SPEED_VARIANCE  # (m/s)², a vehicle speed that comes without its own variance
 
     @classmethod
     def from_config(cls, cfg: EstimatorConfig) -> ObservationNoise:
         """All-wheel drive: every wheel slips a little, so wheel speeds count 9× less."""
         return cls(wheel=cfg.wheel_noise**2 * (9.0 if cfg.drive == "all" else 1.0), yaw=cfg.yaw_noise**2,
-                   accel=cfg.accel_noise**2, tyre_model=cfg.model_noise)
+                   accel=cfg.accel_noise**2, tyre_model=cfg.model_noise, speed=cfg.speed_noise**2)
 
     def axle(self, side: float) -> float:
         """R of an axle speed: one wheel (side ≠ 0) or the mean of both (side = 0)."""
@@ -161,8 +162,8 @@ def _standstill_variance(_noise: ObservationNoise) -> float:
     return STANDSTILL_VARIANCE
 
 
-def _vehicle_speed_variance(_noise: ObservationNoise) -> float:
-    return VEHICLE_SPEED_VARIANCE
+def _vehicle_speed_variance(noise: ObservationNoise) -> float:
+    return noise.speed
 
 
 @dataclass(frozen=True, slots=True)

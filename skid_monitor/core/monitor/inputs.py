@@ -66,7 +66,7 @@ class Inputs:
     def steering(self, s: Steering) -> str:
         if not _isfinite(s.angle):
             return REJECT_NONFINITE
-        delta = s.angle / self.cfg.steering_ratio
+        delta = s.angle if s.road_wheel else s.angle / self.cfg.steering_ratio
         return self.est.steering(s.t, delta) if abs(delta) <= MAX_STEER else REJECT_IMPLAUSIBLE
 
     def acceleration(self, s: Acceleration) -> str:
@@ -88,8 +88,10 @@ class Inputs:
     def vehicle_speed(self, s: VehicleSpeed) -> str:
         if not _isfinite(s.v):
             return REJECT_NONFINITE
-        if abs(s.v) > MAX_SPEED:
+        var = s.var  # (m/s)²: the source's own (finite, > 0) is this sample's; nan: not given, the parameter's
+        given = var == var
+        if abs(s.v) > MAX_SPEED or (given and not 0.0 < var < math.inf):
             return REJECT_IMPLAUSIBLE
         if not self.cfg.vehicle_speed_always and s.t - self.est.undriven_time <= self.cfg.input_timeout:
             return STANDBY  # the undriven wheels give v_x; this speed stands by for when they fall silent
-        return self.est.vehicle_speed(s.t, s.v)
+        return self.est.vehicle_speed(s.t, s.v, var) if given else self.est.vehicle_speed(s.t, s.v)
