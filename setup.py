@@ -79,7 +79,8 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
-    package_data={PACKAGE: ["data/*", "config/*.yaml", "can/profiles/*.yaml"]},
+    package_data={PACKAGE: ["data/*", "data/msgs/*/NOTICE", "data/msgs/*/msg/*.msg", "config/*.yaml",
+                           "can/profiles/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
