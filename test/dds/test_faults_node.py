@@ -276,7 +276,9 @@ def test_a_failing_cycle_is_reported_as_error_even_between_good_ones(ros_domain)
         node.monitor.cycle = every_third_fails
         for _ in range(7):  # cycles 3 and 6 fail, 7 succeeds
             node._on_cycle()
-            time.sleep(0.002)  # the system clock must advance between cycles
+            # the system clock must advance between cycles; the first failure comes more than 0.1 s
+            # after the first report (/diagnostics is never faster than 10 Hz)
+            time.sleep(0.11 if len(calls) == 1 else 0.002)
         assert len(calls) == 7
         first_error = [m for m in sent if m.status[0].level == bytes([Level.ERROR])]
         assert len(first_error) == 1  # said at once on the first failure, not on every one
