@@ -5,7 +5,7 @@ decides each message, for the node and this bag alike): ``skid_risk`` (std_msgs/
 cycle; each Float64 output every cycle, NaN while blind, not sent when its value does not exist in a
 valid cycle; ``skid_state`` (DiagnosticArray) and ``velocity_estimate`` (TwistStamped) every
 cycle, stamped with the cycle's time; /diagnostics (DiagnosticArray, ros_io's status and key
-values) when the node would publish it (``ros.diagnostics.DiagnosticsSchedule`` on the input clock):
+values) when the node would publish it (``io.diagnostics.DiagnosticsSchedule`` on the input clock):
 at the first cycle, once per ``diag_period`` (``diagnostics.period``, 1 s) and at once on a change of
 level, never sooner than 0.1 s after the last one.
 
@@ -28,9 +28,9 @@ from typing import Any
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import OutputError
 from skid_monitor.io import outputs
+from skid_monitor.io.diagnostics import DiagnosticsSchedule
 from skid_monitor.io.outputs import BOOL_CDR, CDR_LE, float64_cdr
 from skid_monitor.ros import messages as ros_io
-from skid_monitor.ros.diagnostics import DiagnosticsSchedule
 
 __all__ = ["BOOL_CDR", "CDR_LE", "OutputBag", "diagnostic_array", "diagnostic_array_cdr", "float64_cdr",
            "typestore"]

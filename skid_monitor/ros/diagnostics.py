@@ -4,8 +4,9 @@ levels combine.
 No rclpy here (statuses are (level, name, message, hardware_id, values) tuples, the node turns them
 into ``DiagnosticStatus``). Conventions (ROS diagnostics, diagnostic_updater): a status name
 ``"<node>: <task>"``, the node's name or, with ``diagnostics.use_fqn``, its fully qualified name
-(``io.outputs.status_name``); ERROR for the node's own faults. ``DiagnosticsSchedule`` decides when a
-report goes out, for the node (node clock) and the output bag (input clock) alike.
+(``io.outputs.status_name``); ERROR for the node's own faults. ``DiagnosticsSchedule``
+(``io.diagnostics``, here for the node) decides when a report goes out, for the node (node clock)
+and the output bag (input clock) alike.
 """
 
 from __future__ import annotations
@@ -15,55 +16,12 @@ from collections import deque
 from collections.abc import Callable, Mapping
 
 from skid_monitor.core.result import Level
+from skid_monitor.io.diagnostics import MIN_INTERVAL, DiagnosticsSchedule
 
 __all__ = ["MIN_INTERVAL", "RATE_INPUTS", "DiagnosticsSchedule", "FrequencyStatus", "worst"]
 
-MIN_INTERVAL = 0.1  # s: /diagnostics never faster than 10 Hz
-_EPS = 1e-6  # s, slack for times that are sums of float steps (50 cycles of 0.02 s ≈ 1 s)
-
 RATE_INPUTS = ("wheel_speeds", "imu", "steering_angle", "road_friction", "vehicle_speed", "can")
 Status = tuple[int, str, str, str, list[tuple[str, str]]]
-
-
-class DiagnosticsSchedule:
-    """When /diagnostics goes out, on one clock (s): once per ``period`` and at once when the level
-    changes, but never sooner than ``min_interval`` after the last report.
-
-    ``due(t, level)`` asks, ``sent(t, level)`` records a report (``step`` does both). A report is due
-    at the first call, when the clock went back (a bag loop, a sim restart), ``period`` after the
-    last one, or when ``level`` differs from the last one reported and ``min_interval`` has passed;
-    a level change inside ``min_interval`` waits for it, and one that has reverted by then is not
-    reported on its own. Status or stale-input changes at the same level wait for the period.
-    """
-
-    def __init__(self, period: float = 1.0, min_interval: float = MIN_INTERVAL) -> None:
-        if not period > 0.0 or not min_interval >= 0.0:
-            raise ValueError(f"period must be > 0 and min_interval >= 0, got {period!r}, {min_interval!r}")
-        self.period = period  # s
-        self.min_interval = min(min_interval, period)  # s
-        self.last_t: float | None = None  # s, the last report's time
-        self.last_level: int | None = None  # its level
-        self.reports = 0  # reports recorded
-
-    def due(self, t: float, level: int) -> bool:
-        """Whether a report at ``t`` (s) of a status at ``level`` is due."""
-        last = self.last_t
-        if last is None or t < last:
-            return True
-        since = t - last + _EPS
-        return since >= self.period or (level != self.last_level and since >= self.min_interval)
-
-    def sent(self, t: float, level: int) -> None:
-        """Record a report at ``t`` (s) with ``level``."""
-        self.last_t, self.last_level = t, int(level)
-        self.reports += 1
-
-    def step(self, t: float, level: int) -> bool:
-        """``due``, recorded as sent when it is."""
-        if self.due(t, level):
-            self.sent(t, level)
-            return True
-        return False
 
 
 def worst(a: Level, b: Level) -> Level:

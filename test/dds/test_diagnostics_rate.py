@@ -97,7 +97,7 @@ def test_diagnostics_one_hz_steady_and_at_most_ten_hz_flapping(start_node, dds_p
     assert {OK, STALE} <= flap_levels, flap_levels
     assert np.diff(stamps).min() >= 0.1 - 1e-6, np.diff(stamps).min()
     per_second = [int(((flap > a) & (flap <= a + 1.0)).sum()) for a in np.arange(STEADY_END, FLAP_END - 1.0, 0.1)]
-    assert 5 <= min(per_second) and max(per_second) <= 10, per_second
+    assert min(per_second) >= 5 and max(per_second) <= 10, per_second
 
 
 @pytest.mark.flaky(reruns=2)
