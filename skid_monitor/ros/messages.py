@@ -46,6 +46,7 @@ __all__ = [
     "INVALID_COVARIANCE",
     "LEVER_ARM_GAP",
     "LEVER_ARM_TAU",
+    "OPTIONAL_TYPES",
     "OUTPUT_TOPICS",
     "Converter",
     "ImuMounting",
@@ -94,6 +95,15 @@ INPUT_TYPES: dict[str, tuple[str, ...]] = {
                       "geometry_msgs/msg/TwistWithCovarianceStamped", "autoware_vehicle_msgs/msg/VelocityReport"),
 }
 INVALID_COVARIANCE = "invalid_covariance"  # a twist.covariance[0] (v_x variance) < 0, nan or inf
+# Input types of packages a ROS machine may lack: the Python module and class to import when one is
+# selected, and the apt package (<distro>: $ROS_DISTRO; autoware_vehicle_msgs is released for Humble
+# to Rolling). Offline the bag reader has them from the shipped definitions (bag.msgtypes).
+OPTIONAL_TYPES: dict[str, tuple[str, str, str]] = {
+    "autoware_vehicle_msgs/msg/SteeringReport": ("autoware_vehicle_msgs.msg", "SteeringReport",
+                                                 "ros-<distro>-autoware-vehicle-msgs"),
+    "autoware_vehicle_msgs/msg/VelocityReport": ("autoware_vehicle_msgs.msg", "VelocityReport",
+                                                 "ros-<distro>-autoware-vehicle-msgs"),
+}
 
 # Output topics (relative names) and their types.
 OUTPUT_TOPICS: dict[str, str] = {

@@ -79,14 +79,6 @@ MSG_CLASSES: dict[str, Any] = {
     "nav_msgs/msg/Odometry": Odometry,
     "geometry_msgs/msg/TwistWithCovarianceStamped": TwistWithCovarianceStamped,
 }
-# input types from packages the node may lack: imported when selected (module, class, apt package
-# where <distro> is $ROS_DISTRO; autoware_vehicle_msgs is released for Humble to Rolling)
-OPTIONAL_MSG_CLASSES: dict[str, tuple[str, str, str]] = {
-    "autoware_vehicle_msgs/msg/SteeringReport": ("autoware_vehicle_msgs.msg", "SteeringReport",
-                                                 "ros-<distro>-autoware-vehicle-msgs"),
-    "autoware_vehicle_msgs/msg/VelocityReport": ("autoware_vehicle_msgs.msg", "VelocityReport",
-                                                 "ros-<distro>-autoware-vehicle-msgs"),
-}
 # parameters whose change rebuilds the input conversions (ros.messages.input_converter)
 CONVERTER_PARAMS = ("joints.", "imu.", "steering.", "vehicle_speed.")
 
@@ -201,7 +193,7 @@ class SkidMonitorNode(Node):
         cls = MSG_CLASSES.get(typ)
         if cls is not None:
             return cls
-        module, attr, install = OPTIONAL_MSG_CLASSES[typ]
+        module, attr, install = messages.OPTIONAL_TYPES[typ]
         try:
             return getattr(__import__(module, fromlist=[attr]), attr)
         except (ImportError, AttributeError):

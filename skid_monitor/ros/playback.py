@@ -10,6 +10,7 @@ ROS 2 messages are sent as recorded (serialized bytes); ROS 1 messages are conve
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ from typing import Any
 from skid_monitor.bag.reader import BagInput
 from skid_monitor.core.params import defaults
 from skid_monitor.errors import UserError
+from skid_monitor.ros import messages as ros_io
 
 CLOCK_TOPIC = "/clock"
 
@@ -43,12 +45,31 @@ class PlayReport:
 
 
 def _ros_types() -> dict[str, Any]:
+    from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
+    from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64
 
     return {"sensor_msgs/msg/JointState": JointState, "sensor_msgs/msg/Imu": Imu,
-            "std_msgs/msg/Float64": Float64, "rosgraph_msgs/msg/Clock": Clock}
+            "std_msgs/msg/Float64": Float64, "rosgraph_msgs/msg/Clock": Clock,
+            "geometry_msgs/msg/TwistStamped": TwistStamped, "nav_msgs/msg/Odometry": Odometry,
+            "geometry_msgs/msg/TwistWithCovarianceStamped": TwistWithCovarianceStamped}
+
+
+def _ros_type(types: dict[str, Any], msgtype: str, topic: str) -> Any:
+    """The rclpy class to publish ``msgtype`` with; UserError naming the package to install when it
+    is an optional one (``ros.messages.OPTIONAL_TYPES``) that is not installed."""
+    cls = types.get(msgtype)
+    if cls is not None:
+        return cls
+    module, attr, install = ros_io.OPTIONAL_TYPES[msgtype]
+    try:
+        return getattr(__import__(module, fromlist=[attr]), attr)
+    except (ImportError, AttributeError):
+        apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
+        raise UserError(f"--live: {topic} is {msgtype}, and the {module.split('.')[0]} package is not installed "
+                        f"(install {apt} or source a workspace that has it)") from None
 
 
 class Player:
@@ -66,7 +87,7 @@ class Player:
         ns = namespace.strip("/")
         prefix = f"/{ns}/" if ns else "/"
         qos = QoSProfile(depth=100)
-        self.pubs = {name: node.create_publisher(types[res.msgtype], prefix + name, qos)
+        self.pubs = {name: node.create_publisher(_ros_type(types, res.msgtype, res.topic), prefix + name, qos)
                      for name, res in source.resolved.items()}
         self.clock_pub = node.create_publisher(self._Clock, CLOCK_TOPIC, QoSProfile(depth=10))
         self.now_ns = 0  # the last /clock tick sent

@@ -142,3 +142,44 @@ def test_twist_with_covariance_live_and_an_autoware_type_that_is_not_installed(s
     lines = [ln for ln in err.splitlines() if "SteeringReport" in ln]
     assert len(lines) == 1 and "install ros-" in lines[0] and "autoware-vehicle-msgs" in lines[0], err
     assert "/car7/steering_angle is not read" in lines[0] and "Traceback" not in err
+
+
+def test_live_replay_of_driver_bags(dds_peer, ros_domain, tmp_path):
+    """``replay --live`` publishes a TwistWithCovarianceStamped speed as it is; a bag of Autoware
+    reports, where autoware_vehicle_msgs is not installed, stops with one line naming the package."""
+    import os
+    import subprocess
+    import sys
+
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+
+    from skid_monitor.bag.inputbag import write_input_bag
+    from skid_monitor.core.samples import Steering, VehicleSpeed
+
+    samples = sorted([*(Steering(100.0 + 0.02 * i, 0.01) for i in range(10)),
+                      *(VehicleSpeed(100.0 + 0.02 * i + 0.001, 5.0, 0.04) for i in range(10))], key=lambda s: s.t)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+
+    def live(bag) -> subprocess.CompletedProcess:
+        code = "import sys; from skid_monitor.cli import main; sys.exit(main())"
+        return subprocess.run([sys.executable, "-c", code, "replay", "--live", str(bag), "--wait", "10"], env=env,
+                              capture_output=True, text=True, timeout=60)
+
+    peer = dds_peer(ros_domain)
+    got = peer.subscribe(TwistWithCovarianceStamped, "/vehicle_speed", _reliable())
+    twc = write_input_bag(tmp_path / "twc", samples,
+                          types={"vehicle_speed": "geometry_msgs/msg/TwistWithCovarianceStamped"})
+    out = live(twc)
+    assert "Traceback" not in out.stderr, out.stderr
+    assert got.wait_count(10, timeout=10), (out.stdout, out.stderr)
+    assert [(m.twist.twist.linear.x, m.twist.covariance[0]) for m in got.msgs] == [(5.0, 0.04)] * 10
+    try:
+        import autoware_vehicle_msgs  # noqa: F401
+    except ImportError:
+        aw = write_input_bag(tmp_path / "aw", samples,
+                             types={"steering_angle": "autoware_vehicle_msgs/msg/SteeringReport"})
+        out = live(aw)
+        assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+        (line,) = [ln for ln in out.stderr.splitlines() if ln.strip()]
+        assert "autoware_vehicle_msgs/msg/SteeringReport" in line and "autoware-vehicle-msgs" in line, line
