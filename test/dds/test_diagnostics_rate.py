@@ -40,6 +40,13 @@ def _level(st) -> int:
     return st.level[0] if isinstance(st.level, bytes) else int(st.level)
 
 
+def _autoware_installed() -> bool:
+    """Whether the node's environment has autoware_vehicle_msgs (an optional package: not imported)."""
+    import importlib.util
+
+    return importlib.util.find_spec("autoware_vehicle_msgs") is not None
+
+
 def _stamp(m) -> float:
     return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
@@ -105,12 +112,7 @@ def test_twist_with_covariance_live_and_an_autoware_type_that_is_not_installed(s
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import TwistWithCovarianceStamped
 
-    pytest.importorskip("rclpy")
-    try:
-        import autoware_vehicle_msgs  # noqa: F401
-    except ImportError:
-        pass
-    else:
+    if _autoware_installed():
         pytest.skip("autoware_vehicle_msgs is installed here: the not-installed path cannot be shown")
     node = start_node(ros_domain, ["-r", "__ns:=/car7", "-p", "qos.inputs:=reliable", "-p",
                                    "vehicle_speed.msg_type:=geometry_msgs/msg/TwistWithCovarianceStamped", "-p",
@@ -174,9 +176,7 @@ def test_live_replay_of_driver_bags(dds_peer, ros_domain, tmp_path):
     assert "Traceback" not in out.stderr, out.stderr
     assert got.wait_count(10, timeout=10), (out.stdout, out.stderr)
     assert [(m.twist.twist.linear.x, m.twist.covariance[0]) for m in got.msgs] == [(5.0, 0.04)] * 10
-    try:
-        import autoware_vehicle_msgs  # noqa: F401
-    except ImportError:
+    if not _autoware_installed():
         aw = write_input_bag(tmp_path / "aw", samples,
                              types={"steering_angle": "autoware_vehicle_msgs/msg/SteeringReport"})
         out = live(aw)
