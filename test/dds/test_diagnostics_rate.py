@@ -69,7 +69,9 @@ def test_diagnostics_one_hz_steady_and_at_most_ten_hz_flapping(start_node, dds_p
     state = peer.subscribe(DiagnosticArray, "/skid_state", _reliable())
     diag = peer.subscribe(DiagnosticArray, "/diagnostics", _reliable())
     assert peer.wait_matched([wheels, imu, steer, clock, state, diag], timeout=20), node.stderr()
-    time.sleep(0.5)
+    # before any /clock the node clock stands: still a report once per period (steady time), STALE
+    assert diag.wait_for(lambda ms: any(m.status[0].message == "waiting for /clock (use_sim_time)"
+                                        and _level(m.status[0]) == STALE for m in ms), timeout=5)
 
     k_end = round(FLAP_END * NS / TICK_NS)
     for n, k in enumerate(range(1, k_end + 1)):
