@@ -10,6 +10,7 @@ keeps rclpy's CPU small: docs/ARCHITECTURE.md, "The node at run time".
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 import re
@@ -195,7 +196,7 @@ class SkidMonitorNode(Node):
             return cls
         module, attr, install = messages.OPTIONAL_TYPES[typ]
         try:
-            return getattr(__import__(module, fromlist=[attr]), attr)
+            return getattr(importlib.import_module(module), attr)  # a module of the fixed table
         except (ImportError, AttributeError):
             param = messages.INPUT_TYPE_PARAMS.get(name, name)
             apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")

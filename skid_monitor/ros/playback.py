@@ -9,6 +9,7 @@ ROS 2 messages are sent as recorded (serialized bytes); ROS 1 messages are conve
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 import time
@@ -65,7 +66,7 @@ def _ros_type(types: dict[str, Any], msgtype: str, topic: str) -> Any:
         return cls
     module, attr, install = ros_io.OPTIONAL_TYPES[msgtype]
     try:
-        return getattr(__import__(module, fromlist=[attr]), attr)
+        return getattr(importlib.import_module(module), attr)  # a module of the fixed table
     except (ImportError, AttributeError):
         apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
         raise UserError(f"--live: {topic} is {msgtype}, and the {module.split('.')[0]} package is not installed "
