@@ -185,3 +185,30 @@ def test_live_replay_of_driver_bags(dds_peer, ros_domain, tmp_path):
         assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
         (line,) = [ln for ln in out.stderr.splitlines() if ln.strip()]
         assert "autoware_vehicle_msgs/msg/SteeringReport" in line and "autoware-vehicle-msgs" in line, line
+
+
+def test_node_stamps_a_steering_report_by_its_stamp_field(ros_domain):
+    """SteeringReport has ``stamp`` instead of a header: the node (in this process, on its own
+    domain) takes it at that stamp as a road-wheel angle. Where autoware_vehicle_msgs is not
+    installed the message is a stand-in with its two fields: the conversion is duck-typed."""
+    from types import SimpleNamespace
+
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from skid_monitor.ros.node import SkidMonitorNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    try:
+        node = SkidMonitorNode(context=context, parameter_overrides=[
+            Parameter("steering.msg_type", value="autoware_vehicle_msgs/msg/SteeringReport"),
+            Parameter("steering_ratio", value=15.0)])
+        queued = []
+        node._enqueue = lambda s, topic="can": queued.append(s)
+        handle = node._input_handler("steering_angle", True)
+        handle(SimpleNamespace(stamp=SimpleNamespace(sec=12, nanosec=250_000_000), steering_tire_angle=0.05))
+        assert [(s.t, s.angle, s.road_wheel) for s in queued] == [(12.25, 0.05, True)]
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
