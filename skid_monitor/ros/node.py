@@ -116,7 +116,7 @@ class SkidMonitorNode(Node):
         self._last_t: float | None = None  # s, node clock of the last cycle
         self._last: CycleResult | None = None
         self._diag_schedule = DiagnosticsSchedule(_seconds(self._values["diagnostics.period"]))  # node clock
-        self._diag_seen: float | None = None  # the last cycle's time at the previous steady fallback tick
+        self._diag_seen = 0  # ns, the node clock at the previous steady fallback tick
         self._cycle_error = ""  # the last failure of Monitor.cycle (a bug), for /diagnostics
         self._cycles_failed = 0  # since start
         self._failed_unreported = 0  # since the last /diagnostics: any → that report is ERROR
@@ -421,10 +421,12 @@ class SkidMonitorNode(Node):
             self._publish_diagnostics(t_ns)
 
     def _diag_fallback(self) -> None:
-        """Steady timer: a report while the node clock stands (no cycle since the last tick)."""
-        seen, self._diag_seen = self._diag_seen, self._last_t
-        if seen == self._last_t:
-            self._publish_diagnostics()
+        """Steady timer: a report while the node clock stands (the same time as at the last tick:
+        use_sim_time without /clock, a paused simulation); a running clock's cycles report."""
+        now = self.get_clock().now().nanoseconds
+        seen, self._diag_seen = self._diag_seen, now
+        if seen == now:
+            self._publish_diagnostics(now)
 
     def _diagnostic_status(self) -> DiagnosticStatus:
         """The node's main DiagnosticStatus: the last result, failed cycles, the node's own faults,
