@@ -155,8 +155,9 @@ def _replay_can(args: argparse.Namespace, topic_map: Mapping[str, str]) -> int:
                                              plot=args.plot)]
     if not args.no_bag and run.results:
         from skid_monitor.bag.writer import OutputBag
+        from skid_monitor.core import params as P  # noqa: N812
 
-        with OutputBag(Path(out) / "output_bag") as bag_out:
+        with OutputBag.from_params(Path(out) / "output_bag", P.validate(setup.params)) as bag_out:
             for r in run.results:
                 bag_out.write(r)
         files.append(str(bag_out.path))
