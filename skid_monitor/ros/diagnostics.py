@@ -1,8 +1,12 @@
-"""The node's /diagnostics beyond the monitor's own status: input rates and how levels combine.
+"""The node's /diagnostics beyond the monitor's own status: when to publish, input rates and how
+levels combine.
 
 No rclpy here (statuses are (level, name, message, hardware_id, values) tuples, the node turns them
-into ``DiagnosticStatus``). Conventions (ROS diagnostics, diagnostic_updater): a status name unique
-per node instance, ``"<fully qualified node name>: <task>"``; ERROR for the node's own faults.
+into ``DiagnosticStatus``). Conventions (ROS diagnostics, diagnostic_updater): a status name
+``"<node>: <task>"``, the node's name or, with ``diagnostics.use_fqn``, its fully qualified name
+(``io.outputs.status_name``); ERROR for the node's own faults. ``DiagnosticsSchedule``
+(``io.diagnostics``, here for the node) decides when a report goes out, for the node (node clock)
+and the output bag (input clock) alike.
 """
 
 from __future__ import annotations
@@ -12,8 +16,9 @@ from collections import deque
 from collections.abc import Callable, Mapping
 
 from skid_monitor.core.result import Level
+from skid_monitor.io.diagnostics import MIN_INTERVAL, DiagnosticsSchedule
 
-__all__ = ["RATE_INPUTS", "FrequencyStatus", "worst"]
+__all__ = ["MIN_INTERVAL", "RATE_INPUTS", "DiagnosticsSchedule", "FrequencyStatus", "worst"]
 
 RATE_INPUTS = ("wheel_speeds", "imu", "steering_angle", "road_friction", "vehicle_speed", "can")
 Status = tuple[int, str, str, str, list[tuple[str, str]]]
