@@ -53,7 +53,7 @@
   <!-- The tests (setup.py extra `test`) and `./run test`'s ruff and mypy: -->
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-pytest-rerunfailures</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
   <test_depend>python3-colcon-core</test_depend>

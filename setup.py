@@ -47,7 +47,7 @@ EXTRAS = {
     "bench": ["scipy>=1.10"],
     "test": [
         "pytest>=7",
-        "pytest-rerunfailures>=12",
+        "pytest-xdist>=3",  # pytest -n N; the fixtures keep workers and parallel runs apart
         "hypothesis>=6",
         "ruff>=0.4",
         "mypy>=1.10",

@@ -1,15 +1,30 @@
-"""Shared fixtures for tests that run real DDS between real processes (loopback only).
+"""The test suite's layers and markers, and the fixtures of tests that run real DDS (loopback only).
 
-- ``colcon_install`` (session): ``colcon build`` of this repository into a temp dir; yields an
-  ``Install`` with the prefix and the environment that ``source install/setup.sh`` gives.
+Layers (a test's folder gives its marker, see ``pytest_collection_modifyitems``):
+
+- ``unit``: test/unit, pure and fast: no process started (checked: a unit test that starts python,
+  colcon, ros2 or a shell, or forks, fails), no DDS and no colcon fixture (checked), no long drive.
+- ``integration``: test/integration, the commands end to end, subprocesses, simulator drives.
+- ``dds``: test/dds, and every test elsewhere that takes a DDS fixture (``ros_domain``,
+  ``ros_domains``, ``start_node``, ``dds_peer``): real DDS participants on their own domains.
+- ``fuzz``: test/fuzz (hypothesis).
+- ``slow``: set by hand on a test over ~10 s on an idle 2-core machine (catalogue sweeps, soaks).
+
+Fixtures:
+
+- ``colcon_install`` (session; one per xdist worker, in its own temp dir): ``colcon build`` of this
+  repository; yields an ``Install`` with the prefix and the environment ``source install/setup.sh`` gives.
 - ``install.executable("node")``: found the way ``ros2 run`` finds it:
   ``get_package_prefix('skid_monitor')`` under that environment + ``lib/skid_monitor/<name>``.
-- ``ros_domain``: a ROS_DOMAIN_ID from the test module's ``ROS_DOMAIN_RANGE = (lo, hi)``
-  (default 10–29); each engineer's module uses its own range so parallel runs do not meet.
+- ``ros_domain``, ``ros_domains(n)``: ROS_DOMAIN_IDs of this test alone, from the one allocator in
+  test/dds_domains.py (file locks shared by every process on the machine; honours ROS_DOMAIN_ID).
 - ``start_node``: factory that starts an executable with a domain, LOCALHOST discovery and
   ``--ros-args``; every process it started is stopped (SIGINT, then SIGKILL) at teardown.
 - ``dds_peer``: factory of ``DdsPeer`` — an rclpy context in the test process on a given domain,
-  with publishers, recording subscriptions and service calls, spun in a background thread.
+  with publishers, recording subscriptions and service calls, spun in a background thread; an
+  exception in that thread fails the test (at the next wait, call or close, else at teardown).
+
+The terminal summary ends with ``skipped: N`` and each reason with its count.
 """
 
 from __future__ import annotations
@@ -22,20 +37,119 @@ import subprocess
 import sys
 import threading
 import time
+import traceback
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import dds_domains
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
 PACKAGE = "skid_monitor"
-DEFAULT_DOMAIN_RANGE = (10, 29)
 
 # Every DDS participant of the test process stays on this machine.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+
+# ---------------------------------------------------------------------------------------------
+# Layers and markers
+
+LAYERS = ("unit", "integration", "dds", "fuzz")
+DDS_FIXTURES = frozenset({"ros_domain", "ros_domains", "domain_leases", "start_node", "dds_peer"})
+NOT_IN_UNIT = DDS_FIXTURES | {"colcon_install"}
+# Processes a unit test may not start (a library's own helpers, e.g. fc-list or ldconfig, may run).
+PROCESS_NAMES = ("python", "colcon", "ros2", "bash", "sh", "node", "skid-monitor")
+
+
+def layer_of(path: Path) -> str | None:
+    """The test folder (``LAYERS``) ``path`` is in, else None."""
+    with contextlib.suppress(ValueError):
+        parts = path.resolve().relative_to(TESTS).parts
+        if len(parts) > 1 and parts[0] in LAYERS:
+            return parts[0]
+    return None
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    try:
+        dds_domains.domain_range()
+    except dds_domains.DomainError as exc:
+        raise pytest.UsageError(str(exc)) from None
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The folder's marker on each test, and ``dds`` on every test that takes a DDS fixture."""
+    for item in items:
+        layer = layer_of(Path(str(item.path)))
+        if layer is not None:
+            item.add_marker(layer)
+        if layer != "dds" and DDS_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker("dds")
+
+
+_unit_test: tuple[str, int] | None = None  # (node id, thread id) of the unit test running now
+
+
+def _process_audit(event: str, args: tuple[Any, ...]) -> None:
+    if _unit_test is None or event not in ("subprocess.Popen", "os.fork", "os.posix_spawn", "os.system"):
+        return
+    if threading.get_ident() != _unit_test[1]:
+        return  # a thread an earlier test left behind
+    if event == "subprocess.Popen":
+        argv = args[1] if isinstance(args[1], (list, tuple)) else [args[1]]
+        name = os.path.basename(str(args[0] or argv[0]))
+        if not name.startswith(PROCESS_NAMES) and str(args[0] or argv[0]) != sys.executable:
+            return
+        what = " ".join(map(str, argv))[:120]
+    else:
+        what = event
+    raise RuntimeError(f"{_unit_test[0]}: a unit test starts no process ({what}); move it to test/integration")
+
+
+sys.addaudithook(_process_audit)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_setup(item: pytest.Item) -> Iterator[None]:
+    global _unit_test
+    if item.get_closest_marker("unit") is not None:
+        bad = sorted(NOT_IN_UNIT & set(getattr(item, "fixturenames", ())))
+        if bad:
+            pytest.fail(f"a unit test takes {', '.join(bad)}: DDS and colcon tests live in test/dds or "
+                        "test/integration", pytrace=False)
+        _unit_test = (item.nodeid, threading.get_ident())
+    try:
+        yield
+    finally:
+        _unit_test = None
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Iterator[None]:
+    global _unit_test
+    _unit_test = (item.nodeid, threading.get_ident()) if item.get_closest_marker("unit") is not None else None
+    try:
+        yield
+    finally:
+        _unit_test = None
+
+
+def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pytest.Config) -> None:
+    """``skipped: N`` and each reason with its count (besides -ra's list of the tests)."""
+    reports = terminalreporter.stats.get("skipped", [])
+    reasons: Counter[str] = Counter()
+    for rep in reports:
+        longrepr = rep.longrepr
+        reason = longrepr[2] if isinstance(longrepr, tuple) and len(longrepr) == 3 else str(longrepr)
+        reasons[str(reason).removeprefix("Skipped: ")] += 1
+    terminalreporter.write_sep("-", f"skipped: {len(reports)}")
+    for reason, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])):
+        terminalreporter.write_line(f"{n:5d} × {reason}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -103,25 +217,49 @@ def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Install:
 
 
 # ---------------------------------------------------------------------------------------------
-# Domains
+# Domains (test/ros_domains.py: one allocator, exclusive across processes)
 
 
-_pools: dict[tuple[int, int], Iterator[int]] = {}
-_pools_lock = threading.Lock()
+class DomainLeases:
+    """The ROS domains one test holds; released after the processes and peers on them are gone."""
 
+    def __init__(self) -> None:
+        self.leases: list[dds_domains.Lease] = []
 
-def next_domain(lo: int, hi: int) -> int:
-    """The next ROS_DOMAIN_ID of the range lo..hi (inclusive), cycling."""
-    with _pools_lock:
-        pool = _pools.setdefault((lo, hi), itertools.cycle(range(lo, hi + 1)))
-        return next(pool)
+    def take(self, n: int = 1) -> list[int]:
+        """``n`` domains, distinct from each other and from every other test process's."""
+        try:
+            new = [dds_domains.lease() for _ in range(n)]
+        except dds_domains.DomainError as exc:
+            pytest.fail(str(exc), pytrace=False)
+        self.leases += new
+        return [lease.domain for lease in new]
+
+    def release(self) -> None:
+        for lease in self.leases:
+            lease.release()
+        self.leases.clear()
 
 
 @pytest.fixture
-def ros_domain(request: pytest.FixtureRequest) -> int:
-    """A ROS_DOMAIN_ID from the module's ``ROS_DOMAIN_RANGE`` (default 10–29)."""
-    lo, hi = getattr(request.module, "ROS_DOMAIN_RANGE", DEFAULT_DOMAIN_RANGE)
-    return next_domain(lo, hi)
+def domain_leases() -> Iterator[DomainLeases]:
+    """Holds the test's domains; ``start_node`` and ``dds_peer`` depend on it, so their teardown
+    (the nodes stopped, the peers shut down) comes before the domains are released."""
+    leases = DomainLeases()
+    yield leases
+    leases.release()
+
+
+@pytest.fixture
+def ros_domain(domain_leases: DomainLeases) -> int:
+    """A ROS_DOMAIN_ID of this test alone (no other test, worker or test run on the machine has it)."""
+    return domain_leases.take()[0]
+
+
+@pytest.fixture
+def ros_domains(domain_leases: DomainLeases) -> Callable[[int], list[int]]:
+    """Factory: ``ros_domains(n)`` → ``n`` more domains of this test alone (for tests that need several)."""
+    return domain_leases.take
 
 
 def ros_env(base: dict[str, str], domain_id: int, log_dir: Path | None = None) -> dict[str, str]:
@@ -188,7 +326,8 @@ def die_with_parent() -> None:
 
 
 @pytest.fixture
-def start_node(colcon_install: Install, tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
+def start_node(colcon_install: Install, tmp_path: Path,
+               domain_leases: DomainLeases) -> Iterator[Callable[..., NodeProcess]]:
     """Factory: ``start_node(domain_id, ros_args=[...], executable='node', args=[], env={})``."""
     started: list[NodeProcess] = []
     counter = itertools.count()
@@ -223,13 +362,19 @@ def start_node(colcon_install: Install, tmp_path: Path) -> Iterator[Callable[...
 # A DDS peer in the test process
 
 
-class Recorder:
-    """Messages of one subscription with their receive times (time.monotonic), thread-safe waits."""
+class PeerError(RuntimeError):
+    """An exception in a ``DdsPeer``'s spin thread (a callback of the test's, or the executor)."""
 
-    def __init__(self) -> None:
+
+class Recorder:
+    """Messages of one subscription with their receive times (time.monotonic), thread-safe waits;
+    a wait raises ``PeerError`` as soon as its peer's spin thread has failed."""
+
+    def __init__(self, peer: DdsPeer | None = None) -> None:
         self.msgs: list[Any] = []
         self.times: list[float] = []
         self.subscription: Any = None
+        self.peer = peer
         self._cond = threading.Condition()
 
     def __call__(self, msg: Any) -> None:
@@ -252,26 +397,39 @@ class Recorder:
         deadline = time.monotonic() + timeout
         with self._cond:
             while not pred(self.msgs):
+                if self.peer is not None:
+                    self.peer.check()
                 left = deadline - time.monotonic()
                 if left <= 0:
                     return False
-                self._cond.wait(left)
+                self._cond.wait(min(left, 0.1))
             return True
 
 
 class DdsPeer:
-    """An rclpy context + node on ``domain_id`` in the test process, spun in a background thread."""
+    """An rclpy context + node on ``domain_id`` in the test process, spun in a background thread.
+
+    The first exception the spin thread meets (other than the shutdown that ``close`` starts) ends
+    the spinning and is kept in ``error``; ``check`` raises it as ``PeerError``, and every wait,
+    ``call`` and ``close`` checks, so a failing callback fails the test where it happened instead of
+    showing as a timeout later. The ``dds_peer`` fixture raises one that no wait saw at teardown.
+    """
 
     def __init__(self, domain_id: int, name: str = "test_peer") -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
+        self.name = name
+        self.error: BaseException | None = None
+        self.error_text = ""
+        self.reported = False
+        self._closing = False
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=_no_signals())
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread = threading.Thread(target=self._spin, daemon=True, name=f"dds_peer:{name}")
         self._thread.start()
 
     def _spin(self) -> None:
@@ -280,14 +438,25 @@ class DdsPeer:
         try:
             while self.context.ok():
                 self.executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, Exception):
+        except ExternalShutdownException:
             pass
+        except Exception as exc:
+            if not self._closing:  # an invalid handle or context once close() has begun is the shutdown
+                self.error_text = traceback.format_exc()
+                self.error = exc
+
+    def check(self) -> None:
+        """Raise ``PeerError`` when the spin thread has failed (chained to its exception)."""
+        if self.error is not None:
+            self.reported = True
+            raise PeerError(f"DDS peer {self.name!r}: the spin thread raised {type(self.error).__name__}: "
+                            f"{self.error}\n{self.error_text}") from self.error
 
     def publisher(self, msg_type: Any, topic: str, qos: Any = 10) -> Any:
         return self.node.create_publisher(msg_type, topic, qos)
 
     def subscribe(self, msg_type: Any, topic: str, qos: Any = 10) -> Recorder:
-        rec = Recorder()
+        rec = Recorder(self)
         rec.subscription = self.node.create_subscription(msg_type, topic, rec, qos)
         return rec
 
@@ -295,6 +464,7 @@ class DdsPeer:
         """True once every publisher has a subscriber and every subscription a publisher."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
+            self.check()
             if all((e.get_subscription_count() if hasattr(e, "get_subscription_count")
                     else e.get_publisher_count()) > 0 for e in endpoints):
                 return True
@@ -309,13 +479,16 @@ class DdsPeer:
         reader (or on the graph entry of a server that just exited, when a node is restarted on
         the same domain): DDS then drops that one request or response, and a real client retries.
         """
+        self.check()
         client: Any = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
+                self.check()
                 raise TimeoutError(f"service {name} not available")
             futures = [client.call_async(request)]
             start = time.monotonic()
             while True:
+                self.check()
                 for future in futures:
                     if future.done():
                         return future.result()
@@ -329,10 +502,13 @@ class DdsPeer:
             self.node.destroy_client(client)
 
     def close(self) -> None:
+        """Shut the context down and join the spin thread; raises ``PeerError`` if it had failed."""
+        self._closing = True
         self.context.try_shutdown()
         self._thread.join(timeout=5)
         with contextlib.suppress(Exception):
             self.node.destroy_node()
+        self.check()
 
 
 def _no_signals() -> Any:
@@ -342,8 +518,9 @@ def _no_signals() -> Any:
 
 
 @pytest.fixture
-def dds_peer() -> Iterator[Callable[[int], DdsPeer]]:
-    """Factory: ``dds_peer(domain_id)``; every peer is shut down at teardown."""
+def dds_peer(domain_leases: DomainLeases) -> Iterator[Callable[..., DdsPeer]]:
+    """Factory: ``dds_peer(domain_id)``; every peer is shut down at teardown, and an exception of a
+    peer's spin thread that no wait raised fails the test there."""
     peers: list[DdsPeer] = []
 
     def make(domain_id: int, name: str = "test_peer") -> DdsPeer:
@@ -352,5 +529,13 @@ def dds_peer() -> Iterator[Callable[[int], DdsPeer]]:
         return peer
 
     yield make
+    unreported = []
     for p in peers:
-        p.close()
+        already = p.reported
+        try:
+            p.close()
+        except PeerError as exc:
+            if not already:
+                unreported.append(str(exc))
+    if unreported:
+        pytest.fail("\n".join(unreported), pytrace=False)

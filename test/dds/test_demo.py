@@ -11,8 +11,6 @@ import pytest
 from skid_monitor.cli import main
 from skid_monitor.cli.demo import SAMPLE_BAG, SAMPLE_PARAMS
 
-ROS_DOMAIN_RANGE = (30, 49)
-
 
 def test_bundled_drive_is_small_and_has_the_inputs():
     from rosbags.highlevel import AnyReader
@@ -39,7 +37,6 @@ def test_demo_offline(tmp_path, capsys):
 
 @pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_demo_live_through_installed_node(colcon_install, ros_domain, tmp_path):
-    pytest.importorskip("rclpy")
     # the installed package (PYTHONPATH from install/setup.sh), as after `source install/setup.sh`
     env = dict(colcon_install.env, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     env.pop("ROS_LOCALHOST_ONLY", None)

@@ -1,4 +1,4 @@
-"""Faults through the installed node over real DDS (loopback, own ROS domains 70–79).
+"""Faults through the installed node over real DDS (loopback, its own ROS domains).
 
 One node per test. A feeder thread publishes the simulator's steady bend (μ 0.5, 15 m/s) at 100 Hz
 with wall-clock stamps (or /clock time with ``use_sim_time``) and can corrupt or pause channels.
@@ -14,11 +14,10 @@ import time
 
 import pytest
 
-pytestmark = pytest.mark.dds
-ROS_DOMAIN_RANGE = (70, 79)
+from skid_monitor.sim import simulator as sim
 
-sim = pytest.importorskip("skid_monitor.sim.simulator")
-pytest.importorskip("rclpy")
+pytestmark = pytest.mark.dds
+
 
 
 def reliable(depth: int = 200):

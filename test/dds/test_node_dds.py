@@ -29,7 +29,6 @@ from skid_monitor.core.samples import Acceleration, Steering, WheelSpeeds, YawRa
 from skid_monitor.io import outputs
 from skid_monitor.sim import simulator as sim
 
-ROS_DOMAIN_RANGE = (10, 29)
 pytestmark = pytest.mark.dds
 
 RATE = 100.0

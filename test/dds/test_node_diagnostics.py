@@ -18,7 +18,6 @@ import pytest
 
 from skid_monitor.core.samples import Acceleration, WheelSpeeds, YawRate
 
-ROS_DOMAIN_RANGE = (155, 159)
 pytestmark = pytest.mark.dds
 
 ERROR, STALE = 2, 3

@@ -23,7 +23,6 @@ import yaml
 from skid_monitor.core.samples import Steering, WheelSpeeds
 from skid_monitor.sim import simulator as sim
 
-ROS_DOMAIN_RANGE = (160, 164)
 pytestmark = pytest.mark.dds
 
 NS = 1_000_000_000

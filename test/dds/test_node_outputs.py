@@ -19,7 +19,6 @@ import yaml
 
 from skid_monitor.core.samples import Acceleration, WheelSpeeds, YawRate
 
-ROS_DOMAIN_RANGE = (150, 154)
 pytestmark = pytest.mark.dds
 
 NS = 1_000_000_000

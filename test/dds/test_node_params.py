@@ -14,7 +14,6 @@ import pytest
 from skid_monitor.core.params import PARAMS
 from skid_monitor.io.param_files import load_params_file
 
-ROS_DOMAIN_RANGE = (10, 29)
 pytestmark = pytest.mark.dds
 NODE = "/skid_monitor"
 

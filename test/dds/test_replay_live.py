@@ -19,9 +19,6 @@ from skid_monitor.core.params import validate
 from skid_monitor.io.events import events
 from skid_monitor.ros.playback import live_events
 
-pytest.importorskip("rclpy")
-
-ROS_DOMAIN_RANGE = (30, 49)
 REPO = Path(__file__).resolve().parents[2]
 T0 = 1_767_225_600.0
 

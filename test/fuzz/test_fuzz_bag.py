@@ -29,7 +29,6 @@ settings.register_profile("skid_long_bag", max_examples=600, deadline=None,
 PROFILE = settings.get_profile("skid_long_bag" if os.environ.get("SKID_LONG") else "skid_fuzz_bag")
 FORMATS = ("mcap", "sqlite3", "ros1")
 
-pytest.importorskip("skid_monitor.bag.reader")
 
 
 

@@ -157,7 +157,8 @@ def test_random_streams_never_crash_and_count_everything(ops, warm):
 # ------------------------------------------------------------------ mutated simulator drives
 @lru_cache(maxsize=1)
 def sim_drive():
-    sim = pytest.importorskip("skid_monitor.sim.simulator")
+    from skid_monitor.sim import simulator as sim
+
     run = sim.simulate(sim.standard_power_oversteer())
     return tuple(run.samples), run.params()
 
@@ -166,6 +167,7 @@ FIELDS = {WheelSpeeds: ("fl", "fr", "rl", "rr"), YawRate: ("r",), Steering: ("an
           Acceleration: ("ax", "ay"), RoadFriction: ("phi",), VehicleSpeed: ("v",)}
 
 
+@pytest.mark.slow
 @PROFILE
 @given(st.data())
 def test_mutated_sim_drive_offline(data):

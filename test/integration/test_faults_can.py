@@ -14,13 +14,11 @@ import time
 import uuid
 from collections import deque
 
-import pytest
+import can
 
+from skid_monitor.can import live
 from skid_monitor.core.result import Level, Status
-
-can = pytest.importorskip("can")
-live = pytest.importorskip("skid_monitor.can.live")
-sim = pytest.importorskip("skid_monitor.sim.simulator")
+from skid_monitor.sim import simulator as sim
 
 
 def test_can_bus_vanishes_and_returns():

@@ -102,8 +102,9 @@ def test_nothing_transmits_on_can_outside_the_test_helper():
 
 
 def test_live_can_input_bus_refuses_to_transmit():
-    can = pytest.importorskip("can")
-    live = pytest.importorskip("skid_monitor.can.live")
+    import can
+
+    from skid_monitor.can import live
     from skid_monitor.can.config import profile_overlay
     from skid_monitor.core.params import validate
 
@@ -172,7 +173,6 @@ def test_signal_map_and_logs_opened_as_given(odd, tmp_path, monkeypatch):
 
 
 def test_bag_path_opened_as_given(tmp_path, monkeypatch):
-    pytest.importorskip("skid_monitor.bag.reader")
     from skid_monitor.bag.reader import BagInput
     from skid_monitor.core.params import validate
     from skid_monitor.errors import UserError

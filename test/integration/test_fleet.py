@@ -14,8 +14,9 @@ from pathlib import Path
 import can
 import pytest
 
-duckdb = pytest.importorskip("duckdb")
-distributed = pytest.importorskip("distributed")
+FLEET = "the optional extra 'fleet' is not installed (pip install '.[fleet]')"
+duckdb = pytest.importorskip("duckdb", reason=FLEET)
+distributed = pytest.importorskip("distributed", reason=FLEET)
 
 from skid_monitor.can.encode import simulated_drive  # noqa: E402
 from skid_monitor.cli import main  # noqa: E402

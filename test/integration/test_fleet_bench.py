@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-pytest.importorskip("pyarrow")
+pytest.importorskip("pyarrow", reason="the optional extra 'fleet' is not installed (pip install '.[fleet]')")
 
 from benchmarks import fleet as bench
 

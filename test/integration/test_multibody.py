@@ -13,8 +13,6 @@ from skid_monitor.core.samples import Acceleration, WheelSpeeds
 from skid_monitor.sim.multibody import AFTER_SKID, simulate_mb
 from skid_monitor.sim.simulator import SimRun, simulate, standard_power_oversteer, standard_steady_bend
 
-pytest.importorskip("scipy")
-
 
 @pytest.fixture(scope="module")
 def bends() -> tuple[SimRun, SimRun]:

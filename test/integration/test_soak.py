@@ -17,11 +17,9 @@ import pytest
 
 from benchmarks import soak
 
-ROS_DOMAIN_RANGE = (80, 84)
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.slow
 def _soak_monitor_in_a_fresh_process() -> soak.SoakResult:
     """``soak.soak_monitor`` in its own interpreter: the test process's RSS after hundreds of tests
     (Dask, rclpy and pyarrow threads of earlier tests still allocating) is not the monitor's."""
@@ -37,6 +35,7 @@ def _soak_monitor_in_a_fresh_process() -> soak.SoakResult:
     return result
 
 
+@pytest.mark.slow
 def test_monitor_soak_two_minutes_flat_memory():
     r = _soak_monitor_in_a_fresh_process()
     assert r.cycles == 12000
@@ -51,7 +50,6 @@ def test_monitor_soak_two_minutes_flat_memory():
 @pytest.mark.slow
 @pytest.mark.dds
 def test_node_soak_over_dds(ros_domain):
-    pytest.importorskip("rclpy")
     r = soak.soak_node(duration_s=4.0, warmup_s=1.5, domain_id=ros_domain)
     assert r.exit_code == 0
     assert r.rss_growth_mb <= 3.0, r.rss_trace

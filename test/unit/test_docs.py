@@ -140,8 +140,8 @@ def _resolves(name: str) -> bool:
             return True
         try:
             obj = importlib.import_module(module)
-        except ImportError as exc:  # a third-party dependency missing here (rclpy): cannot check
-            pytest.skip(f"{module}: {exc}")
+        except ImportError as exc:  # every dependency is a test dependency: a broken import fails
+            pytest.fail(f"`{name}`: importing {module} fails: {exc}")
         for attr in parts[i:]:
             if not hasattr(obj, attr):
                 return False

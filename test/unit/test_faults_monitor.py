@@ -19,8 +19,7 @@ from skid_monitor.core.result import Level, Status
 from skid_monitor.core.samples import CHANNEL_NAMES, Channel, RoadFriction
 from skid_monitor.errors import ParameterError
 from skid_monitor.ros import messages as ros_io
-
-sim = pytest.importorskip("skid_monitor.sim.simulator")
+from skid_monitor.sim import simulator as sim
 
 
 @cache

@@ -356,7 +356,8 @@ def test_a_flag_the_look_ahead_raises_does_not_flicker():
 
 
 def test_flag_is_never_raised_outside_the_model():
-    sim = pytest.importorskip("skid_monitor.sim.simulator")
+    from skid_monitor.sim import simulator as sim
+
     run_ = sim.simulate(sim.standard_power_oversteer())
     rear = list(run_offline(run_.samples, run_.params()))
     assert any(r.skid_risk for r in rear)  # the skid is flagged with the paper's rear drive

@@ -1,5 +1,6 @@
-"""The package as a ROS 2 user installs it: every import declared (package.xml and setup.py), the
-installed share/ directory, and the Foxglove layout against the topics an output bag really has.
+"""The package as a ROS 2 user installs it: every import declared (package.xml and setup.py).
+The installed share/ directory, the Foxglove layout against a real output bag and a command without
+its optional package: test/integration/test_package_install.py.
 
 A new third-party import anywhere in skid_monitor/ (top level or inside a function) fails
 ``test_every_import_of_the_package_is_declared`` until it is added to ``MODULES`` below, to
@@ -10,10 +11,8 @@ from __future__ import annotations
 
 import ast
 import importlib.metadata
-import json
 import re
 import runpy
-import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -25,7 +24,6 @@ from skid_monitor.cli import OPTIONAL_MODULES
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = "skid_monitor"
-LAYOUT = REPO / "config" / "foxglove_layout.json"
 
 # import name → (pip distribution or None when it has no PyPI wheel, rosdep key)
 MODULES: dict[str, tuple[str | None, str]] = {
@@ -73,7 +71,7 @@ LATER_STDLIB = {"compression"}  # compression.zstd: Python ≥ 3.14, else backpo
 NOT_INSTALLED = {"benchmarks"}
 # Requirements of the extra `test` that are tools, not imports, with their rosdep keys.
 TOOLS: dict[str, str] = {
-    "pytest-rerunfailures": "python3-pytest-rerunfailures",
+    "pytest-xdist": "python3-pytest-xdist",
     "ruff": "python3-ruff-pip",
     "mypy": "python3-mypy",
     "types-PyYAML": "python3-types-pyyaml-pip",
@@ -202,18 +200,6 @@ def test_every_import_of_the_package_is_declared(monkeypatch):
     assert not problems, "\n".join(problems)
 
 
-def test_a_command_without_its_optional_package_says_which_extra_installs_it(tmp_path):
-    """`scenarios` where vehiclemodels is missing: one line naming the extra, exit 2, no traceback."""
-    code = ("import sys; sys.modules['vehiclemodels'] = None\n"
-            "from skid_monitor.cli import main\n"
-            "sys.exit(main(['scenarios', '--only', 'straight*', '--jobs', '1']))")
-    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2, done.stderr
-    assert done.stderr.strip().splitlines() == [
-        "skid-monitor scenarios: error: needs vehiclemodels, which is not installed: pip install '.[sim]' "
-        "in the checkout (setup.py's extra 'sim')"]
-
-
 def test_every_test_import_and_tool_is_a_declared_test_dependency(monkeypatch):
     """test/ and benchmarks/: each third-party import in setup.py (install_requires or the extras
     `test`/`ros`) and in package.xml; each requirement of `test` has a package.xml key."""
@@ -259,94 +245,3 @@ def test_package_xml_declares_nothing_that_nothing_needs(monkeypatch):
     wrong = {m: (dist, provides[m]) for m, (dist, _) in MODULES.items()
              if dist and m in provides and norm(dist) not in {norm(d) for d in provides[m]}}
     assert not wrong, f"module → distribution table disagrees with what is installed: {wrong}"
-
-
-def _layout_paths(layout: dict[str, Any]) -> list[tuple[str, str, str]]:
-    """(panel, topic, field path) of every message path in the layout's panels: plot paths and the
-    single ``path`` / ``topicPath`` / ``topicToRender`` (e.g. '/skid_state.status[0].level')."""
-    out = []
-    for panel, config in layout["configById"].items():
-        paths = [p["value"] for p in config.get("paths", [])]
-        paths += [config[k] for k in ("path", "topicPath", "topicToRender") if k in config]
-        for p in paths:
-            m = re.fullmatch(r"(/[A-Za-z0-9_/]*[A-Za-z0-9_])((?:\.[A-Za-z_]\w*(?:\[\d+\])?)*)", p)
-            assert m, f"{panel}: not a message path this test reads: {p!r}"
-            out.append((panel, m.group(1), m.group(2)))
-    return out
-
-
-def _resolve(msg: Any, fields: str) -> Any:
-    """``msg`` followed along '.a.b[0].c'."""
-    for part in filter(None, fields.split(".")):
-        name, _, index = part.partition("[")
-        msg = getattr(msg, name)
-        if index:
-            msg = msg[int(index.rstrip("]"))]
-    return msg
-
-
-def _leaves(tree: Any) -> list[str]:
-    if isinstance(tree, str):
-        return [tree]
-    assert set(tree) >= {"first", "second", "direction"} and tree["direction"] in ("row", "column"), tree
-    return _leaves(tree["first"]) + _leaves(tree["second"])
-
-
-def test_foxglove_layout_shows_every_topic_a_replay_writes_and_nothing_else(tmp_path, capsys):
-    """The layout: valid JSON, every panel placed once; its topics are exactly those of the output
-    bag `skid-monitor replay` writes for the sample drive, and each message path resolves on a
-    message of that bag (a number where a plot or an indicator reads it)."""
-    from rosbags.highlevel import AnyReader
-
-    from skid_monitor.cli import main
-
-    layout = json.loads(LAYOUT.read_text())
-    leaves = _leaves(layout["layout"])
-    assert sorted(leaves) == sorted(layout["configById"]) and len(set(leaves)) == len(leaves)
-    assert {"Plot", "Indicator", "DiagnosticSummary"} <= {panel.split("!")[0] for panel in leaves}
-    paths = _layout_paths(layout)
-    data = REPO / PACKAGE / "data"
-    rc = main(["replay", str(data / "sample_drive.mcap"), "--params", str(data / "sample_drive.yaml"),
-               "--out", str(tmp_path), "--no-plot"])
-    assert rc == 0, capsys.readouterr()
-    last: dict[str, Any] = {}
-    with AnyReader([tmp_path / "output_bag"]) as reader:
-        written = {c.topic for c in reader.connections if c.msgcount > 0}
-        for conn, _, raw in reader.messages():
-            last[conn.topic] = reader.deserialize(raw, conn.msgtype)
-    shown = {topic for _, topic, _ in paths}
-    assert shown <= written, f"the layout names topics the output bag does not have: {sorted(shown - written)}"
-    assert written <= shown, f"output topics the layout does not show: {sorted(written - shown)}"
-    for panel, topic, fields in paths:
-        value = _resolve(last[topic], fields)
-        if panel.startswith(("Plot!", "Indicator!")):
-            assert isinstance(value, bool | int | float), f"{panel}: {topic}{fields} is {value!r}"
-    plot_paths = [p for c in layout["configById"].values() for p in c.get("paths", [])]
-    for p in plot_paths:  # a header stamp only where the message has a header
-        if p["timestampMethod"] == "headerStamp":
-            assert hasattr(last[p["value"].split(".")[0]], "header"), p
-    plotted = {p["value"] for p in plot_paths}
-    assert {"/epsilon_z.data", "/v_xstab.data", "/sideslip_angle.data", "/slip_ratio.data"} <= plotted
-
-
-def test_colcon_install_has_the_bag_config_launch_file_layout_and_package_xml(colcon_install):
-    """share/skid_monitor after `colcon build`: what `ros2 bag play --clock`, `ros2 launch` and
-    Foxglove are pointed at by the README, identical to the sources."""
-    share = colcon_install.share()
-    files = {
-        "package.xml": REPO / "package.xml",
-        "config/skid_monitor.yaml": REPO / "config" / "skid_monitor.yaml",
-        "config/foxglove_layout.json": LAYOUT,
-        "launch/skid_monitor.launch.xml": REPO / "launch" / "skid_monitor.launch.xml",
-        "data/sample_drive.mcap": REPO / PACKAGE / "data" / "sample_drive.mcap",
-        "data/sample_drive.yaml": REPO / PACKAGE / "data" / "sample_drive.yaml",
-    }
-    missing = [name for name in files if not (share / name).is_file()]
-    assert not missing, f"not installed under {share}: {missing}"
-    differ = [name for name, src in files.items() if (share / name).read_bytes() != src.read_bytes()]
-    assert not differ, differ
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([share / "data" / "sample_drive.mcap"]) as reader:  # a bag player opens it alone
-        topics = {c.topic for c in reader.connections}
-    assert {"/wheel_speeds", "/imu", "/steering_angle"} <= topics

@@ -19,7 +19,6 @@ def test_importing_the_package_and_messages_imports_no_ros():
 
 
 def test_public_names_resolve():
-    pytest.importorskip("rclpy")
     import skid_monitor.ros as ros
     from skid_monitor.ros import executor, node, params
 
@@ -61,7 +60,6 @@ def test_params_file_problems_are_one_line(tmp_path, text, says):
 
 
 def test_arguments_rcl_refuses_are_one_line(capsys):
-    pytest.importorskip("rclpy")
     from skid_monitor.ros.node import main
 
     assert main(["node", "--ros-args", "--foo"]) == 2
