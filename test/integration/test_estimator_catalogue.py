@@ -1,5 +1,6 @@
-"""The fast estimator backend held to the filterpy reference over the whole scenario catalogue
-(slow: about 100 simulator drives; one scenario of each kind runs in test/unit/test_estimator_backends.py)."""
+"""The fast estimator backend held to the filterpy reference over the scenario catalogue: one
+scenario of each kind, and the whole catalogue (slow: about 100 simulator drives). The bundled drive
+and the filter's gate: test/unit/test_estimator_backends.py."""
 
 from __future__ import annotations
 
@@ -7,6 +8,11 @@ from typing import Any
 
 import pytest
 from backend_pair import check_scenario, scenarios
+
+
+@pytest.mark.parametrize("sc", list(scenarios(every=False)))
+def test_one_scenario_of_each_kind(sc: Any) -> None:
+    check_scenario(sc)
 
 
 @pytest.mark.slow

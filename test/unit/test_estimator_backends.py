@@ -2,18 +2,17 @@
 
 Two Monitors, ``estimator.backend`` "fast" and "filterpy", run the same samples; after each cycle
 their filters' x and P must agree within TOL relative to max(1, |value|) (an absolute 1e-9 for
-entries below 1). The bundled drive and one scenario of each kind of the catalogue run by
-default; the whole catalogue (slow) is test/integration/test_estimator_catalogue.py.
+entries below 1). Here the bundled drive and one scenario with μ estimated; the scenario catalogue
+(one scenario of each kind, and the whole of it as the slow variant) in
+test/integration/test_estimator_catalogue.py.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-import pytest
-from backend_pair import TOL, check_scenario, compare, deviation, scenarios
+from backend_pair import TOL, check_scenario, compare, deviation
 
 from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
 from skid_monitor.core.params import defaults
@@ -32,11 +31,6 @@ def test_bundled_drive() -> None:
     n, dx, dp = compare(samples, params)
     assert n > 1000
     assert dx < TOL and dp < TOL, (dx, dp)
-
-
-@pytest.mark.parametrize("sc", list(scenarios(every=False)))
-def test_one_scenario_of_each_kind(sc: Any) -> None:
-    check_scenario(sc)
 
 
 def test_estimated_friction() -> None:
