@@ -75,13 +75,6 @@ def layer_of(path: Path) -> str | None:
     return None
 
 
-def pytest_configure(config: pytest.Config) -> None:
-    try:
-        dds_domains.domain_range()
-    except dds_domains.DomainError as exc:
-        raise pytest.UsageError(str(exc)) from None
-
-
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """The folder's marker on each test, and ``dds`` on every test that takes a DDS fixture."""
     for item in items:
@@ -228,11 +221,16 @@ class DomainLeases:
 
     def take(self, n: int = 1) -> list[int]:
         """``n`` domains, distinct from each other and from every other test process's."""
+        new: list[dds_domains.Lease] = []
+        problem = ""
         try:
-            new = [dds_domains.lease() for _ in range(n)]
+            while len(new) < n:
+                new.append(dds_domains.lease())
         except dds_domains.DomainError as exc:
-            pytest.fail(str(exc), pytrace=False)
-        self.leases += new
+            problem = str(exc)
+        self.leases += new  # released at teardown even when a later one failed
+        if problem:
+            pytest.fail(problem, pytrace=False)
         return [lease.domain for lease in new]
 
     def release(self) -> None:

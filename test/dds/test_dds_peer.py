@@ -1,5 +1,6 @@
-"""test/conftest.py's ``DdsPeer``: an exception in its spin thread (here a subscription callback of
-the test's) fails the test at the next wait, at once, instead of showing as a timeout later."""
+"""test/conftest.py's DDS fixtures: an exception in a ``DdsPeer``'s spin thread (here a subscription
+callback of the test's) fails the test at the next wait, at once, instead of showing as a timeout
+later; the test's domains are its own while it runs."""
 
 from __future__ import annotations
 
@@ -43,3 +44,22 @@ def test_a_quiet_peer_closes_cleanly(dds_peer, ros_domain):
     assert rec.wait_count(1, timeout=10) and rec.msgs[0].data == 2.0
     peer.close()  # the shutdown's ExternalShutdownException is no error
     assert peer.error is None
+
+
+def test_a_tests_domains_are_distinct_and_held_while_it_runs(ros_domain, ros_domains):
+    """``ros_domain`` and ``ros_domains(n)``: distinct ids, each locked (as for any other process) until
+    the test's teardown."""
+    import fcntl
+    import os
+
+    from dds_domains import LOCK_DIR
+
+    ids = [ros_domain, *ros_domains(2)]
+    assert len(set(ids)) == 3
+    for domain in ids:
+        fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_RDWR)
+        try:
+            with pytest.raises(BlockingIOError):
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        finally:
+            os.close(fd)
