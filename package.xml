@@ -49,6 +49,7 @@
   <!-- The tests (setup.py extra `test`) and `./run test`'s ruff, mypy and colcon build: -->
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>

@@ -128,13 +128,17 @@
       #   10]
       lever_arm_z: 0.0
     steering:
-      # type of the steering_angle topic: Float64 (data = the angle) or JointState (the position of joint
-      #   joints.steering) — std_msgs/msg/Float64 | sensor_msgs/msg/JointState, read-only (set at start-up)
+      # type of the steering_angle topic: Float64 (data = the angle), JointState (the position of joint
+      #   joints.steering) or Autoware's SteeringReport (steering_tire_angle, a road-wheel angle:
+      #   steering_ratio does not apply) — std_msgs/msg/Float64 | sensor_msgs/msg/JointState |
+      #   autoware_vehicle_msgs/msg/SteeringReport, read-only (set at start-up)
       msg_type: std_msgs/msg/Float64
     vehicle_speed:
-      # type of the optional vehicle_speed topic: TwistStamped (twist.linear.x) or Odometry
-      #   (twist.twist.linear.x) — geometry_msgs/msg/TwistStamped | nav_msgs/msg/Odometry, read-only (set at
-      #   start-up)
+      # type of the optional vehicle_speed topic: TwistStamped (twist.linear.x), Odometry or
+      #   TwistWithCovarianceStamped (twist.twist.linear.x, twist.covariance[0] its variance where given) or
+      #   Autoware's VelocityReport (longitudinal_velocity) — geometry_msgs/msg/TwistStamped |
+      #   nav_msgs/msg/Odometry | geometry_msgs/msg/TwistWithCovarianceStamped |
+      #   autoware_vehicle_msgs/msg/VelocityReport, read-only (set at start-up)
       msg_type: geometry_msgs/msg/TwistStamped
       # when the vehicle_speed input is used: fallback, only while the undriven axle's wheel speeds are silent
       #   for input_timeout (a car's own speed signal is mostly computed from its wheels, and a spinning
@@ -156,6 +160,9 @@
       steering_noise: 0.002
       # accelerometer noise (1σ) — m/s², (0, 100]
       accel_noise: 0.3
+      # vehicle_speed input noise (1σ) where the message gives no variance of its own
+      #   (TwistWithCovarianceStamped and Odometry give one in twist.covariance[0]) — m/s, (0, 100]
+      vehicle_speed_noise: 0.3
       # process noise: unmodelled longitudinal/lateral acceleration (1σ) — m/s², (0, 100]
       process_accel: 3.0
       # process noise: unmodelled yaw acceleration (1σ) — rad/s², (0, 100]
@@ -222,6 +229,12 @@
     diagnostics:
       # hardware_id of the node's /diagnostics statuses
       hardware_id: skid_monitor
+      # time between /diagnostics reports on the node clock (diagnostic_updater's period); a change of level
+      #   is reported at once, but never sooner than 0.1 s after the last report — s, [0.1, 3600]
+      period: 1.0
+      # status names start with the node's fully qualified name (/car1/skid_monitor: skid risk), else with its
+      #   name (skid_monitor: skid risk), as diagnostic_updater's use_fqn — read-only (set at start-up)
+      use_fqn: true
       rate:
         # expected rate of the wheel_speeds input (/diagnostics frequency status); 0: measured, not checked —
         #   Hz, [0, 10000]
