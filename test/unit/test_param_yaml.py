@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import importlib.util
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -30,9 +28,9 @@ def _tool():
 
 
 def test_the_committed_file_is_the_generator_s_output():
-    done = subprocess.run([sys.executable, str(TOOL), "--check"], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    assert CONFIG.read_text(encoding="utf-8") == _tool().render()
+    tool = _tool()
+    assert tool.main(["--check"]) == 0, "config/skid_monitor.yaml is stale: python tools/param_yaml.py --write"
+    assert CONFIG.read_text(encoding="utf-8") == tool.render()
 
 
 def test_check_fails_on_a_stale_file(tmp_path, monkeypatch):
