@@ -67,6 +67,24 @@ EXTRAS = {
     ],
 }
 
+# ROS 2 Jazzy from PyPI wheels: what `./run test` installs into its second venv (.venv-jazzy, beside
+# the project with --no-deps, REQUIRES and the sim and test extras) for the ROS tests on Jazzy. Not an
+# extra, so that no install mixes it with the `ros` extra's Kilted wheels.
+ROS_JAZZY = [
+    "ros-rclpy[fastrtps]==7.1.6",
+    "ros-jazzy-rcl-interfaces",
+    "ros-jazzy-builtin-interfaces",
+    "ros-jazzy-std-msgs",
+    "ros-jazzy-std-srvs",
+    "ros-jazzy-sensor-msgs",
+    "ros-jazzy-diagnostic-msgs",
+    "ros-jazzy-geometry-msgs",
+    "ros-jazzy-nav-msgs",
+    "ros-jazzy-rosgraph-msgs",
+    "ros-jazzy-lifecycle-msgs",
+    "ros-jazzy-ament-index-python",
+]
+
 # `ros2 run skid_monitor node` needs an executable named `node` in lib/skid_monitor (colcon's
 # `setup.py install|develop`, redirected by setup.cfg). A pip install would put it into the venv's
 # bin/ and shadow Node.js, so pip gets `skid-monitor-node` only.

@@ -24,13 +24,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock
-from rclpy.clock_type import ClockType
+from rclpy.clock import Clock, ClockType  # rclpy.clock_type: Jazzy and later only
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -42,9 +43,9 @@ from skid_monitor.core.samples import Sample
 from skid_monitor.errors import ParameterError, UserError
 from skid_monitor.io import cdr
 from skid_monitor.io.outputs import RISK_TASK, STATE_TASK, status_name
-from skid_monitor.ros import messages
+from skid_monitor.ros import compat, messages
 from skid_monitor.ros.diagnostics import FrequencyStatus, worst
-from skid_monitor.ros.executor import make_executor, spin
+from skid_monitor.ros.executor import StopSignals, describe, make_executor, spin
 from skid_monitor.ros.outputs import CycleOutputs, overridable
 from skid_monitor.ros.params import (
     NodeConfig,
@@ -69,6 +70,7 @@ __all__ = ["CAN_TOPIC", "DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "main", "
 
 MAX_QUEUE = 20000  # samples waiting for the next cycle; beyond this, new samples are dropped (counted)
 DIAG_PERIOD = 1.0  # s (steady clock) between /diagnostics reports; also the least time between failure logs
+LAST_REPORT_WAIT = 0.5  # s, the longest the last /diagnostics waits for reliable subscribers' acks
 CAN_TOPIC = "from_can_bus"  # can_msgs/msg/Frame input (can.from_topic), ros2_socketcan's name
 MSG_CLASSES: dict[str, Any] = {
     "sensor_msgs/msg/JointState": JointState,
@@ -145,9 +147,7 @@ class SkidMonitorNode(Node):
         self._cycle_timer = self.create_timer(1.0 / self._config.rate_hz, timer_callback(self._on_cycle, self))
         self._diag_timer = self.create_timer(DIAG_PERIOD, timer_callback(self._publish_diagnostics, self),
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_pre_set_parameters_callback(self._coerce_params)
-        self.add_on_set_parameters_callback(self._check_params)
-        self.add_post_set_parameters_callback(self._apply_params)
+        compat.add_set_parameters_callbacks(self, self._coerce_params, self._check_params, self._apply_params)
         self._warn_unused_qos_overrides()
         source = (f"CAN {self._config.can_interface}" if self._can else
                   f"CAN frames on {self.resolve_topic_name(CAN_TOPIC)}" if self._config.can_from_topic else "topics")
@@ -179,19 +179,27 @@ class SkidMonitorNode(Node):
             self._add_rate(name, self._received_count(name))
 
     def _make_subscriptions(self, inputs: list[tuple[Any, str, Callable[[Any], None], Any]]) -> None:
-        """Polled subscriptions (``PolledSubscription``) with qos_overrides; plain callbacks where
-        rclpy lacks the internal API they are built on."""
+        """Polled subscriptions (``PolledSubscription``) with qos_overrides; plain callbacks, with a
+        warning, where rclpy lacks the internal API they are built on (``compat`` feature
+        ``polled_inputs``, chosen once per process)."""
         qos = self._input_qos()
-        try:
-            self._polled = [PolledSubscription(self, t, name, qos, cb, decode, self._undecodable(name),
-                                               overrides=overridable())
-                            for t, name, cb, decode in inputs]
-        except (ImportError, AttributeError, TypeError) as exc:  # an rclpy whose internals differ
-            self.get_logger().warning(f"polled subscriptions unavailable ({exc!r}); using callbacks")
-            self._polled = []
-            for t, name, cb, _ in inputs:
-                self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks(),
-                                         qos_overriding_options=overridable())
+        why = f"{compat.FALLBACKS_ENV} asks for the fallback"
+        if compat.use("polled_inputs", lambda: True):
+            try:
+                for t, name, cb, decode in inputs:
+                    self._polled.append(PolledSubscription(self, t, name, qos, cb, decode, self._undecodable(name),
+                                                           overrides=overridable()))
+                return
+            except (ImportError, AttributeError, TypeError) as exc:  # an rclpy whose internals differ
+                for sub in self._polled:
+                    sub.destroy()
+                compat.fallback_taken("polled_inputs")
+                why = repr(exc)
+        self.get_logger().warning(f"polled subscriptions unavailable ({why}); using subscription callbacks")
+        self._polled = []
+        for t, name, cb, _ in inputs:
+            self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks(),
+                                     qos_overriding_options=overridable())
 
     def _input_handler(self, name: str, stamped: bool) -> Callable[[Any], None]:
         """What a message of input ``name`` goes through: counted, converted at its header stamp
@@ -486,6 +494,24 @@ class SkidMonitorNode(Node):
         if self._can is not None:
             self._can.start()
 
+    def last_report(self, why: str) -> None:
+        """The last /diagnostics, as the node stops (``why``: SIGINT, SIGTERM): the state and counts
+        at the stop, level STALE (no more outputs follow); waits up to ``LAST_REPORT_WAIT`` for
+        reliable subscribers to have it."""
+        if not self.context.ok():
+            return
+        statuses = [self._diagnostic_status(), *self._rate_statuses()]
+        statuses[0].level = bytes([int(Level.STALE)])
+        statuses[0].message = f"stopped ({why}); {statuses[0].message}"
+        msg = DiagnosticArray(status=statuses)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        try:
+            self._diag_pub.publish(msg)
+            self._diag_pub.wait_for_all_acked(Duration(seconds=LAST_REPORT_WAIT))
+        except Exception:  # the context went meanwhile (RCLError): nothing more to say
+            if self.context.ok():
+                raise
+
     def stop(self) -> None:
         """Stop the CAN reader and destroy the polled inputs (before ``destroy_node``)."""
         if self._can is not None:
@@ -505,46 +531,53 @@ def _failed_result(t: float, error: str, last: CycleResult | None) -> CycleResul
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """``ros2 run skid_monitor node``: exit status 0 on SIGINT/SIGTERM; 2, with one line, when it
-    cannot start (a refused parameter, parameter file, ROS argument or ROS_DOMAIN_ID)."""
+    """``ros2 run skid_monitor node``: exit status 0 on SIGINT/SIGTERM (within ``STEP`` + a last
+    /diagnostics, well under 2 s); 2, with one line, when it cannot start (a refused parameter,
+    parameter file, ROS argument, ROS_DOMAIN_ID or SKID_MONITOR_EXECUTOR)."""
     argv = list(sys.argv if args is None else args)
-    try:
-        check_domain_id()
-        check_params_files(argv)
-        _init_rclpy(argv)
-        run_node()
-    except UserError as exc:
-        print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
-        return 2
+    with StopSignals() as stop:
+        try:
+            check_domain_id()
+            check_params_files(argv)
+            _init_rclpy(argv)
+            run_node(stop)
+        except UserError as exc:
+            print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
+            return 2
     return 0
 
 
 def _init_rclpy(argv: list[str]) -> None:
-    """``rclpy.init`` (its SIGINT and SIGTERM handlers shut the context down); UserError when rcl
-    refuses the arguments or the parameter file."""
+    """``rclpy.init`` without rclpy's signal handlers (``StopSignals`` stops the node, before the
+    context goes); UserError when rcl refuses the arguments or the parameter file."""
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except (_rclpy.RCLError, _rclpy.UnknownROSArgsError) as exc:
         raise UserError(f"cannot start: {_first_line(exc)}") from None
 
 
-def run_node() -> None:
-    """Create the node on rclpy's default context, spin it until SIGINT/SIGTERM, then tear down."""
+def run_node(stop: StopSignals | None = None) -> None:
+    """Create the node on rclpy's default context, spin it until ``stop`` (SIGINT/SIGTERM) or the
+    context's shutdown, then tear down: the last /diagnostics, the executor, the node, the context."""
+    stop = stop if stop is not None else StopSignals()
     node: SkidMonitorNode | None = None
     executor: Any = None
     try:
-        node = SkidMonitorNode()
         executor = make_executor()
+        node = SkidMonitorNode()
         executor.add_node(node)
+        node.get_logger().info(compat.summary(describe(executor)))
         node.start()
-        spin(executor)
+        spin(executor, stop.event)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError as exc:
         if node is None or rclpy.ok():
             raise UserError(f"cannot start: {_first_line(exc)}") from None
-        # else: SIGINT/SIGTERM shut the context down while a callback was publishing: a clean stop
+        # else: the context was shut down while a callback was publishing: a clean stop
     finally:
+        if node is not None:
+            node.last_report(stop.received or "shutdown")
         if executor is not None:
             executor.shutdown()  # stop the executor before the node it runs goes
         if node is not None:

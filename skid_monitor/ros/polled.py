@@ -15,11 +15,12 @@ import struct
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message
+
+from skid_monitor.ros import compat
 
 __all__ = [
     "CDR_LE",
@@ -35,14 +36,14 @@ CDR_LE = b"\x00\x01"  # encapsulation header of plain little-endian CDR, what io
 DECODE_ERRORS = (ValueError, IndexError, struct.error)  # io.cdr on bytes it cannot read (UnicodeDecodeError too)
 
 
-def no_sub_event_callbacks() -> SubscriptionEventCallbacks:
+def no_sub_event_callbacks() -> Any:
     """No QoS-event waitables on a subscription (each would be checked on every executor wake-up)."""
-    return SubscriptionEventCallbacks(use_default_callbacks=False)
+    return compat.event_callbacks()[1](use_default_callbacks=False)
 
 
-def no_pub_event_callbacks() -> PublisherEventCallbacks:
+def no_pub_event_callbacks() -> Any:
     """No QoS-event waitables on a publisher; an incompatible peer is reported on its own side."""
-    return PublisherEventCallbacks(use_default_callbacks=False)
+    return compat.event_callbacks()[0](use_default_callbacks=False)
 
 
 def timer_callback(fn: Callable[[], None], node: Node) -> Callable[[], None]:
@@ -87,8 +88,8 @@ class PolledSubscription:
         if overrides is not None:  # what Node.create_subscription does: qos_overrides.<topic>.subscription.*
             _declare_qos_parameters(Subscription, node, node.resolve_topic_name(topic), qos, overrides)
         self.qos = qos
-        with node.handle:
-            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile(), None)
+        with node.handle:  # four arguments: Humble's and Jazzy's C API; Kilted's fifth (a content filter) defaults
+            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
         self.msg_type, self.handler, self.topic, self.decode = msg_type, handler, topic, decode
         self.undecodable = undecodable
         self.limit = 10 * qos.depth  # messages taken per drain() at most
