@@ -16,7 +16,12 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from skid_monitor.errors import UserError
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 __all__ = [
     "FALLBACKS_ENV",
@@ -44,18 +49,21 @@ class Feature:
     uses: str  # what the node uses where it is there
     instead: str  # the fallback that behaves the same
     test: str  # the test that runs the fallback (file::function), checked by test_rclpy_api
+    fallback_uses: tuple[str, ...] = ()  # rclpy names only the fallback uses: needed where a guard is missing
 
 
 FEATURES: dict[str, Feature] = {
     "events_executor": Feature(
-        role="executor", guards=("rclpy.experimental", "rclpy.experimental.events_executor.EventsExecutor"),
+        role="executor",
+        guards=("rclpy.experimental.events_executor", "rclpy.experimental.events_executor.EventsExecutor"),
         lacking="Humble (and an rclpy built without it)",
         uses="EventsExecutor (rclpy.experimental)", instead="SingleThreadedExecutor",
         test="test/dds/test_executors.py::test_every_executor_and_fallback_gives_the_same_outputs"),
     "polled_inputs": Feature(
         role="inputs", guards=("rclpy.qos_overriding_options._declare_qos_parameters",),
         lacking="an rclpy whose internal subscription API differs (checked when the inputs are made)",
-        uses="polled subscriptions (read once per cycle)", instead="subscription callbacks",
+        uses="polled subscriptions (read once per cycle)",
+        instead="subscription callbacks (kept for the cycle)",
         test="test/dds/test_executors.py::test_every_executor_and_fallback_gives_the_same_outputs"),
     "set_parameters_callbacks": Feature(
         role="parameter callbacks",
@@ -67,6 +75,8 @@ FEATURES: dict[str, Feature] = {
         role="QoS event callbacks", guards=("rclpy.event_handler", "rclpy.event_handler.PublisherEventCallbacks",
                 "rclpy.event_handler.SubscriptionEventCallbacks"),
         lacking="Humble (rclpy.qos_event there)", uses="rclpy.event_handler", instead="rclpy.qos_event",
+        fallback_uses=("rclpy.qos_event", "rclpy.qos_event.PublisherEventCallbacks",
+                       "rclpy.qos_event.SubscriptionEventCallbacks"),
         test="test/dds/test_executors.py::test_every_executor_and_fallback_gives_the_same_outputs"),
 }
 
@@ -74,14 +84,14 @@ _chosen: dict[str, bool] = {}  # feature → True: the feature, False: its fallb
 
 
 def forced() -> frozenset[str]:
-    """The features whose fallback ``SKID_MONITOR_FALLBACKS`` asks for; ValueError for an unknown name."""
+    """The features whose fallback ``SKID_MONITOR_FALLBACKS`` asks for; UserError for an unknown name."""
     raw = os.environ.get(FALLBACKS_ENV, "").strip()
     if raw == "all":
         return frozenset(FEATURES)
     names = frozenset(n.strip() for n in raw.split(",") if n.strip())
     unknown = sorted(names - set(FEATURES))
     if unknown:
-        raise ValueError(f"{FALLBACKS_ENV}: unknown feature(s) {', '.join(unknown)}; "
+        raise UserError(f"{FALLBACKS_ENV}: unknown feature(s) {', '.join(unknown)}; "
                          f"known: all, {', '.join(FEATURES)}")
     return names
 
@@ -154,7 +164,7 @@ def event_callbacks() -> tuple[Any, Any]:
     return PublisherEventCallbacks, SubscriptionEventCallbacks
 
 
-def add_set_parameters_callbacks(node: Any, pre: Callable[[list[Any]], list[Any]], on: Callable[[list[Any]], Any],
+def add_set_parameters_callbacks(node: Node, pre: Callable[[list[Any]], list[Any]], on: Callable[[list[Any]], Any],
                                  post: Callable[[list[Any]], None]) -> None:
     """Registers ``pre`` (may change the list), ``on`` (validates) and ``post`` (after a set) on ``node``.
 
@@ -186,5 +196,5 @@ def add_set_parameters_callbacks(node: Any, pre: Callable[[list[Any]], list[Any]
     def set_parameters(parameter_list: list[Any]) -> list[Any]:
         return [set_parameters_atomically([p]) for p in parameter_list]
 
-    node.set_parameters_atomically = set_parameters_atomically
-    node.set_parameters = set_parameters
+    setattr(node, "set_parameters_atomically", set_parameters_atomically)  # noqa: B010 (what the services call)
+    setattr(node, "set_parameters", set_parameters)  # noqa: B010

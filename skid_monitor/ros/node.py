@@ -58,8 +58,8 @@ from skid_monitor.ros.params import (
 )
 from skid_monitor.ros.polled import (
     INPUT_DEPTH,
+    CallbackSubscription,
     PolledSubscription,
-    no_sub_event_callbacks,
     timer_callback,
 )
 
@@ -131,7 +131,7 @@ class SkidMonitorNode(Node):
 
         self._can: CanInput | None = None
         self._frame_decoder: Any = None  # the CAN decoder of can.from_topic
-        self._polled: list[PolledSubscription] = []
+        self._polled: list[PolledSubscription | CallbackSubscription] = []  # drained by each cycle
         self._t_read = 0.0  # s, node clock of the cycle reading the polled inputs
         self._rates: list[FrequencyStatus] = []
         if self._config.can_interface:
@@ -179,9 +179,10 @@ class SkidMonitorNode(Node):
             self._add_rate(name, self._received_count(name))
 
     def _make_subscriptions(self, inputs: list[tuple[Any, str, Callable[[Any], None], Any]]) -> None:
-        """Polled subscriptions (``PolledSubscription``) with qos_overrides; plain callbacks, with a
-        warning, where rclpy lacks the internal API they are built on (``compat`` feature
-        ``polled_inputs``, chosen once per process)."""
+        """Polled subscriptions (``PolledSubscription``) with qos_overrides; where rclpy lacks the
+        internal API they are built on, with a warning, subscriptions whose callbacks keep the
+        messages for the cycle (``CallbackSubscription``: the same stamps and order); ``compat``
+        feature ``polled_inputs``, chosen once per process."""
         qos = self._input_qos()
         why = f"{compat.FALLBACKS_ENV} asks for the fallback"
         if compat.use("polled_inputs", lambda: True):
@@ -196,10 +197,8 @@ class SkidMonitorNode(Node):
                 compat.fallback_taken("polled_inputs")
                 why = repr(exc)
         self.get_logger().warning(f"polled subscriptions unavailable ({why}); using subscription callbacks")
-        self._polled = []
-        for t, name, cb, _ in inputs:
-            self.create_subscription(t, name, cb, qos, event_callbacks=no_sub_event_callbacks(),
-                                     qos_overriding_options=overridable())
+        self._polled = [CallbackSubscription(self, t, name, qos, cb, overrides=overridable())
+                        for t, name, cb, _ in inputs]
 
     def _input_handler(self, name: str, stamped: bool) -> Callable[[Any], None]:
         """What a message of input ``name`` goes through: counted, converted at its header stamp
@@ -538,6 +537,7 @@ def main(args: Sequence[str] | None = None) -> int:
     with StopSignals() as stop:
         try:
             check_domain_id()
+            compat.forced()  # SKID_MONITOR_FALLBACKS names known features
             check_params_files(argv)
             _init_rclpy(argv)
             run_node(stop)

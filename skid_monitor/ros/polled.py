@@ -25,6 +25,7 @@ from skid_monitor.ros import compat
 __all__ = [
     "CDR_LE",
     "INPUT_DEPTH",
+    "CallbackSubscription",
     "PolledSubscription",
     "no_pub_event_callbacks",
     "no_sub_event_callbacks",
@@ -126,3 +127,36 @@ class PolledSubscription:
     def destroy(self) -> None:
         """Destroy the reader once no take is running."""
         self.handle.destroy_when_not_in_use()
+
+
+class CallbackSubscription:
+    """The fallback of ``PolledSubscription`` where rclpy's internals differ: a plain subscription
+    whose callback keeps each message (the newest ``qos.depth``, as the reader's history would) for
+    ``drain()``, so the cycle handles the inputs as with polling (the same receive stamps)."""
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Callable[[Any], None],
+                 overrides: QoSOverridingOptions | None = None) -> None:
+        from collections import deque
+
+        self.node, self.handler = node, handler
+        self.waiting: deque[Any] = deque(maxlen=qos.depth)
+        keep = self.waiting.append
+
+        def callback(msg: Any) -> None:  # a function: rclpy takes the signature of its callbacks
+            keep(msg)
+
+        self.subscription = node.create_subscription(msg_type, topic, callback, qos,
+                                                     event_callbacks=no_sub_event_callbacks(),
+                                                     qos_overriding_options=overrides)
+
+    def drain(self) -> int:
+        """Handle every message kept since the last drain; returns how many."""
+        waiting, handler = self.waiting, self.handler
+        n = 0
+        while waiting:
+            handler(waiting.popleft())
+            n += 1
+        return n
+
+    def destroy(self) -> None:
+        self.node.destroy_subscription(self.subscription)
