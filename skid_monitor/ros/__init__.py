@@ -3,7 +3,8 @@
 - ``messages``: ROS message ↔ samples and results, duck-typed (no ROS import; bag/ uses it too).
 - ``params``: parameter descriptors, overrides and start-up checks; ``NodeConfig``.
 - ``polled``: input subscriptions read once per cycle.
-- ``executor``: the executor that spins the node, and ``spin``.
+- ``executor``: the executor that spins the node, ``spin`` and ``StopSignals`` (SIGINT, SIGTERM).
+- ``compat``: where the distros' rclpy differ (Humble, Jazzy, Kilted, Rolling), and the fallbacks.
 - ``node``: ``SkidMonitorNode`` and ``main`` (``ros2 run skid_monitor node``).
 
 Importing this package imports no ROS; the node's names load rclpy when first used.
