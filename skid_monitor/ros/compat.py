@@ -50,6 +50,7 @@ class Feature:
     instead: str  # the fallback that behaves the same
     test: str  # the test that runs the fallback (file::function), checked by test_rclpy_api
     fallback_uses: tuple[str, ...] = ()  # rclpy names only the fallback uses: needed where a guard is missing
+    module: str = "skid_monitor/ros/compat.py"  # the only file that may use the guarded names (behind the probe)
 
 
 FEATURES: dict[str, Feature] = {
@@ -58,11 +59,12 @@ FEATURES: dict[str, Feature] = {
         guards=("rclpy.experimental.events_executor", "rclpy.experimental.events_executor.EventsExecutor"),
         lacking="Humble (and an rclpy built without it)",
         uses="EventsExecutor (rclpy.experimental)", instead="SingleThreadedExecutor",
+        module="skid_monitor/ros/executor.py",
         test="test/dds/test_executors.py::test_every_executor_and_fallback_gives_the_same_outputs"),
     "polled_inputs": Feature(
         role="inputs", guards=("rclpy.qos_overriding_options._declare_qos_parameters",),
         lacking="an rclpy whose internal subscription API differs (checked when the inputs are made)",
-        uses="polled subscriptions (read once per cycle)",
+        uses="polled subscriptions (read once per cycle)", module="skid_monitor/ros/polled.py",
         instead="subscription callbacks (kept for the cycle)",
         test="test/dds/test_executors.py::test_every_executor_and_fallback_gives_the_same_outputs"),
     "set_parameters_callbacks": Feature(

@@ -109,8 +109,9 @@ def exists(name: str, modules: dict) -> bool:
 
 
 def guarded() -> dict[str, str]:
-    """rclpy name → the compat feature whose fallback runs where the name is missing."""
-    return {name: feature for feature, f in FEATURES.items() for name in f.guards}
+    """rclpy name → the file allowed to use it behind the probe of the compat feature whose fallback
+    runs where the name is missing."""
+    return {name: f.module for f in FEATURES.values() for name in f.guards}
 
 
 def fallback_only(modules: dict) -> set[str]:
@@ -155,9 +156,10 @@ def test_the_package_uses_rclpy_names():
 @pytest.mark.parametrize("distro", DISTROS)
 def test_every_rclpy_name_exists_on_the_distro_or_has_a_fallback(distro):
     modules = _api(distro)
-    excused = set(guarded()) | fallback_only(modules)
+    guards, excused = guarded(), fallback_only(modules)
     missing = {name: sorted(files) for name, files in package_names().items()
-               if not exists(name, modules) and name not in excused}
+               if not exists(name, modules) and name not in excused
+               and not (name in guards and files == {guards[name]})}
     assert not missing, f"rclpy names that {distro} lacks, used without a fallback (compat.FEATURES): {missing}"
 
 
