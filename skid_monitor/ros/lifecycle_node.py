@@ -197,6 +197,11 @@ class SkidMonitorLifecycleNode(LifecycleNodeMixin, SkidMonitorNode):
     def start(self) -> None:
         """Nothing: the CAN reader starts on activate."""
 
+    def last_report(self, why: str) -> None:
+        """The plain node's last /diagnostics, while active (nothing is published otherwise)."""
+        if self._active:
+            super().last_report(why)
+
     def stop(self) -> None:
         """At process end (SIGINT/SIGTERM), in any state: stop and release what there is."""
         self._stop_running()

@@ -15,15 +15,17 @@ import struct
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message
 
+from skid_monitor.ros import compat
+
 __all__ = [
     "CDR_LE",
     "INPUT_DEPTH",
+    "CallbackSubscription",
     "PolledSubscription",
     "no_pub_event_callbacks",
     "no_sub_event_callbacks",
@@ -35,14 +37,14 @@ CDR_LE = b"\x00\x01"  # encapsulation header of plain little-endian CDR, what io
 DECODE_ERRORS = (ValueError, IndexError, struct.error)  # io.cdr on bytes it cannot read (UnicodeDecodeError too)
 
 
-def no_sub_event_callbacks() -> SubscriptionEventCallbacks:
+def no_sub_event_callbacks() -> Any:
     """No QoS-event waitables on a subscription (each would be checked on every executor wake-up)."""
-    return SubscriptionEventCallbacks(use_default_callbacks=False)
+    return compat.event_callbacks()[1](use_default_callbacks=False)
 
 
-def no_pub_event_callbacks() -> PublisherEventCallbacks:
+def no_pub_event_callbacks() -> Any:
     """No QoS-event waitables on a publisher; an incompatible peer is reported on its own side."""
-    return PublisherEventCallbacks(use_default_callbacks=False)
+    return compat.event_callbacks()[0](use_default_callbacks=False)
 
 
 def timer_callback(fn: Callable[[], None], node: Node) -> Callable[[], None]:
@@ -87,8 +89,8 @@ class PolledSubscription:
         if overrides is not None:  # what Node.create_subscription does: qos_overrides.<topic>.subscription.*
             _declare_qos_parameters(Subscription, node, node.resolve_topic_name(topic), qos, overrides)
         self.qos = qos
-        with node.handle:
-            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile(), None)
+        with node.handle:  # four arguments: Humble's and Jazzy's C API; Kilted's fifth (a content filter) defaults
+            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
         self.msg_type, self.handler, self.topic, self.decode = msg_type, handler, topic, decode
         self.undecodable = undecodable
         self.limit = 10 * qos.depth  # messages taken per drain() at most
@@ -125,3 +127,36 @@ class PolledSubscription:
     def destroy(self) -> None:
         """Destroy the reader once no take is running."""
         self.handle.destroy_when_not_in_use()
+
+
+class CallbackSubscription:
+    """The fallback of ``PolledSubscription`` where rclpy's internals differ: a plain subscription
+    whose callback keeps each message (the newest ``qos.depth``, as the reader's history would) for
+    ``drain()``, so the cycle handles the inputs as with polling (the same receive stamps)."""
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, handler: Callable[[Any], None],
+                 overrides: QoSOverridingOptions | None = None) -> None:
+        from collections import deque
+
+        self.node, self.handler = node, handler
+        self.waiting: deque[Any] = deque(maxlen=qos.depth)
+        keep = self.waiting.append
+
+        def callback(msg: Any) -> None:  # a function: rclpy takes the signature of its callbacks
+            keep(msg)
+
+        self.subscription = node.create_subscription(msg_type, topic, callback, qos,
+                                                     event_callbacks=no_sub_event_callbacks(),
+                                                     qos_overriding_options=overrides)
+
+    def drain(self) -> int:
+        """Handle every message kept since the last drain; returns how many."""
+        waiting, handler = self.waiting, self.handler
+        n = 0
+        while waiting:
+            handler(waiting.popleft())
+            n += 1
+        return n
+
+    def destroy(self) -> None:
+        self.node.destroy_subscription(self.subscription)

@@ -21,6 +21,7 @@ import uuid
 from collections import deque
 
 import can
+import pytest
 
 from skid_monitor.can import live
 from skid_monitor.core.result import Level, Status
