@@ -8,6 +8,10 @@
   <maintainer email="skid-monitor@example.com">skid_monitor developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Supported ROS 2 distros: Humble, Jazzy, Kilted, Rolling (where rclpy differs:
+       skid_monitor/ros/compat.py). Checked: Kilted and Jazzy over real DDS (./run test), Humble
+       against its rclpy API (test/unit/test_rclpy_api.py). -->
+
   <!-- Every third-party import of skid_monitor/ is declared here (when rosdep has a key for it)
        and in setup.py (test/unit/test_package.py checks both). Every key here resolves with
        rosdep install (from the paths, source packages ignored) on Humble, Jazzy, Kilted and Rolling
