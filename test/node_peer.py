@@ -63,14 +63,27 @@ def imu(t: float, yaw: YawRate | None, acc: Acceleration | None) -> Imu:
     return msg
 
 
+def steering_joint_state(s: Steering, joint: str = "steering") -> JointState:
+    """A stamped steering JointState (``steering.msg_type: sensor_msgs/msg/JointState``): the angle
+    (rad) as the ``position`` of ``joint``, stamped with the sample's time."""
+    msg = JointState()
+    set_stamp(msg.header, s.t)
+    msg.name = [joint]
+    msg.position = [float(s.angle)]
+    return msg
+
+
 def float64(x: float) -> Float64:
     """A Float64 (steering angle rad, or road friction φ)."""
     return Float64(data=float(x))
 
 
-def messages(samples: Iterable[Sample], joints: tuple[str, ...] = JOINTS) -> Iterator[tuple[str, Any, float]]:
+def messages(samples: Iterable[Sample], joints: tuple[str, ...] = JOINTS,
+             steering_joint: str | None = None) -> Iterator[tuple[str, Any, float]]:
     """(topic, message, sample time) in time order; a YawRate and an Acceleration with the same stamp
-    share one Imu message. Steering and RoadFriction become Float64 (no stamp: the node stamps them)."""
+    share one Imu message. RoadFriction becomes a Float64 (no stamp: the node stamps it with the
+    cycle that reads it); Steering too, or with ``steering_joint`` a JointState stamped with the
+    sample's time (``steering_joint_state``), which a lock-step test can send ahead of its cycle."""
     pending_yaw: YawRate | None = None
     pending_acc: Acceleration | None = None
 
@@ -96,7 +109,8 @@ def messages(samples: Iterable[Sample], joints: tuple[str, ...] = JOINTS) -> Ite
         if isinstance(s, WheelSpeeds):
             yield "wheel_speeds", joint_state(s, joints), s.t
         elif isinstance(s, Steering):
-            yield "steering_angle", float64(s.angle), s.t
+            yield "steering_angle", (float64(s.angle) if steering_joint is None
+                                     else steering_joint_state(s, steering_joint)), s.t
         elif isinstance(s, RoadFriction):
             yield "road_friction", float64(s.phi), s.t
     yield from flush()

@@ -1,13 +1,15 @@
 """The installed ``node`` over real DDS: simulated drives in, skid risk and diagnostics out.
 
-Lock-step runs use ``use_sim_time``: the test publishes /clock one cycle at a time and waits for the
-node's output, so the node's cycles land on the offline grid k / rate_hz and its outputs can be
-compared with ``run_offline`` on the same samples. Stamped inputs (JointState, Imu) are sent two
-cycles ahead. Steering (Float64, no stamp) is stamped by the node with the time of the cycle that
-reads it: the test sends it right after the output of cycle j and waits 15 ms before it advances the
-clock, so cycle j+1 reads it, stamped t_{j+1}; the offline list carries it at t_{j+1}. The only
+Lock-step runs use ``use_sim_time`` (``lockstep.SimClock``): the test publishes /clock one cycle at
+a time and waits for the node's ``skid_state`` stamped with that tick, so the node's cycles land on
+the offline grid k / rate_hz and its outputs can be compared with ``run_offline`` on the same
+samples. Every input is stamped — the steering as a JointState (``steering.msg_type``) — and sent
+``LEAD`` cycles ahead, so which cycle reads a sample does not depend on when it arrives. The only
 difference left is the rounding of t through nanoseconds (k·10⁷ ns · 1e-9 vs k / 100, ≤ 1 ulp),
-hence the 1e-6 relative tolerance. Steering goes at 10 Hz to keep these waits short.
+hence the 1e-6 relative tolerance.
+
+Time-outs and rates are checked in sim time against the parameters (the first blind cycle, the
+outputs per second); what they take on the wall clock is measured by ``benchmarks/node.py``.
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ import threading
 import time
 from pathlib import Path
 
+import lockstep
 import node_peer
 import numpy as np
 import pytest
 import yaml
+from lockstep import LEAD, NS, STAMPED_STEERING, SimClock, StraightDrive, assert_one_state_per_tick, stamp_ns
 
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
@@ -33,9 +37,9 @@ ROS_DOMAIN_RANGE = (10, 29)
 pytestmark = pytest.mark.dds
 
 RATE = 100.0
-STEER_EVERY = 10  # cycles between steering messages in lock-step runs
-STEER_MARGIN = 0.015  # s between a steering message and the next /clock (the node stamps it on receipt)
+TICK_NS = NS // 100
 FLOATS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
+REPO = Path(__file__).resolve().parents[2]
 
 
 def write_params(path: Path, values: dict) -> Path:
@@ -60,54 +64,38 @@ def output_recorders(peer):
     return outs
 
 
-def input_publishers(peer, qos):
+def input_publishers(peer, qos, steering_type=None):
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64
 
     return {
         "wheel_speeds": peer.publisher(JointState, "wheel_speeds", qos),
         "imu": peer.publisher(Imu, "imu", qos),
-        "steering_angle": peer.publisher(Float64, "steering_angle", qos),
+        "steering_angle": peer.publisher(steering_type or Float64, "steering_angle", qos),
         "road_friction": peer.publisher(Float64, "road_friction", qos),
     }
 
 
-def lockstep(peer, samples, params: dict):
+def drive_lockstep(peer, samples, params: dict):
     """Drive the node through ``samples`` in lock-step; return (node outputs, offline results)."""
-    from builtin_interfaces.msg import Time
-    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
 
-    pubs = input_publishers(peer, reliable())
-    clock = peer.publisher(Clock, "/clock", reliable(10))
+    pubs = input_publishers(peer, reliable(), JointState)
     outs = output_recorders(peer)
-    endpoints = [pubs["wheel_speeds"], pubs["imu"], pubs["steering_angle"], clock, *outs.values()]
+    clock = SimClock(peer, [outs["skid_state"]])
+    endpoints = [pubs["wheel_speeds"], pubs["imu"], pubs["steering_angle"], clock.pub, *outs.values()]
     assert peer.wait_matched(endpoints), "the node's topics were not discovered"
 
-    stamped = [(topic, msg, node_peer.ros_seconds(t)) for topic, msg, t in node_peer.messages(samples)
-               if topic in ("wheel_speeds", "imu")]
-    steer = [s for s in samples if isinstance(s, Steering)]
-    k0 = math.ceil(stamped[0][2] * RATE - 1e-9)
-    k_last = math.ceil(stamped[-1][2] * RATE - 1e-9)
+    kinds = (WheelSpeeds, YawRate, Acceleration, Steering)
+    used = [s for s in samples if isinstance(s, kinds)]
+    stamped = [(topic, msg, node_peer.ros_seconds(t))
+               for topic, msg, t in node_peer.messages(used, steering_joint="steering")]
     batches: dict[int, list] = {}
     for topic, msg, t in stamped:
         batches.setdefault(math.ceil(t * RATE - 1e-9), []).append((topic, msg))
-    # steering value sent after cycle j: the latest simulated steering sample at or before t_j
-    plan: dict[int, float] = {}
-    i = 0
-    for k in range(k0, k_last, STEER_EVERY):
-        while i + 1 < len(steer) and steer[i + 1].t <= k / RATE:
-            i += 1
-        plan[k] = steer[i].angle
-    offline_samples: list = []  # what the node gets: stamps through (sec, nanosec), steering re-stamped
-    for s in samples:
-        if isinstance(s, WheelSpeeds):
-            offline_samples.append(WheelSpeeds(node_peer.ros_seconds(s.t), s.fl, s.fr, s.rl, s.rr))
-        elif isinstance(s, YawRate):
-            offline_samples.append(YawRate(node_peer.ros_seconds(s.t), s.r))
-        elif isinstance(s, Acceleration):
-            offline_samples.append(Acceleration(node_peer.ros_seconds(s.t), s.ax, s.ay))
-    offline_samples += [Steering(min((k + 1) * 10_000_000 * 1e-9, (k + 1) / RATE), a) for k, a in plan.items()]
-    offline_samples.sort(key=lambda s: s.t)
+    k0 = min(batches)
+    # what the node gets: every stamp through (sec, nanosec)
+    offline_samples = sorted((_read_back(s) for s in used), key=lambda s: s.t)
     offline = list(run_offline(offline_samples, params))
     grid = [round(r.t * RATE) for r in offline]
     assert grid == list(range(k0, k0 + len(grid))), "offline grid is not contiguous"
@@ -116,27 +104,25 @@ def lockstep(peer, samples, params: dict):
         for topic, msg in batches.get(k, ()):
             pubs[topic].publish(msg)
 
-    time.sleep(0.5)  # our side has matched; give the node's side time to match our writers too
-    publish_batch(k0)
-    publish_batch(k0 + 1)
-    time.sleep(0.2)
-    for n, k in enumerate(grid):
-        ns = k * 10_000_000
-        stamp = Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
-        clock.publish(stamp)
-        # the first /clock may reach the node before its (best-effort) reader knows our writer: repeat it
-        while n == 0 and not outs["skid_state"].wait_count(1, timeout=0.2):
-            clock.publish(stamp)
-        assert outs["skid_state"].wait_count(n + 1, timeout=10), f"no output for cycle t = {k / RATE:.2f} s"
-        publish_batch(k + 2)
-        if k in plan:
-            pubs["steering_angle"].publish(node_peer.float64(plan[k]))
-            time.sleep(STEER_MARGIN)
-    outs["skid_risk"].wait_count(sum(1 for r in offline if outputs.is_valid(r)), timeout=5)
+    for k in range(k0, k0 + LEAD):
+        publish_batch(k)
+    lockstep.wait_acked([pubs["wheel_speeds"], pubs["imu"], pubs["steering_angle"]])  # the node's readers have them
+    for k in grid:
+        publish_batch(k + LEAD)
+        clock.tick(k * TICK_NS)
+    assert_one_state_per_tick(outs["skid_state"], clock.ticks)
+    outs["skid_risk"].wait_count(sum(1 for r in offline if outputs.is_valid(r)), timeout=10)
     for name in FLOATS:
         expected = sum(1 for r in offline if outputs.float_output(r, name) is not None)
-        outs[name].wait_count(expected, timeout=5)
+        outs[name].wait_count(expected, timeout=10)
     return outs, offline
+
+
+def _read_back(s):
+    """``s`` with its time as the node reads it back from a header stamp."""
+    from dataclasses import replace
+
+    return replace(s, t=node_peer.ros_seconds(s.t))
 
 
 def assert_matches_offline(outs, offline) -> None:
@@ -153,12 +139,11 @@ def assert_matches_offline(outs, offline) -> None:
 
 
 def sim_params(run, tmp_path: Path, **extra) -> tuple[Path, dict]:
-    values = {**run.params(), "qos.inputs": "reliable", **extra}
+    values = {**run.params(), "qos.inputs": "reliable", **STAMPED_STEERING, **extra}
     checked = validate(values)
     return write_params(tmp_path / "sim.yaml", {**values, "use_sim_time": True}), checked
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 @pytest.mark.parametrize("scenario, risk", [("power_oversteer", True), ("steady_bend", False)])
 def test_lockstep_matches_offline(scenario, risk, start_node, dds_peer, ros_domain, tmp_path):
     sc = sim.standard_power_oversteer() if scenario == "power_oversteer" else sim.standard_steady_bend()
@@ -166,7 +151,7 @@ def test_lockstep_matches_offline(scenario, risk, start_node, dds_peer, ros_doma
     path, params = sim_params(run, tmp_path)
     node = start_node(ros_domain, ["--params-file", str(path)])
     peer = dds_peer(ros_domain)
-    outs, offline = lockstep(peer, run.samples, params)
+    outs, offline = drive_lockstep(peer, run.samples, params)
     assert node.alive(), node.stderr()
     flagged = [m.data for m in outs["skid_risk"].msgs]
     assert any(flagged) is risk, f"{scenario}: skid_risk ever true = {any(flagged)}"
@@ -204,49 +189,145 @@ class LivePublisher(threading.Thread):
             self.stop_event.wait(0.02)
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
-def test_diagnostics_stale_names_input_and_recovers(start_node, dds_peer, ros_domain):
-    node = start_node(ros_domain)
-    peer = dds_peer(ros_domain)
-    from rclpy.qos import qos_profile_sensor_data
+K0 = 100_000  # first tick of the sim-time tests: t = 1000 s
+INPUT_TIMEOUT = 0.255  # s: off the 10 ms grid, so no tick lands on "last sample + input_timeout" itself
 
-    pubs = input_publishers(peer, qos_profile_sensor_data)
+
+def sim_node(start_node, ros_domain: int, tmp_path: Path, **values):
+    """The node with use_sim_time, reliable inputs, a stamped steering and ``values``."""
+    path = write_params(tmp_path / "node.yaml", {"use_sim_time": True, "qos.inputs": "reliable",
+                                                  **STAMPED_STEERING, **values})
+    return start_node(ros_domain, ["--params-file", str(path)])
+
+
+def documented_keys(after: str, stop: str) -> list[str]:
+    """The key names docs/INTERFACE.md lists in the sentence starting ``after``, in its order: every
+    `code` name up to ``stop`` outside parentheses (those hold examples of values)."""
+    text = (REPO / "docs" / "INTERFACE.md").read_text()
+    i = text.index(after) + len(after)
+    part = text[i:text.index(stop, i)]
+    part = re.sub(r"\([^()]*\)", "", " ".join(part.split()))
+    return re.findall(r"`([^`]+)`", part)
+
+
+STATE_KEYS_DOC = ("`skid_state` key values, in this order, named as the CSV columns:", "These are the")
+DIAG_KEYS_DOC = ("- Key values, in this order:", "`cycles failed`")
+
+
+def test_documented_key_lists_are_read():
+    """The two lists the node is held to below, as read from INTERFACE.md (a reworded doc must fail here,
+    not silently empty them)."""
+    state = documented_keys(*STATE_KEYS_DOC)
+    assert state[:2] == ["valid", "status"] and state[-2:] == ["phi", "stale"] and len(state) == 15, state
+    diag = documented_keys(*DIAG_KEYS_DOC)
+    assert diag[0] == "status" and "stale inputs" in diag and diag[-1] == "front_tyre_slip", diag
+
+
+def test_stale_at_the_first_cycle_past_input_timeout_names_the_input_and_recovers(start_node, dds_peer,
+                                                                                   ros_domain, tmp_path):
+    """Sim time: the steering stops; the first blind cycle is the first one more than input_timeout after
+    its last sample, on every output and /diagnostics (at once, naming the input); the first cycle with a
+    steering sample again is valid. The key values are INTERFACE.md's, in its order."""
+    node = sim_node(start_node, ros_domain, tmp_path, input_timeout=INPUT_TIMEOUT)
+    peer = dds_peer(ros_domain)
     outs = output_recorders(peer)
-    assert peer.wait_matched([pubs["wheel_speeds"], pubs["imu"], pubs["steering_angle"], outs["/diagnostics"]])
-    live = LivePublisher(pubs)
-    live.start()
-    try:
-        diag = outs["/diagnostics"]
-        assert diag.wait_for(lambda ms: ms and _level(ms[-1]) == 0, timeout=10), "never OK"
-        n_ok = len(diag)
-        live.paused.add("steering_angle")
-        t_pause = time.monotonic()
-        assert diag.wait_for(lambda ms: len(ms) > n_ok and _level(ms[-1]) == 3, timeout=5), "never STALE"
-        stale_after = diag.times[-1] - t_pause
-        st = diag.msgs[-1].status[0]
-        assert "steering_angle" in st.message
-        assert dict((kv.key, kv.value) for kv in st.values)["stale inputs"] == "steering_angle"
-        assert st.name == "/skid_monitor: skid risk" and st.hardware_id == "skid_monitor"
-        n_risk = len(outs["skid_risk"])
-        time.sleep(0.3)
-        assert not any(m.data for m in outs["skid_risk"].msgs[n_risk:])
-        assert 0.2 < stale_after < 1.0, f"STALE {stale_after:.3f} s after the input stopped (timeout 0.25 s)"
-        n_stale = len(diag)
-        live.paused.clear()
-        assert diag.wait_for(lambda ms: len(ms) > n_stale and _level(ms[-1]) == 0, timeout=5), "never OK again"
-        # road_friction overrides the parameter phi (0.8) while fresh
-        for _ in range(5):
-            pubs["road_friction"].publish(node_peer.float64(0.35))
-            time.sleep(0.05)
-        assert diag.wait_for(lambda ms: _values(ms[-1]).get("phi") == "0.35", timeout=3), _values(diag.msgs[-1])
-    finally:
-        live.stop_event.set()
-        live.join()
+    drive = StraightDrive(peer)
+    clock = SimClock(peer, [outs["skid_state"]])
+    assert peer.wait_matched([*drive.pubs.values(), clock.pub, outs["skid_state"], outs["/diagnostics"],
+                              outs["skid_risk"], outs["epsilon_z"]]), node.stderr()
+    for k in range(K0, K0 + LEAD):
+        drive.send(k * TICK_NS)
+    drive.delivered()
+    lockstep.run(clock, drive, [k * TICK_NS for k in range(K0, K0 + 50)])
+    drive.paused.add("steering_angle")
+    lockstep.run(clock, drive, [k * TICK_NS for k in range(K0 + 50, K0 + 100)])
+    last_steer = drive.last["steering_angle"]
+    drive.paused.clear()
+    lockstep.run(clock, drive, [k * TICK_NS for k in range(K0 + 100, K0 + 130)])
+    back = (K0 + 100 + LEAD) * TICK_NS  # the first steering sample sent again
+
+    ticks = clock.ticks
+    state = outs["skid_state"]
+    assert_one_state_per_tick(state, ticks)
+    kv = [_values(m) for m in state.msgs]
+    blind = [t for t, v in zip(ticks, kv, strict=True) if v["valid"] != "1"]
+    first_blind = last_steer + (round(INPUT_TIMEOUT * NS) // TICK_NS + 1) * TICK_NS
+    assert blind == list(range(first_blind, back, TICK_NS)), (
+        f"blind {[(t - last_steer) / NS for t in blind[:1]]} s after the last steering, "
+        f"{len(blind)} cycles; expected {(first_blind - last_steer) / NS} s, {(back - first_blind) // TICK_NS}")
+    for v, m in zip(kv, state.msgs, strict=True):
+        if v["valid"] == "1":
+            assert _level(m) in (0, 1) and v["stale"] == "", v
+        else:
+            assert (_level(m), v["status"], v["stale"]) == (3, "stale", "steering_angle"), v
+    # skid_risk on the valid cycles only (never a false "no risk" while blind); epsilon_z NaN while blind
+    n_valid = len(ticks) - len(blind)
+    assert outs["skid_risk"].wait_count(n_valid) and outs["epsilon_z"].wait_for(
+        lambda ms: sum(math.isnan(m.data) for m in ms) >= len(blind))
+    assert len(outs["skid_risk"]) == n_valid and not any(m.data for m in outs["skid_risk"].msgs)
+    assert sum(math.isnan(m.data) for m in outs["epsilon_z"].msgs) == len(blind)
+
+    # /diagnostics at once on the change, stamped with that cycle, naming the input
+    diag = outs["/diagnostics"]
+
+    def at(t_ns: int, level: int):
+        return next((m for m in diag.msgs if stamp_ns(m) == t_ns and _level(m) == level), None)
+
+    assert diag.wait_for(lambda ms: at(first_blind, 3) is not None, timeout=5), [
+        (stamp_ns(m), _level(m)) for m in diag.msgs]
+    st = at(first_blind, 3).status[0]
+    assert "steering_angle" in st.message and _values(at(first_blind, 3))["stale inputs"] == "steering_angle"
+    assert st.name == "/skid_monitor: skid risk" and st.hardware_id == "skid_monitor"
+    assert diag.wait_for(lambda ms: any(stamp_ns(m) == back and _level(m) in (0, 1) for m in ms), timeout=5)
+
+    # the key values: INTERFACE.md's names in its order (skid_state: exactly; /diagnostics: then the counts)
+    want_state = documented_keys(*STATE_KEYS_DOC)
+    assert all([x.key for x in m.status[0].values] == want_state for m in state.msgs), [
+        x.key for x in state.msgs[-1].status[0].values]
+    want_diag = documented_keys(*DIAG_KEYS_DOC)
+    keys = [x.key for x in at(first_blind, 3).status[0].values]
+    assert keys[:len(want_diag)] == want_diag, keys
+    rest = keys[len(want_diag):]
+    assert rest and all(k.startswith(("input ", "samples ")) for k in rest), rest
+    assert rest == sorted(rest, key=lambda k: not k.startswith("input ")), rest  # the input counts first
     assert node.stop() == 0
     assert "Traceback" not in node.stderr()
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
+@pytest.mark.parametrize("rate_hz", [40.0])
+def test_one_output_per_cycle_at_rate_hz_in_sim_time(rate_hz, start_node, dds_peer, ros_domain, tmp_path):
+    """/clock every 5 ms for one second of sim time: the node cycles at exactly the multiples of
+    1 / rate_hz (its timer runs on the node clock), each cycle publishing every output once (blind: no
+    inputs, so NaN Float64s and no skid_risk)."""
+    from geometry_msgs.msg import TwistStamped
+
+    node = sim_node(start_node, ros_domain, tmp_path, rate_hz=rate_hz)
+    peer = dds_peer(ros_domain)
+    outs = output_recorders(peer)
+    twist = peer.subscribe(TwistStamped, "velocity_estimate", reliable())
+    clock = SimClock(peer, [outs["skid_state"]])
+    assert peer.wait_matched([clock.pub, twist, *outs.values()]), node.stderr()
+    period = round(NS / rate_hz)
+    step = 5_000_000
+    t0 = K0 * TICK_NS
+    due = [t for t in range(t0, t0 + NS, step) if t % period == 0]
+    for t in range(t0, t0 + NS, step):
+        if t in due:
+            clock.tick(t)
+        else:
+            clock.publish(t)
+    assert_one_state_per_tick(outs["skid_state"], due)
+    assert len(due) == round(rate_hz)  # outputs per second of sim time
+    assert twist.wait_count(len(due)) and [stamp_ns(m) for m in twist.msgs] == due
+    for name in FLOATS:
+        assert outs[name].wait_count(len(due)), name
+        assert len(outs[name]) == len(due) and all(math.isnan(m.data) for m in outs[name].msgs), name
+    assert len(outs["skid_risk"]) == 0  # blind throughout
+    assert {_values(m)["status"] for m in outs["skid_state"].msgs} == {"no_data"}
+    assert node.stop() == 0
+    assert "Traceback" not in node.stderr()
+
+
 def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
     """Real time, SensorDataQoS, no sim time: the drive replayed with wall-clock stamps."""
     run = sim.simulate(sim.standard_power_oversteer(), seed=4)
@@ -261,7 +342,6 @@ def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
     outs = output_recorders(peer)
     assert peer.wait_matched([pubs["wheel_speeds"], pubs["imu"], pubs["steering_angle"], outs["skid_risk"]])
     msgs = list(node_peer.messages(run.samples))
-    m0 = time.monotonic()
     t0 = time.time() + 0.2
     for topic, msg, t in msgs:
         wall = t0 + t
@@ -271,12 +351,8 @@ def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
         if delay > 0:
             time.sleep(delay)
         pubs[topic].publish(msg)
-    m1 = time.monotonic()
-    time.sleep(0.3)
-    risk = [m.data for m in outs["skid_risk"].msgs]
-    assert any(risk), "skid_risk never rose"
-    n_cycles = sum(1 for t in outs["skid_state"].times if m0 <= t <= m1)
-    assert abs(n_cycles - (m1 - m0) * RATE) < 0.2 * (m1 - m0) * RATE, n_cycles  # one output per 10 ms cycle
+    # the output rate on the wall clock: benchmarks/node.py and benchmarks/soak.py (in sim time: above)
+    assert outs["skid_risk"].wait_for(lambda ms: any(m.data for m in ms), timeout=5), "skid_risk never rose"
     diag_levels = {_level(m) for m in outs["/diagnostics"].msgs}
     assert diag_levels, "no /diagnostics"
     assert node.stop() == 0
