@@ -78,19 +78,22 @@ def assert_one_state_per_tick(state: Any, ticks: Sequence[int]) -> None:
 
 
 class StraightDrive:
-    """Stamped inputs of a straight drive (``speed`` m/s, no yaw, no steering) for a ``SimClock``:
-    ``send(t_ns)`` publishes the wheel speeds, the Imu and a steering JointState stamped ``t_ns``,
-    each channel unless it is in ``paused``; ``last`` holds the stamp (ns) last sent per channel."""
+    """Stamped inputs of a straight drive (front wheels at ``speed`` m/s, the rear at ``rear_speed``,
+    default the same; no yaw, no steering) for a ``SimClock``: ``send(t_ns)`` publishes the wheel
+    speeds, the Imu and a steering JointState stamped ``t_ns``, each channel unless it is in
+    ``paused``; ``last`` holds the stamp (ns) last sent per channel."""
 
     CHANNELS = ("wheel_speeds", "imu", "steering_angle")
 
-    def __init__(self, peer: Any, speed: float = 10.0, wheel_radius: float = 0.29) -> None:
+    def __init__(self, peer: Any, speed: float = 10.0, wheel_radius: float = 0.29,
+                 rear_speed: float | None = None) -> None:
         from sensor_msgs.msg import Imu, JointState
 
         self.pubs = {"wheel_speeds": peer.publisher(JointState, "wheel_speeds", reliable(100)),
                      "imu": peer.publisher(Imu, "imu", reliable(100)),
                      "steering_angle": peer.publisher(JointState, "steering_angle", reliable(100))}
         self.w = speed / wheel_radius  # rad/s
+        self.w_rear = (speed if rear_speed is None else rear_speed) / wheel_radius
         self.paused: set[str] = set()
         self.last: dict[str, int] = {}
 
@@ -100,7 +103,7 @@ class StraightDrive:
         from skid_monitor.core.samples import Acceleration, Steering, WheelSpeeds, YawRate
 
         t = t_ns / NS
-        msgs = {"wheel_speeds": node_peer.joint_state(WheelSpeeds(t, self.w, self.w, self.w, self.w)),
+        msgs = {"wheel_speeds": node_peer.joint_state(WheelSpeeds(t, self.w, self.w, self.w_rear, self.w_rear)),
                 "imu": node_peer.imu(t, YawRate(t, 0.0), Acceleration(t, 0.0, 0.0)),
                 "steering_angle": node_peer.steering_joint_state(Steering(t, 0.0))}
         for name, msg in msgs.items():

@@ -328,6 +328,107 @@ def test_one_output_per_cycle_at_rate_hz_in_sim_time(rate_hz, start_node, dds_pe
     assert "Traceback" not in node.stderr()
 
 
+def _straight_start(peer, node, outs, extra=(), **drive_args):
+    """A StraightDrive and a SimClock on ``peer``, matched, the first LEAD ticks' inputs delivered."""
+    drive = StraightDrive(peer, **drive_args)
+    clock = SimClock(peer, [outs["skid_state"]])
+    assert peer.wait_matched([*drive.pubs.values(), clock.pub, outs["skid_state"], outs["/diagnostics"],
+                              *extra]), node.stderr()
+    for k in range(K0, K0 + LEAD):
+        drive.send(k * TICK_NS)
+    drive.delivered()
+    return drive, clock
+
+
+FRICTION_TIMEOUT = 0.305  # s, off the 10 ms grid
+
+
+def test_road_friction_overrides_phi_until_friction_timeout_and_is_refused_outside_0_2(start_node, dds_peer,
+                                                                                        ros_domain, tmp_path):
+    """Sim time: a road_friction φ replaces the parameter phi from the cycle that reads it (it has no
+    stamp: that cycle's time) for friction_timeout, then phi is back; φ ≤ 0 or > 2 is refused and
+    counted (rejected_implausible), never used; 2 itself is accepted."""
+    from std_msgs.msg import Float64
+
+    node = sim_node(start_node, ros_domain, tmp_path, friction_timeout=FRICTION_TIMEOUT, phi=0.8)
+    peer = dds_peer(ros_domain)
+    outs = output_recorders(peer)
+    friction = peer.publisher(Float64, "road_friction", reliable(100))
+    drive, clock = _straight_start(peer, node, outs, [friction])
+    k = K0
+
+    def tick_until(pred, n_max: int = 100) -> int:
+        """Ticks until the cycle's skid_state satisfies ``pred``; returns that tick (ns)."""
+        nonlocal k
+        for _ in range(n_max):
+            lockstep.run(clock, drive, [k * TICK_NS])
+            k += 1
+            if pred(_values(outs["skid_state"].msgs[-1])):
+                return clock.ticks[-1]
+        raise AssertionError(f"not within {n_max} cycles: {_values(outs['skid_state'].msgs[-1])}")
+
+    tick_until(lambda v: v["valid"] == "1", 20)
+    friction.publish(node_peer.float64(0.35))
+    t_read = tick_until(lambda v: v["phi"] == "0.35", 50)
+    t_back = tick_until(lambda v: v["phi"] != "0.35", 100)
+    assert _values(outs["skid_state"].msgs[-1])["phi"] == "0.8"
+    expected = t_read + (round(FRICTION_TIMEOUT * NS) // TICK_NS + 1) * TICK_NS
+    assert t_back == expected, f"phi back {(t_back - t_read) / NS} s after the φ was read, not {FRICTION_TIMEOUT}+"
+
+    for bad in (0.0, -0.1, 2.5):
+        friction.publish(node_peer.float64(bad))
+    friction.publish(node_peer.float64(2.0))  # after them on the same writer: read once they are
+    n = len(outs["skid_state"])
+    tick_until(lambda v: v["phi"] == "2.0", 50)
+    assert {_values(m)["phi"] for m in outs["skid_state"].msgs[n:]} <= {"0.8", "2.0"}
+    key = "samples road_friction rejected_implausible"
+    diag = outs["/diagnostics"]
+    assert diag.wait_for(lambda ms: _values(ms[-1]).get(key) == "3", timeout=5), _values(diag.msgs[-1])
+    assert _values(diag.msgs[-1])["samples road_friction used"] == "2"  # 0.35 and 2.0
+    assert node.stop() == 0
+    assert "Traceback" not in node.stderr()
+
+
+def test_changing_drive_at_run_time_restarts_the_filter(start_node, dds_peer, ros_domain, tmp_path):
+    """Sim time, ``ros2 param set`` through the SetParameters service between two ticks. The front
+    wheels roll at 10 m/s, the rear (driven) ones at 12 m/s: V comes from the undriven axle. A change of
+    phi keeps the filter (V stays 10 m/s); a change of drive to front restarts it, so the next cycle's V
+    is the new undriven axle's 12 m/s (a filter kept would refuse those wheels as a 2 m/s outlier)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    node = sim_node(start_node, ros_domain, tmp_path)
+    peer = dds_peer(ros_domain)
+    outs = output_recorders(peer)
+    drive, clock = _straight_start(peer, node, outs, rear_speed=12.0)
+    k = K0
+
+    def ticks(n: int) -> list[dict[str, str]]:
+        nonlocal k
+        n0 = len(outs["skid_state"])
+        lockstep.run(clock, drive, [j * TICK_NS for j in range(k, k + n)])
+        k += n
+        return [_values(m) for m in outs["skid_state"].msgs[n0:]]
+
+    def set_param(name: str, value) -> None:
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        res = peer.call(SetParameters, "/skid_monitor/set_parameters", req).results[0]
+        assert res.successful, res.reason
+
+    before = ticks(30)
+    assert before[-1]["valid"] == "1" and abs(float(before[-1]["v_x"]) - 10.0) < 0.05, before[-1]
+    set_param("phi", 0.7)
+    kept = ticks(10)
+    assert kept[0]["phi"] == "0.7" and all(abs(float(v["v_x"]) - 10.0) < 0.05 for v in kept), kept[0]
+    set_param("drive", "front")
+    after = ticks(10)
+    assert abs(float(after[0]["v_x"]) - 12.0) < 0.05, [v["v_x"] for v in after]
+    assert all(v["status"] == "outside_model" for v in after), [v["status"] for v in after]
+    assert "parameters set: drive=front" in node.stderr()
+    assert node.stop() == 0
+    assert "Traceback" not in node.stderr()
+
+
 def test_live_power_oversteer_raises_risk(start_node, dds_peer, ros_domain):
     """Real time, SensorDataQoS, no sim time: the drive replayed with wall-clock stamps."""
     run = sim.simulate(sim.standard_power_oversteer(), seed=4)
