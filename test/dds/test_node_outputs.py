@@ -1,30 +1,29 @@
 """The node's outputs over real DDS: stamped with the cycle's time, blind when the inputs are stale
 (on every output), the ``~/reset`` service, and ``qos_overrides`` from a parameter file.
 
-One node, ``use_sim_time``: the test publishes the inputs of tick k (stamped t_k), then /clock = t_k,
-and waits for that cycle's ``skid_state``; so the n-th cycle's outputs belong to the n-th tick. The
-drive is straight at 10 m/s (valid, no risk: ``not_rotating``), then the inputs stop while /clock
-goes on (stale), then they come back, then ``~/reset``.
+One node, ``use_sim_time`` (``lockstep``): the test publishes the stamped inputs of tick k + LEAD
+(the steering a JointState), then /clock = t_k, and waits for that cycle's ``skid_state``; so the n-th
+cycle's outputs belong to the n-th tick. The drive is straight at 10 m/s (valid, no risk:
+``not_rotating``), then the inputs stop while /clock goes on (stale), then they come back, then
+``~/reset``.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
-import node_peer
 import pytest
 import yaml
-
-from skid_monitor.core.samples import Acceleration, WheelSpeeds, YawRate
+from lockstep import LEAD, STAMPED_STEERING, SimClock, StraightDrive, assert_one_state_per_tick
 
 ROS_DOMAIN_RANGE = (150, 154)
 pytestmark = pytest.mark.dds
 
 NS = 1_000_000_000
 K0 = 100_000  # first tick: t = 1000 s
-TIMEOUT = 0.25  # input_timeout (default)
+TIMEOUT = 0.255  # s, input_timeout: off the 10 ms grid, so no tick lands on "last sample + timeout"
+TICK_NS = NS // 100
 
 
 def _reliable(depth: int = 1000):
@@ -109,7 +108,7 @@ def test_output_bag_writes_blind_cycles_as_the_node_publishes_them(tmp_path):
 
 def _params(path: Path) -> Path:
     doc = {"/**": {"ros__parameters": {
-        "use_sim_time": True,
+        "use_sim_time": True, "input_timeout": TIMEOUT, **STAMPED_STEERING,
         "qos_overrides": {"/wheel_speeds": {"subscription": {"reliability": "reliable"}},
                           "/sideslip_angle": {"publisher": {"reliability": "best_effort"}}},
     }}}
@@ -117,30 +116,24 @@ def _params(path: Path) -> Path:
     return path
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_outputs_are_stamped_blind_when_stale_and_reset_restarts_the_filter(start_node, dds_peer, ros_domain,
                                                                          tmp_path):
-    from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Bool, Float64
     from std_srvs.srv import Trigger
 
     node = start_node(ros_domain, ["--params-file", str(_params(tmp_path / "p.yaml"))])
     peer = dds_peer(ros_domain)
-    wheels = peer.publisher(JointState, "wheel_speeds", _reliable(100))
-    imu = peer.publisher(Imu, "imu", _reliable(100))
-    steer = peer.publisher(Float64, "steering_angle", _reliable(100))
-    clock = peer.publisher(Clock, "/clock", _reliable(10))
+    drive = StraightDrive(peer)
     state = peer.subscribe(DiagnosticArray, "skid_state", _reliable())
+    clock = SimClock(peer, [state])
     twist = peer.subscribe(TwistStamped, "velocity_estimate", _reliable())
     risk = peer.subscribe(Bool, "skid_risk", _reliable())
     eps = peer.subscribe(Float64, "epsilon_z", _reliable())
     beta = peer.subscribe(Float64, "sideslip_angle", QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
-    assert peer.wait_matched([wheels, imu, steer, clock, state, twist, risk, eps, beta]), node.stderr()
+    assert peer.wait_matched([*drive.pubs.values(), clock.pub, state, twist, risk, eps, beta]), node.stderr()
 
     # qos_overrides from the parameter file: the subscription and the publisher named changed, no other
     def reliability(infos) -> ReliabilityPolicy:
@@ -152,48 +145,30 @@ def test_outputs_are_stamped_blind_when_stale_and_reset_restarts_the_filter(star
     assert reliability(g.get_subscriptions_info_by_topic("/imu")) == ReliabilityPolicy.BEST_EFFORT  # SensorDataQoS
     assert reliability(g.get_publishers_info_by_topic("/sideslip_angle")) == ReliabilityPolicy.BEST_EFFORT
     assert reliability(g.get_publishers_info_by_topic("/epsilon_z")) == ReliabilityPolicy.RELIABLE
-    time.sleep(0.5)  # our side has matched; give the node's (best-effort) readers time to match too
+    k0 = K0
+    for k in range(k0, k0 + LEAD):
+        drive.send(k * TICK_NS)
+    drive.delivered()  # the reliable one (wheel_speeds) acknowledged: the node's side has matched too
 
-    w = 10.0 / 0.29  # rad/s: 10 m/s straight
-    ticks: list[int] = []  # /clock ns of each cycle
-    last_input = [0]  # ns of the last input sent
+    def run(n: int, inputs: bool) -> None:
+        nonlocal k0
+        for k in range(k0, k0 + n):
+            drive.paused = set() if inputs else set(drive.CHANNELS)
+            drive.send((k + LEAD) * TICK_NS)
+            clock.tick(k * TICK_NS)
+        k0 += n
 
-    def tick(k: int, inputs: bool) -> None:
-        t_ns = k * 10_000_000
-        if inputs:
-            t = t_ns / NS
-            wheels.publish(node_peer.joint_state(WheelSpeeds(t, w, w, w, w)))
-            imu.publish(node_peer.imu(t, YawRate(t, 0.0), Acceleration(t, 0.0, 0.0)))
-            steer.publish(node_peer.float64(0.0))
-            last_input[0] = t_ns
-            time.sleep(0.008)  # delivered before the cycle reads them
-        stamp = Clock(clock=Time(sec=t_ns // NS, nanosec=t_ns % NS))
-        clock.publish(stamp)
-        n = len(ticks)
-        while n == 0 and not state.wait_count(1, timeout=0.3):  # the node's /clock reader may match late
-            clock.publish(stamp)
-        assert state.wait_count(n + 1, timeout=10), f"no skid_state for tick {k}"
-        ticks.append(t_ns)
-
-    k = K0
-    for _ in range(40):  # valid
-        tick(k, True)
-        k += 1
-    n_valid = len(ticks)
-    stop_ns = last_input[0]
-    for _ in range(40):  # inputs stop, the clock goes on: stale after input_timeout
-        tick(k, False)
-        k += 1
-    n_stale = len(ticks)
-    for _ in range(15):  # inputs back
-        tick(k, True)
-        k += 1
+    run(40, True)  # valid
+    n_valid = len(clock.ticks)
+    stop_ns = drive.last["wheel_speeds"]
+    run(40, False)  # inputs stop, the clock goes on: stale after input_timeout
+    n_stale = len(clock.ticks)
+    run(15, True)  # inputs back (from LEAD ticks on)
     res = peer.call(Trigger, "/skid_monitor/reset", Trigger.Request())
     assert res.success and "filter restarted" in res.message, res
-    n_reset = len(ticks)
-    for _ in range(15):
-        tick(k, True)
-        k += 1
+    n_reset = len(clock.ticks)
+    run(15, True)
+    ticks = clock.ticks
 
     states = list(state.msgs)
     kv = [_kv(m) for m in states]
@@ -202,7 +177,7 @@ def test_outputs_are_stamped_blind_when_stale_and_reset_restarts_the_filter(star
     assert risk.wait_count(sum(valid), timeout=5) and twist.wait_count(len(ticks), timeout=5)
     assert eps.wait_for(lambda ms: sum(math.isnan(m.data) for m in ms) >= n_blind, timeout=5)
     # every cycle's stamped outputs carry the cycle's time (the /clock that ran it)
-    assert [_stamp_ns(m) for m in states] == ticks
+    assert_one_state_per_tick(state, ticks)
     assert [_stamp_ns(m) for m in twist.msgs] == ticks
     assert all(m.status[0].name == "/skid_monitor: skid state" and m.status[0].hardware_id == "skid_monitor"
                for m in states)
@@ -212,8 +187,10 @@ def test_outputs_are_stamped_blind_when_stale_and_reset_restarts_the_filter(star
     assert abs(float(kv[n_valid - 1]["v_x"]) - 10.0) < 0.2 and abs(twist.msgs[n_valid - 1].twist.linear.x - 10.0) < 0.2
     # stale: blind from the first cycle past input_timeout on, on every output
     first_blind = next(i for i in range(n_valid, n_stale) if not valid[i])
-    assert (ticks[first_blind] - stop_ns) / NS <= TIMEOUT + 0.0101, (ticks[first_blind] - stop_ns) / NS
-    assert not any(valid[first_blind:n_stale])
+    # the first cycle more than input_timeout after the last sample, exactly
+    assert ticks[first_blind] == stop_ns + (round(TIMEOUT * NS) // TICK_NS + 1) * TICK_NS, (
+        (ticks[first_blind] - stop_ns) / NS)
+    assert not any(valid[first_blind:n_stale + LEAD]) and valid[n_stale + LEAD]
     assert all(kv[i]["status"] == "stale" and states[i].status[0].level == b"\x03" for i in range(first_blind, n_stale))
     assert all(math.isnan(twist.msgs[i].twist.linear.x) for i in range(first_blind, n_stale))
     # skid_risk exactly on the valid cycles (never a "false" while blind); epsilon_z NaN on each blind one
@@ -221,9 +198,10 @@ def test_outputs_are_stamped_blind_when_stale_and_reset_restarts_the_filter(star
     assert sum(math.isnan(m.data) for m in eps.msgs) == n_blind
     assert beta.msgs and any(math.isnan(m.data) for m in beta.msgs)
     assert valid[n_reset - 1]
-    # ~/reset: the next cycles say filter_reset (valid, WARN), and the filter converges again
-    after = [v["status"] for v in kv[n_reset:n_reset + 5]]
-    assert after[0] == "filter_reset" or after[1] == "filter_reset", after
+    # ~/reset: it drops the samples already taken for the next LEAD cycles (no_data until the inputs
+    # come), then the cycles say filter_reset (valid, WARN), and the filter converges again
+    after = [v["status"] for v in kv[n_reset:n_reset + LEAD + 3]]
+    assert after == ["no_data"] * LEAD + ["filter_reset"] * 3, after
     assert abs(float(kv[-1]["v_x"]) - 10.0) < 0.5
     assert node.stop() == 0
     err = node.stderr()
