@@ -1,10 +1,13 @@
-"""The node's inputs over real DDS: a rotated IMU declared by parameters, a stamped steering JointState
-and an Odometry vehicle speed give the same flags as an aligned IMU, a Float64 steering angle and a
-TwistStamped speed; two namespaced instances have their own /diagnostics names and hardware ids.
+"""The node's inputs over real DDS: a rotated IMU declared by parameters, a steering JointState with
+its own joint name and an Odometry vehicle speed give the same flags and values, cycle for cycle, as
+an aligned IMU, the default steering joint and a TwistStamped speed; two namespaced instances have
+their own /diagnostics names and hardware ids.
 
-Two nodes, ``/aligned`` and ``/rotated``, on one /clock (``use_sim_time``), fed the simulated power
-oversteer in lock-step: the inputs of tick k (stamps ≤ t_k), then /clock = t_k, then both nodes'
-``skid_state`` of that cycle. The rotated node's IMU is mounted turned by yaw 90° and upside down
+Two nodes, ``/aligned`` and ``/rotated``, on one /clock (``use_sim_time``, ``lockstep.SimClock``),
+fed the simulated power oversteer in lock-step: the stamped inputs of tick k + LEAD, then /clock =
+t_k, then both nodes' ``skid_state`` stamped t_k. (A Float64 steering has no stamp: it would get the
+time of whichever cycle reads it, which is why both steer by a stamped JointState here.)
+The rotated node's IMU is mounted turned by yaw 90° and upside down
 (roll 180°): its messages carry Rᵀ·(body vector) with R = Rz(yaw)·Ry(pitch)·Rx(roll), in frame
 ``imu_link``, and the node is told so (``imu.mounting_*``, ``imu.frame_id``).
 """
@@ -12,13 +15,13 @@ oversteer in lock-step: the inputs of tick k (stamps ≤ t_k), then /clock = t_k
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import node_peer
 import numpy as np
 import pytest
 import yaml
+from lockstep import LEAD, SimClock, stamp_ns, wait_acked
 
 from skid_monitor.core.samples import Steering, WheelSpeeds
 from skid_monitor.sim import simulator as sim
@@ -58,20 +61,17 @@ def _kv(status) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_rotated_imu_joint_state_steering_and_odometry_give_the_aligned_flags(start_node, dds_peer, ros_domain,
                                                                               tmp_path):
-    from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
-    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, JointState
-    from std_msgs.msg import Float64
 
     run = sim.simulate(sim.standard_power_oversteer(), seed=3)
     aligned = start_node(ros_domain, ["-r", "__ns:=/aligned", "--params-file", str(_params(
-        tmp_path / "a.yaml", run, **{"diagnostics.hardware_id": "car_a"}))])
+        tmp_path / "a.yaml", run, **{"diagnostics.hardware_id": "car_a",
+                                     "steering.msg_type": "sensor_msgs/msg/JointState"}))])
     rotated = start_node(ros_domain, ["-r", "__ns:=/rotated", "--params-file", str(_params(
         tmp_path / "r.yaml", run, **{"diagnostics.hardware_id": "car_b", "imu.mounting_yaw": YAW,
                                      "imu.mounting_roll": ROLL, "imu.frame_id": "imu_link",
@@ -82,17 +82,16 @@ def test_rotated_imu_joint_state_steering_and_odometry_give_the_aligned_flags(st
     q = _reliable(200)
     pubs = {ns: {"wheel_speeds": peer.publisher(JointState, f"/{ns}/wheel_speeds", q),
                  "imu": peer.publisher(Imu, f"/{ns}/imu", q)} for ns in ("aligned", "rotated")}
-    steer_f64 = peer.publisher(Float64, "/aligned/steering_angle", q)
+    steer_default = peer.publisher(JointState, "/aligned/steering_angle", q)
     steer_js = peer.publisher(JointState, "/rotated/steering_angle", q)
     speed_twist = peer.publisher(TwistStamped, "/aligned/vehicle_speed", q)
     speed_odom = peer.publisher(Odometry, "/rotated/vehicle_speed", q)
-    clock = peer.publisher(Clock, "/clock", _reliable(10))
     state = {ns: peer.subscribe(DiagnosticArray, f"/{ns}/skid_state", _reliable()) for ns in ("aligned", "rotated")}
+    clock = SimClock(peer, list(state.values()))
     diag = peer.subscribe(DiagnosticArray, "/diagnostics", _reliable())
-    ends = [*pubs["aligned"].values(), *pubs["rotated"].values(), steer_f64, steer_js, speed_twist, speed_odom,
-            clock, *state.values(), diag]
-    assert peer.wait_matched(ends, timeout=20), aligned.stderr() + rotated.stderr()
-    time.sleep(0.5)
+    inputs = [*pubs["aligned"].values(), *pubs["rotated"].values(), steer_default, steer_js, speed_twist, speed_odom]
+    assert peer.wait_matched([*inputs, clock.pub, *state.values(), diag], timeout=20), (
+        aligned.stderr() + rotated.stderr())
 
     R = _rotation(YAW, 0.0, ROLL)
     batches: dict[int, list] = {}
@@ -116,10 +115,11 @@ def test_rotated_imu_joint_state_steering_and_odometry_give_the_aligned_flags(st
         return out
 
     k_last = min(max(batches), round(T_END * RATE))
-    i_steer = i_wheel = 0
-    for n, k in enumerate(range(1, k_last + 1)):
-        t_ns = k * (NS // RATE)
-        t = t_ns / NS
+
+    def send(k: int) -> None:
+        """The inputs stamped in ((k - 1) / RATE, k / RATE]."""
+        nonlocal i_steer, i_wheel
+        t = k * (NS // RATE) / NS
         for topic, msg in batches.get(k, ()):
             pubs["aligned"][topic].publish(msg)
             pubs["rotated"][topic].publish(rotated_imu(msg) if topic == "imu" else msg)
@@ -128,10 +128,10 @@ def test_rotated_imu_joint_state_steering_and_odometry_give_the_aligned_flags(st
         while i_wheel + 1 < len(wheels) and wheels[i_wheel + 1].t <= t:
             i_wheel += 1
         angle = steer[i_steer].angle if steer[0].t <= t else 0.0
-        steer_f64.publish(node_peer.float64(angle))  # stamped by the node: this cycle's time
-        js = JointState(name=["steer_joint"], position=[angle])
-        node_peer.set_stamp(js.header, t)
-        steer_js.publish(js)
+        for pub, joint in ((steer_default, "steering"), (steer_js, "steer_joint")):
+            js = JointState(name=[joint], position=[angle])
+            node_peer.set_stamp(js.header, t)
+            pub.publish(js)
         if k in SPEED_TICKS and wheels[0].t <= t:
             v = radius * (wheels[i_wheel].fl + wheels[i_wheel].fr) / 2
             tw = TwistStamped()
@@ -144,19 +144,26 @@ def test_rotated_imu_joint_state_steering_and_odometry_give_the_aligned_flags(st
             od.twist.twist.linear.x = v
             speed_twist.publish(tw)
             speed_odom.publish(od)
-        time.sleep(0.006)
-        stamp = Clock(clock=Time(sec=t_ns // NS, nanosec=t_ns % NS))
-        clock.publish(stamp)
-        while n == 0 and not all(s.wait_count(1, timeout=0.3) for s in state.values()):
-            clock.publish(stamp)
-        for ns, s in state.items():
-            assert s.wait_count(n + 1, timeout=10), f"/{ns}: no skid_state for tick {k}"
+
+    i_steer = i_wheel = 0
+    for k in range(1, 1 + LEAD):
+        send(k)
+    wait_acked(inputs)  # both nodes' readers have them: their side has matched ours
+    for k in range(1, k_last + 1):
+        if k + LEAD <= k_last:
+            send(k + LEAD)
+        clock.tick(k * (NS // RATE))
 
     flags = {ns: [_kv(m.status[0])["skid_risk"] == "1" for m in s.msgs] for ns, s in state.items()}
     assert any(flags["aligned"]), "the aligned node never raised skid_risk"
     differ = [i for i, (a, b) in enumerate(zip(flags["aligned"], flags["rotated"], strict=True)) if a != b]
-    assert len(differ) <= 2, f"rotated IMU: flags differ at {len(differ)} cycles: {differ[:10]}"
-    assert ([m.header.stamp.sec for m in state["aligned"].msgs] == [m.header.stamp.sec for m in state["rotated"].msgs])
+    assert not differ, f"rotated IMU: flags differ at {len(differ)} cycles: {differ[:10]}"
+    for s in state.values():
+        assert [stamp_ns(m) for m in s.msgs] == clock.ticks  # one skid_state per tick, stamped with it
+    # the same state, cycle for cycle: the rotation is undone to rounding (1e-16 rad/s)
+    for name in ("v_x", "omega_z", "rear_slip_angle", "v_xstab"):
+        a_, r_ = ([float(_kv(m.status[0])[name]) for m in state[ns].msgs] for ns in ("aligned", "rotated"))
+        np.testing.assert_allclose(r_, a_, rtol=1e-6, atol=1e-9, err_msg=name)
 
     # /diagnostics: one name and hardware id per instance; a rate status per input; every input used
     assert diag.wait_for(lambda ms: {m.status[0].name for m in ms} >= {
