@@ -7,8 +7,10 @@ The long runs: ``PYTHONPATH=. python tools/soak.py`` (1 h of driving, 60 s node)
 from __future__ import annotations
 
 import base64
+import math
 import os
 import pickle
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +23,6 @@ ROS_DOMAIN_RANGE = (80, 84)
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.slow
 def _soak_monitor_in_a_fresh_process() -> soak.SoakResult:
     """``soak.soak_monitor`` in its own interpreter: the test process's RSS after hundreds of tests
     (Dask, rclpy and pyarrow threads of earlier tests still allocating) is not the monitor's."""
@@ -37,6 +38,7 @@ def _soak_monitor_in_a_fresh_process() -> soak.SoakResult:
     return result
 
 
+@pytest.mark.slow
 def test_monitor_soak_two_minutes_flat_memory():
     r = _soak_monitor_in_a_fresh_process()
     assert r.cycles == 12000
@@ -47,15 +49,19 @@ def test_monitor_soak_two_minutes_flat_memory():
     assert r.statuses["ok"] > 0 and r.flagged_cycles > 0  # it really drove: evaluated and flagged
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 @pytest.mark.slow
 @pytest.mark.dds
 def test_node_soak_over_dds(ros_domain):
+    """Bounds from the parameters, not from this machine's speed (the rate it reaches: ``benchmarks/soak.py``):
+    never more than one skid_risk per cycle; valid and publishing at least once per input_timeout."""
     pytest.importorskip("rclpy")
-    r = soak.soak_node(duration_s=4.0, warmup_s=1.5, domain_id=ros_domain)
+    from skid_monitor.core.params import defaults
+
+    duration, rate_hz, timeout = 4.0, 100.0, float(defaults()["input_timeout"])
+    r = soak.soak_node(duration_s=duration, warmup_s=1.5, rate_hz=rate_hz, domain_id=ros_domain)
     assert r.exit_code == 0
     assert r.rss_growth_mb <= 3.0, r.rss_trace
-    assert 50.0 <= r.output_hz <= 105.0, r.output_hz  # the node keeps cycling (100 Hz; a starved VM slows it)
+    assert duration / timeout <= r.skid_risk_msgs <= duration * rate_hz + 2, r.skid_risk_msgs
     assert r.diagnostics_levels, "no /diagnostics from the node"
 
 
@@ -71,11 +77,11 @@ def test_bench_cli_prints_one_table(capsys):
     assert lines[0].startswith("- machine: ") and any(x.startswith("- packages: numpy ") for x in lines)
     assert "| area | figure | value | unit | baseline | baseline value | ratio | target |" in lines
     rows = [x for x in lines if x.startswith("| model |")]
-    if rows:  # the model benchmark exists in this build: its figures are numbers
-        cells = [c.strip() for c in rows[0].strip("|").split("|")]
-        assert len(cells) == 8 and float(cells[2]) == float(cells[2])
-    else:
-        assert any("model: skipped" in x or "model: failed" in x for x in lines), out
+    assert rows, out  # benchmarks/model.py is part of the checkout: it ran
+    assert not any("model: failed" in x or "model: skipped" in x for x in lines), out
+    for row in rows:  # each figure a finite number with its unit (a `\|` inside a cell is no column)
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", row.strip().strip("|"))]
+        assert len(cells) == 8 and math.isfinite(float(cells[2])) and cells[3], row
     plain = format_plain([BenchRow("soak", "RSS growth", 0.25, "MB", "none", 0.5, "≤ 5 MB")])
     assert plain[0].split() == ["area", "figure", "value", "unit", "baseline", "baseline", "value", "ratio", "target"]
     assert plain[2].split()[:6] == ["soak", "RSS", "growth", "0.25", "MB", "none"]
