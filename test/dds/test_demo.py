@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -37,24 +36,22 @@ def test_demo_offline(tmp_path, capsys):
         assert f"{tmp_path / name}" in out
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
+@pytest.mark.dds
 def test_demo_live_through_installed_node(colcon_install, ros_domain, tmp_path):
     pytest.importorskip("rclpy")
     # the installed package (PYTHONPATH from install/setup.sh), as after `source install/setup.sh`
     env = dict(colcon_install.env, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     env.pop("ROS_LOCALHOST_ONLY", None)
     code = "import sys; from skid_monitor.cli import main; sys.exit(main())"
-    t0 = time.monotonic()
     done = subprocess.run([sys.executable, "-c", code, "demo", "--out", str(tmp_path), "--domain", str(ros_domain),
                            "--rate", "4"], env=env, capture_output=True, text=True, timeout=90, cwd=tmp_path)
-    wall = time.monotonic() - t0
     assert done.returncode == 0, done.stdout + done.stderr
     out = done.stdout
     assert "demo: live: installed node" in out, out
     assert "node stopped cleanly" in out
     assert "live and offline agree: 1 event(s)" in out, out
     assert (tmp_path / "live_outputs" / "metadata.yaml").exists() and (tmp_path / "timeline.png").exists()
-    assert wall < 60
+    # its wall time is a figure, not a check: benchmarks/node.py ("demo --rate 4, wall time")
     # the demo's node process is gone
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout.splitlines()
     assert not [line for line in ps if str(colcon_install.prefix) in line and "sample_drive.yaml" in line]

@@ -1,9 +1,10 @@
 """``skid-monitor replay BAG --live``: the installed node, judging the bag live over DDS with /clock,
-raises the same skid-risk events as the offline replay, within one cycle of each edge."""
+raises the same skid-risk events as the offline replay, within one cycle of each edge. The node's
+flag is read from its ``skid_state``, stamped with the cycle's /clock time (not from when a message
+happened to arrive here)."""
 
 from __future__ import annotations
 
-import bisect
 import os
 import subprocess
 import sys
@@ -35,6 +36,10 @@ def _params_yaml(path: Path, params: dict) -> Path:
     return path
 
 
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def _cli(args: list[str], domain: int, timeout: float = 60) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=str(REPO))
@@ -44,10 +49,10 @@ def _cli(args: list[str], domain: int, timeout: float = 60) -> subprocess.Comple
                           timeout=timeout)
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
+@pytest.mark.dds
 def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer, ros_domain, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
-    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool
 
     from skid_monitor.sim import simulator as sim
@@ -62,8 +67,8 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
 
     node = start_node(ros_domain, ros_args=["-p", "use_sim_time:=true", "--params-file", str(yaml)])
     peer = dds_peer(ros_domain)
-    clock = peer.subscribe(Clock, "/clock", QoSProfile(depth=1000))
-    risk = peer.subscribe(Bool, "/skid_risk", QoSProfile(depth=1000))
+    state = peer.subscribe(DiagnosticArray, "/skid_state", QoSProfile(depth=5000))
+    risk = peer.subscribe(Bool, "/skid_risk", QoSProfile(depth=5000))
     deadline = time.monotonic() + 20
     while peer.node.count_publishers("/skid_risk") == 0:  # the node is up
         assert node.alive(), node.stderr()
@@ -73,17 +78,15 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
     assert done.returncode == 0, done.stderr
     assert "problem" not in done.stdout, done.stdout
     assert "/wheel_speeds:" in done.stdout and "/clock ticks" in done.stdout
-    time.sleep(0.5)
+    t_last = max(s.t for s in samples)
+    assert state.wait_for(lambda ms: bool(ms) and _stamp(ms[-1]) >= t_last - 0.01, timeout=10), node.stderr()
     assert node.alive(), node.stderr()
 
-    # each /skid_risk sample at the /clock time it arrived at
-    c_times = list(clock.times)
-    c_vals = [m.clock.sec + m.clock.nanosec * 1e-9 for m in clock.msgs]
-    series = []
-    for msg, t in zip(list(risk.msgs), list(risk.times), strict=True):
-        i = bisect.bisect_right(c_times, t) - 1
-        if i >= 0:
-            series.append((c_vals[i], bool(msg.data)))
+    # the flag of each valid cycle at the cycle's time, as the node stamped it
+    kv = [({x.key: x.value for x in m.status[0].values}, _stamp(m)) for m in list(state.msgs)]
+    series = [(t, v["skid_risk"] == "1") for v, t in kv if v["valid"] == "1"]
+    assert risk.wait_count(len(series), timeout=5)  # skid_risk on exactly those cycles
+    assert [m.data for m in risk.msgs] == [f for _, f in series]
     live = live_events(series, [])
     cycle = 1.0 / float(params["rate_hz"])
     assert len(live) == len(offline), (live, offline)
@@ -92,6 +95,7 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
         assert abs(a.end - b.end) <= cycle + 1e-6, (a, b)
 
 
+@pytest.mark.dds
 def test_live_without_subscribers_says_so(ros_domain, tmp_path):
     from skid_monitor.core.samples import Steering
 
