@@ -22,6 +22,10 @@ ROS_DOMAIN_RANGE = (155, 159)
 pytestmark = pytest.mark.dds
 
 ERROR, STALE = 2, 3
+# The feeder sends at most 50 Hz (it waits 20 ms between messages): a tolerance this wide takes the
+# wheel speeds as "met" down to 20 Hz on a loaded machine, and the imu (200 Hz expected) as too low
+# above 80 Hz. The rate a machine measures is a benchmark figure (benchmarks/node.py), not a check.
+TOLERANCE = 0.6
 
 
 def _reliable(depth: int = 1000):
@@ -34,7 +38,6 @@ def _level(st) -> int:
     return st.level[0] if isinstance(st.level, bytes) else int(st.level)
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 def test_diagnostics_names_own_faults_and_input_rates(start_node, dds_peer, ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import qos_profile_sensor_data
@@ -48,7 +51,7 @@ def test_diagnostics_names_own_faults_and_input_rates(start_node, dds_peer, ros_
     topics = start_node(ros_domain, ["-r", "__ns:=/topics", "-p", "diagnostics.rate.wheel_speeds:=50.0",
                                      "-p", "diagnostics.rate.imu:=200.0", "-p",
                                      "diagnostics.rate.steering_angle:=10.0", "-p", "diagnostics.rate_window:=2.0",
-                                     "-p", "diagnostics.rate_tolerance:=0.3"])
+                                     "-p", f"diagnostics.rate_tolerance:={TOLERANCE}"])
     peer = dds_peer(ros_domain)
     wheels = peer.publisher(JointState, "/topics/wheel_speeds", qos_profile_sensor_data)
     imu = peer.publisher(Imu, "/topics/imu", qos_profile_sensor_data)
@@ -108,10 +111,13 @@ def test_diagnostics_names_own_faults_and_input_rates(start_node, dds_peer, ros_
 
     level, message, kv = rate("wheel_speeds")
     assert (level, message) == (0, "Desired frequency met"), kv
-    assert 35.0 < float(kv["Actual frequency (Hz)"]) < 65.0 and kv["Target frequency (Hz)"] == "50", kv
+    assert kv["Target frequency (Hz)"] == "50", kv
+    events, window = int(kv["Events in window"]), float(kv["Duration of window (s)"])
+    assert abs(float(kv["Actual frequency (Hz)"]) - events / window) <= 0.01 * events / window, kv
+    assert 50 * (1 - TOLERANCE) <= events / window <= 50 * (1 + TOLERANCE), kv
     level, message, kv = rate("imu")
     assert (level, message) == (1, "Frequency too low."), kv
-    assert kv["Minimum acceptable frequency (Hz)"] == "140"
+    assert float(kv["Minimum acceptable frequency (Hz)"]) == pytest.approx(200 * (1 - TOLERANCE)), kv
     assert rate("steering_angle")[:2] == (ERROR, "No events recorded.")
     assert rate("road_friction")[:2] == (0, "no messages (no expected rate set)")
     for node in (bus, frames, topics):
