@@ -170,11 +170,13 @@ def test_garbage_inputs_friction_topic_and_parameter_changes(start_node, dds_pee
         both = {"wheel_speeds", "yaw_rate"}
         wait_diag(diag, lambda lvl, msg, kv: lvl == 3 and both <= set(kv["stale inputs"].split(",")), 3, after=n)
         n_risk = len(risk)
-        time.sleep(0.6)
+        wait_diag(diag, lambda lvl, msg, kv: int(kv.get("samples wheel_speeds rejected_nonfinite", "0")) > 0
+                  and int(kv.get("samples yaw_rate rejected_nonfinite", "0")) > 0, 5, after=n)
         assert not any(m.data for m in risk.msgs[n_risk:])
         feeder.corrupt["wheel_speeds"] = "mismatch"
         feeder.corrupt.pop("imu")
-        time.sleep(0.4)
+        n = len(diag)
+        wait_diag(diag, lambda lvl, msg, kv: int(kv.get("input wheel_speeds length_mismatch", "0")) > 0, 5, after=n)
         feeder.corrupt.clear()
         n = len(diag)
         _lvl, _msg, kv = wait_diag(diag, lambda lvl, msg, kv: lvl == 0 and kv.get("status") == "ok", 5, after=n)
@@ -196,10 +198,9 @@ def test_garbage_inputs_friction_topic_and_parameter_changes(start_node, dds_pee
         feeder.friction = 0.3
         wait_diag(diag, lambda lvl, msg, kv: kv.get("phi") == "0.3", 3, after=n)
         feeder.friction = None
-        t_stop = time.monotonic()
         n = len(diag)
+        # back to the parameter after friction_timeout (when exactly, in sim time: test_node_dds)
         wait_diag(diag, lambda lvl, msg, kv: kv.get("phi") == f"{params['phi']:.6g}", 4, after=n)
-        assert time.monotonic() - t_stop > 0.9  # friction_timeout = 1 s (diagnostics come at 1 Hz)
         # parameter change mid-drive through the parameter service
         def set_phi(x: float):
             req = SetParameters.Request(parameters=[Parameter(

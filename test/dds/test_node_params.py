@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from skid_monitor.core.params import PARAMS
 from skid_monitor.io.param_files import load_params_file
@@ -241,3 +242,22 @@ def test_launch_file_starts_what_colcon_installed(colcon_install):
     assert list(yaml.safe_load(default.read_text(encoding="utf-8"))) == ["/**"]
     params = [p.attrib for p in node.iter("param")]
     assert params == [{"from": "$(var params_file)"}, {"name": "use_sim_time", "value": "$(var use_sim_time)"}]
+
+
+def test_qos_override_for_no_topic_warns_once(start_node, ros_domain, tmp_path):
+    """INTERFACE.md, "QoS overrides": a ``qos_overrides.*`` name that matches no topic of the node is
+    said once in a warning (a typo'd topic would otherwise be silently ignored by rclpy); the ones that
+    match are not named."""
+    doc = {"/**": {"ros__parameters": {"qos_overrides": {
+        "/wheel_speedz": {"subscription": {"reliability": "reliable"}},  # typo: no such topic
+        "/wheel_speeds": {"subscription": {"reliability": "reliable"}},
+        "/skid_state": {"publisher": {"depth": 100}}}}}}
+    path = tmp_path / "qos.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    node = start_node(ros_domain, ["--params-file", str(path)])
+    wait_started(node)
+    warnings = [line for line in node.stderr().splitlines() if "qos_overrides for no topic" in line]
+    assert len(warnings) == 1 and "[WARN]" in warnings[0], node.stderr()
+    assert warnings[0].endswith("(ignored): qos_overrides./wheel_speedz.subscription.reliability"), warnings[0]
+    assert node.stop() == 0
+    assert "Traceback" not in node.stderr()
