@@ -11,6 +11,12 @@ risk); the latency is the time from the first publication of the new φ to the a
 CPU: utime + stime of the node process (/proc/<pid>/stat) over the run, as % of one core.
 1 kHz: wheel_speeds and imu at 1 kHz; the node's own input counts (from /diagnostics) against
 what was sent, and the latency of the first vs. the second half of the run.
+
+The wall-clock figures the DDS tests no longer assert (they check the same behaviour in sim time or
+against the parameters): the skid_risk output rate against ``rate_hz``, the wheel_speeds rate that
+/diagnostics measures against the rate sent, the time from the steering's last message to the STALE
+/diagnostics (``input_timeout`` + at most one cycle, plus delivery), and the wall time of
+``skid-monitor demo --rate 4``.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from types import ModuleType
 from typing import Any
 
 from benchmarks import BenchRow, machine, print_rows
+from skid_monitor.core.params import defaults
 
 AREA = "node"
 TOGGLE = 0.1  # s between road_friction changes
@@ -89,8 +96,11 @@ class _Run:
     toggles: list[tuple[float, bool]] = field(default_factory=list)  # (monotonic send time, expected risk)
     risk: list[tuple[float, bool]] = field(default_factory=list)  # (monotonic receive time, value)
     diagnostics: list[Any] = field(default_factory=list)
+    diagnostics_times: list[float] = field(default_factory=list)  # monotonic receive time of each
     cpu_percent: float = math.nan
     wall: float = 0.0
+    start: float = 0.0  # monotonic, first input
+    steering_stopped: float = math.nan  # monotonic time of the last steering message (stop_steering)
 
 
 class _Bench:
@@ -136,8 +146,10 @@ class _Bench:
         self.context.try_shutdown()
         self.thread.join(timeout=5)
 
-    def drive(self, seconds: float, wheel_hz: float, imu_hz: float, other_hz: float) -> _Run:
-        """Publish for ``seconds``; return what was sent and received."""
+    def drive(self, seconds: float, wheel_hz: float, imu_hz: float, other_hz: float,
+              stop_steering: float = 0.0) -> _Run:
+        """Publish for ``seconds`` (the steering only until ``stop_steering`` s before the end, if
+        set); return what was sent and received."""
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
         from sensor_msgs.msg import Imu, JointState
@@ -155,8 +167,12 @@ class _Bench:
                 "road_friction": self.node.create_publisher(Float64, "road_friction", qos)}
         rel = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         clock = time.monotonic
+        def on_diagnostics(msg: Any) -> None:
+            out.diagnostics_times.append(clock())
+            out.diagnostics.append(msg)
+
         subs = [self.node.create_subscription(Bool, "skid_risk", lambda m: out.risk.append((clock(), m.data)), rel),
-                self.node.create_subscription(DiagnosticArray, "/diagnostics", out.diagnostics.append, rel)]
+                self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, rel)]
         deadline = clock() + 20
         while any(p.get_subscription_count() == 0 for p in pubs.values()) or subs[0].get_publisher_count() == 0:
             if clock() > deadline or self.proc.poll() is not None:
@@ -169,8 +185,9 @@ class _Bench:
         delta = math.atan(WHEELBASE / RADIUS)
         periods = {"wheel_speeds": 1.0 / wheel_hz, "imu": 1.0 / imu_hz, "steering_angle": 1.0 / other_hz,
                    "road_friction": 1.0 / other_hz}
-        start = clock()
+        start = out.start = clock()
         nxt = dict.fromkeys(periods, start)
+        t_stop_steering = start + seconds - stop_steering if stop_steering > 0 else math.inf
         cpu0, wall0 = _cpu_seconds(self.proc.pid), clock()
         phi, t_toggle, risky = PHI_SAFE, start + 1.0, False
         rng = random.Random(1)
@@ -182,7 +199,7 @@ class _Bench:
                 nxt["road_friction"] = now
                 t_toggle += TOGGLE * rng.uniform(0.8, 1.2)  # no phase lock with the node's cycle
             for topic, due in nxt.items():
-                if now < due:
+                if now < due or (topic == "steering_angle" and now >= t_stop_steering):
                     continue
                 stamp = time.time()
                 if topic == "wheel_speeds":
@@ -191,6 +208,7 @@ class _Bench:
                     pubs[topic].publish(imu(stamp, YawRate(stamp, r), Acceleration(stamp, 0.0, V * r)))
                 elif topic == "steering_angle":
                     pubs[topic].publish(float64(delta))
+                    out.steering_stopped = clock()
                 else:
                     pubs[topic].publish(float64(phi))
                 out.sent[topic] += 1
@@ -239,6 +257,42 @@ def _pct(xs: list[float], q: float) -> float:
         return math.nan
     xs = sorted(xs)
     return xs[min(len(xs) - 1, math.ceil(q * len(xs)) - 1)]
+
+
+def _output_hz(run: _Run) -> float:
+    """skid_risk messages per wall-clock second while the inputs were sent (all valid cycles)."""
+    n = sum(1 for t, _ in run.risk if run.start <= t <= run.start + run.wall)
+    return n / run.wall if run.wall else math.nan
+
+
+def _measured_rate(run: _Run, topic: str) -> float:
+    """``Actual frequency (Hz)`` of ``topic``'s rate status in the last /diagnostics report."""
+    for msg in reversed(run.diagnostics):
+        for st in msg.status[1:]:
+            if st.name.endswith(f": {topic} input rate"):
+                return float({kv.key: kv.value for kv in st.values}.get("Actual frequency (Hz)", "nan"))
+    return math.nan
+
+
+def _stale_after(run: _Run) -> float:
+    """Seconds from the last steering message to the first STALE /diagnostics after it."""
+    for msg, t in zip(run.diagnostics, run.diagnostics_times, strict=True):
+        level = msg.status[0].level
+        if t > run.steering_stopped and (level[0] if isinstance(level, bytes) else level) == 3:
+            return t - run.steering_stopped
+    return math.nan
+
+
+def demo_wall_seconds(rate: float = 4.0) -> float:
+    """Wall time of ``skid-monitor demo --rate RATE`` (the node started by the demo, its own domain)."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(TEST_HELPERS.parent))
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    with tempfile.TemporaryDirectory(prefix="skid_bench_demo_") as out:
+        t0 = time.monotonic()
+        done = subprocess.run([sys.executable, "-m", "skid_monitor", "demo", "--out", out, "--rate", f"{rate:g}"],
+                              env=env, capture_output=True, text=True, timeout=300)
+        wall = time.monotonic() - t0
+    return wall if done.returncode == 0 else math.nan
 
 
 def _received(run: _Run, topic: str) -> float:
@@ -294,9 +348,12 @@ def run(quick: bool = False) -> list[BenchRow]:
     try:
         base = bench.drive(seconds, 100.0, 100.0, 100.0)
         fast = bench.drive(seconds * 0.5, 1000.0, 1000.0, 100.0)
+        stale = bench.drive(2.0, 100.0, 100.0, 100.0, stop_steering=1.0)
     finally:
         bench.close()
     bare = bare_rclpy_cpu(rate, seconds)
+    demo = demo_wall_seconds()
+    timeout_ms = 1e3 * float(defaults()["input_timeout"])
     cycle_ms = 1000.0 / rate
     lat, missed = _latencies(base)
     rows += [
@@ -326,6 +383,14 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow(AREA, "1 kHz: phi changes without an answer", missed_fast, "n", target="0"),
         BenchRow(AREA, "1 kHz: longest gap between skid_risk messages", 1e3 * _max_gap(fast), "ms"),
         BenchRow(AREA, "node CPU, 1 kHz wheel_speeds + imu", fast.cpu_percent, "% core"),
+        BenchRow(AREA, "skid_risk output rate (wall clock, 100 Hz inputs)", _output_hz(base), "Hz",
+                 baseline="rate_hz", baseline_value=rate, target="ratio 1"),
+        BenchRow(AREA, "wheel_speeds rate measured by /diagnostics", _measured_rate(base, "wheel_speeds"), "Hz",
+                 baseline="sent", baseline_value=base.sent["wheel_speeds"] / base.wall, target="ratio 1"),
+        BenchRow(AREA, "STALE on /diagnostics after the steering's last message", 1e3 * _stale_after(stale), "ms",
+                 baseline="input_timeout", baseline_value=timeout_ms,
+                 target=f"<= {timeout_ms + cycle_ms:g} ms + delivery"),
+        BenchRow(AREA, "demo --rate 4, wall time (sample drive, node start to stop)", demo, "s"),
     ]
     return rows
 
