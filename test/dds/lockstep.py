@@ -65,7 +65,9 @@ class SimClock:
         for state in self.states:
             while not state.wait_for(seen, timeout=REPEAT):
                 waited += REPEAT
-                assert waited < timeout, f"no skid_state stamped {t_ns / NS:.3f} s within {timeout:g} s"
+                assert waited < timeout, (
+                    f"no skid_state stamped {t_ns / NS:.3f} s within {timeout:g} s; the last ones: "
+                    f"{[stamp_ns(m) / NS for m in state.msgs[-3:]]}")
                 self.publish(t_ns)
         self.ticks.append(t_ns)
 
