@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import re
-import threading
 import time
 from pathlib import Path
 
@@ -166,27 +165,6 @@ def _level(diag_msg) -> int:
 
 def _values(diag_msg) -> dict[str, str]:
     return {kv.key: kv.value for kv in diag_msg.status[0].values}
-
-
-class LivePublisher(threading.Thread):
-    """Straight drive at 10 m/s published at 50 Hz with wall-clock stamps; channels can be paused."""
-
-    def __init__(self, pubs, wheel_radius: float = 0.29) -> None:
-        super().__init__(daemon=True)
-        self.pubs, self.w = pubs, 10.0 / wheel_radius
-        self.paused: set[str] = set()
-        self.stop_event = threading.Event()
-
-    def run(self) -> None:
-        while not self.stop_event.is_set():
-            t = time.time()
-            if "wheel_speeds" not in self.paused:
-                self.pubs["wheel_speeds"].publish(node_peer.joint_state(WheelSpeeds(t, *[self.w] * 4)))
-            if "imu" not in self.paused:
-                self.pubs["imu"].publish(node_peer.imu(t, YawRate(t, 0.0), Acceleration(t, 0.0, 0.0)))
-            if "steering_angle" not in self.paused:
-                self.pubs["steering_angle"].publish(node_peer.float64(0.0))
-            self.stop_event.wait(0.02)
 
 
 K0 = 100_000  # first tick of the sim-time tests: t = 1000 s
