@@ -42,6 +42,7 @@ from skid_monitor.core.params import defaults
 
 AREA = "node"
 TOGGLE = 0.1  # s between road_friction changes
+RATE_WINDOW = 1.0  # s, diagnostics.rate_window of the node: a window that fits in the shortest drive
 PHI_RISK, PHI_SAFE = 0.2, 0.5
 V, RADIUS, WHEELBASE, WHEEL_RADIUS = 10.0, 40.0, 2.5, 0.29
 # The flag must follow φ at once, so that the latency measures the node and not the monitor's logic.
@@ -118,7 +119,8 @@ class _Bench:
         launcher = os.environ.get("SKID_BENCH_NODE", f"{sys.executable} -m skid_monitor.ros.node").split()
         self.proc = subprocess.Popen(
             [*launcher, "--ros-args", *[a for k, v in FLAG_FOLLOWS_PHI.items() for a in ("-p", f"{k}:={v}")],
-             "-p", f"rate_hz:={rate_hz}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             "-p", f"rate_hz:={rate_hz}", "-p", f"diagnostics.rate_window:={RATE_WINDOW}"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -266,8 +268,12 @@ def _output_hz(run: _Run) -> float:
 
 
 def _measured_rate(run: _Run, topic: str) -> float:
-    """``Actual frequency (Hz)`` of ``topic``'s rate status in the last /diagnostics report."""
-    for msg in reversed(run.diagnostics):
+    """``Actual frequency (Hz)`` of ``topic``'s rate status in the last /diagnostics report received
+    while the inputs were sent, with its window (``RATE_WINDOW``, reports once a second) wholly in the
+    drive: another one's window takes in the silence before or after it."""
+    for msg, t in zip(reversed(run.diagnostics), reversed(run.diagnostics_times), strict=True):
+        if not run.start + RATE_WINDOW + 1.0 <= t <= run.start + run.wall:
+            continue
         for st in msg.status[1:]:
             if st.name.endswith(f": {topic} input rate"):
                 return float({kv.key: kv.value for kv in st.values}.get("Actual frequency (Hz)", "nan"))
