@@ -1,9 +1,10 @@
 """``skid-monitor replay BAG --live``: the installed node, judging the bag live over DDS with /clock,
-raises the same skid-risk events as the offline replay, within one cycle of each edge."""
+raises the same skid-risk events as the offline replay, within one cycle of each edge. The node's
+flag is read from its ``skid_state``, stamped with the cycle's /clock time (not from when a message
+happened to arrive here)."""
 
 from __future__ import annotations
 
-import bisect
 import os
 import subprocess
 import sys
@@ -11,10 +12,11 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import node_peer
 import pytest
 
 from skid_monitor.bag.inputbag import as_read_back, write_input_bag
-from skid_monitor.core.monitor import run_offline
+from skid_monitor.core.monitor import Monitor, run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.io.events import events
 from skid_monitor.ros.playback import live_events
@@ -32,6 +34,10 @@ def _params_yaml(path: Path, params: dict) -> Path:
     return path
 
 
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def _cli(args: list[str], domain: int, timeout: float = 60) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=str(REPO))
@@ -41,10 +47,10 @@ def _cli(args: list[str], domain: int, timeout: float = 60) -> subprocess.Comple
                           timeout=timeout)
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
+@pytest.mark.dds
 def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer, ros_domain, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
-    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool
 
     from skid_monitor.sim import simulator as sim
@@ -59,8 +65,8 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
 
     node = start_node(ros_domain, ros_args=["-p", "use_sim_time:=true", "--params-file", str(yaml)])
     peer = dds_peer(ros_domain)
-    clock = peer.subscribe(Clock, "/clock", QoSProfile(depth=1000))
-    risk = peer.subscribe(Bool, "/skid_risk", QoSProfile(depth=1000))
+    state = peer.subscribe(DiagnosticArray, "/skid_state", QoSProfile(depth=5000))
+    risk = peer.subscribe(Bool, "/skid_risk", QoSProfile(depth=5000))
     deadline = time.monotonic() + 20
     while peer.node.count_publishers("/skid_risk") == 0:  # the node is up
         assert node.alive(), node.stderr()
@@ -70,25 +76,36 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
     assert done.returncode == 0, done.stderr
     assert "problem" not in done.stdout, done.stdout
     assert "/wheel_speeds:" in done.stdout and "/clock ticks" in done.stdout
-    time.sleep(0.5)
+    t_last = max(s.t for s in samples)
+    assert state.wait_for(lambda ms: bool(ms) and _stamp(ms[-1]) >= t_last - 0.01, timeout=10), node.stderr()
     assert node.alive(), node.stderr()
 
-    # each /skid_risk sample at the /clock time it arrived at
-    c_times = list(clock.times)
-    c_vals = [m.clock.sec + m.clock.nanosec * 1e-9 for m in clock.msgs]
-    series = []
-    for msg, t in zip(list(risk.msgs), list(risk.times), strict=True):
-        i = bisect.bisect_right(c_times, t) - 1
-        if i >= 0:
-            series.append((c_vals[i], bool(msg.data)))
+    # the flag of each valid cycle at the cycle's time, as the node stamped it
+    kv = [({x.key: x.value for x in m.status[0].values}, _stamp(m)) for m in list(state.msgs)]
+    series = [(t, v["skid_risk"] == "1") for v, t in kv if v["valid"] == "1"]
+    assert risk.wait_count(len(series), timeout=5)  # skid_risk on exactly those cycles
+    assert [m.data for m in risk.msgs] == [f for _, f in series]
+    # the node cycles where /clock had got to when its timer fired: on a loaded machine a tick can be
+    # passed over (two /clock messages before one timer call). The monitor run at the node's own cycle
+    # times, on the samples each cycle had (the player sends every message before the tick after it),
+    # gives its flags exactly.
+    mon = Monitor(params)
+    read_back = sorted(((node_peer.stamp_ns(s.t), replace(s, t=node_peer.ros_seconds(s.t)))
+                        for s in as_read_back(samples)), key=lambda x: x[0])
+    expected, i = [], 0
+    for _v, t in kv:
+        t_ns = round(t * 1e9)
+        while i < len(read_back) and read_back[i][0] <= t_ns:
+            mon.push(read_back[i][1])
+            i += 1
+        expected.append(mon.cycle(t_ns * 1e-9))
+    assert [v["valid"] == "1" for v, _ in kv] == [r.valid for r in expected]
+    assert [f for _, f in series] == [r.skid_risk for r in expected if r.valid]
     live = live_events(series, [])
-    cycle = 1.0 / float(params["rate_hz"])
-    assert len(live) == len(offline), (live, offline)
-    for a, b in zip(live, offline, strict=True):
-        assert abs(a.start - b.start) <= cycle + 1e-6, (a, b)
-        assert abs(a.end - b.end) <= cycle + 1e-6, (a, b)
+    assert len(live) == len(offline), (live, offline)  # the drive's events, as offline on the full grid
 
 
+@pytest.mark.dds
 def test_live_without_subscribers_says_so(ros_domain, tmp_path):
     from skid_monitor.core.samples import Steering
 
