@@ -1,8 +1,8 @@
 """The executor that spins the node, and a ``spin`` that SIGINT and SIGTERM stop (``StopSignals``).
 
-``SKID_MONITOR_EXECUTOR`` selects it: ``events`` (default; rclpy's C++ EventsExecutor), ``single``
-or ``multi`` (rclpy's Python executors). Why the EventsExecutor and why it spins in a thread:
-docs/ARCHITECTURE.md, "The node at run time".
+``SKID_MONITOR_EXECUTOR`` selects it: ``auto`` (default: rclpy's C++ EventsExecutor on the wall
+clock, the SingleThreadedExecutor under ``use_sim_time``), ``events``, ``single`` or ``multi``.
+Why the EventsExecutor and why it spins in a thread: docs/ARCHITECTURE.md, "The node at run time".
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from rclpy.task import Future
 from skid_monitor.errors import UserError
 from skid_monitor.ros import compat
 
-__all__ = ["EXECUTORS", "StopSignals", "describe", "make_executor", "spin"]
+__all__ = ["EXECUTORS", "StopSignals", "describe", "executor_kind", "make_executor", "spin"]
 
-EXECUTORS = ("events", "single", "multi")  # SKID_MONITOR_EXECUTOR; the first is the default
+EXECUTORS = ("auto", "events", "single", "multi")  # SKID_MONITOR_EXECUTOR; the first is the default
 EXECUTOR_ENV = "SKID_MONITOR_EXECUTOR"
 STEP = 0.2  # s, the longest an executor spins before it looks at the stop event
 STOP_TIMEOUT = 1.0  # s, the longest the EventsExecutor's thread may take to end after a stop
@@ -35,8 +35,22 @@ def _has_events_executor() -> bool:
     return True
 
 
-def make_executor(kind: str | None = None) -> Any:
-    """The executor named ``kind``, else by env SKID_MONITOR_EXECUTOR, else ``events``.
+def executor_kind(kind: str | None = None) -> str:
+    """``kind``, else env SKID_MONITOR_EXECUTOR, else ``auto``; UserError for another name."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or EXECUTORS[0]
+    if kind not in EXECUTORS:
+        raise UserError(f"{EXECUTOR_ENV}={kind}: expected one of {', '.join(EXECUTORS)}")
+    return kind
+
+
+def make_executor(kind: str | None = None, sim_time: bool = False) -> Any:
+    """The executor named ``kind`` (:func:`executor_kind`).
+
+    - ``auto``: ``single`` when the node runs on ``sim_time`` (``use_sim_time``), else ``events``.
+      rclpy's EventsExecutor dispatches a sim-time timer twice when two /clock messages arrive back
+      to back and the second makes it due; the second call finds the clock unchanged, runs no
+      cycle, but moves the timer a period on, so the next cycle is skipped (seen under a burst of
+      /clock on a loaded machine; the SingleThreadedExecutor reads the clock once per dispatch).
 
     - ``events``: ``rclpy.experimental.EventsExecutor``; where rclpy has none (Humble), the
       ``SingleThreadedExecutor`` (``compat`` feature ``events_executor``). Spin it with :func:`spin`.
@@ -45,9 +59,9 @@ def make_executor(kind: str | None = None) -> Any:
 
     UserError for another name.
     """
-    kind = kind or os.environ.get(EXECUTOR_ENV) or EXECUTORS[0]
-    if kind not in EXECUTORS:
-        raise UserError(f"{EXECUTOR_ENV}={kind}: expected one of {', '.join(EXECUTORS)}")
+    kind = executor_kind(kind)
+    if kind == "auto":
+        kind = "single" if sim_time else "events"
     if kind == "multi":
         return MultiThreadedExecutor(num_threads=MULTI_THREADS)
     if kind == "events" and compat.use("events_executor", _has_events_executor):

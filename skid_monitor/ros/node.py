@@ -48,7 +48,7 @@ from skid_monitor.io import cdr
 from skid_monitor.io.outputs import RISK_TASK, STATE_TASK, status_name
 from skid_monitor.ros import compat, messages
 from skid_monitor.ros.diagnostics import DiagnosticsSchedule, FrequencyStatus, worst
-from skid_monitor.ros.executor import StopSignals, describe, make_executor, spin
+from skid_monitor.ros.executor import StopSignals, describe, executor_kind, make_executor, spin
 from skid_monitor.ros.outputs import CycleOutputs, overridable
 from skid_monitor.ros.params import (
     NodeConfig,
@@ -661,8 +661,9 @@ def run_node(stop: StopSignals | None = None, argv: Sequence[str] | None = None,
     node: SkidMonitorNode | None = None
     executor: Any = None
     try:
-        executor = make_executor()
+        kind = executor_kind()  # a bad SKID_MONITOR_EXECUTOR is refused before the node starts
         node = (node_class or SkidMonitorNode)(argv=argv)
+        executor = make_executor(kind, sim_time=bool(node.get_parameter("use_sim_time").value))
         executor.add_node(node)
         node.get_logger().info(compat.summary(describe(executor)))
         node.start()

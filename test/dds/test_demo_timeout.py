@@ -12,12 +12,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-ROS_DOMAIN_RANGE = (50, 54)
 
 
 @pytest.mark.dds
 def test_demo_gives_up_on_the_node_after_timeout_and_replays_offline(ros_domain, tmp_path):
-    pytest.importorskip("rclpy")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
                PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.pop("ROS_LOCALHOST_ONLY", None)

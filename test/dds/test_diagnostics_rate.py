@@ -21,7 +21,6 @@ import pytest
 
 from skid_monitor.core.samples import Acceleration, WheelSpeeds, YawRate
 
-ROS_DOMAIN_RANGE = (221, 225)
 pytestmark = pytest.mark.dds
 
 NS = 1_000_000_000
@@ -51,7 +50,6 @@ def _stamp(m) -> float:
     return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS: a starved machine can delay a report past the wait
 def test_diagnostics_one_hz_steady_and_at_most_ten_hz_flapping(start_node, dds_peer, ros_domain):
     from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticArray
@@ -109,7 +107,6 @@ def test_diagnostics_one_hz_steady_and_at_most_ten_hz_flapping(start_node, dds_p
     assert min(per_second) >= 5 and max(per_second) <= 10, per_second
 
 
-@pytest.mark.flaky(reruns=2)
 def test_twist_with_covariance_live_and_an_autoware_type_that_is_not_installed(start_node, dds_peer, ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import TwistWithCovarianceStamped

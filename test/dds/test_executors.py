@@ -10,9 +10,6 @@ from test_node_dds import assert_matches_offline, lockstep, sim_params
 from skid_monitor.ros.compat import FEATURES
 from skid_monitor.sim import simulator as sim
 
-pytest.importorskip("rclpy")
-
-ROS_DOMAIN_RANGE = (190, 199)
 pytestmark = pytest.mark.dds
 NODE = "/skid_monitor"
 POLLED_WARNING = "polled subscriptions unavailable"
@@ -30,13 +27,13 @@ def _set_integer_phi(peer, value: int):
     return res.results[0], parameter_value_to_python(got.values[0])
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 @pytest.mark.parametrize(("env", "executor"), [
+    ({}, "SingleThreadedExecutor"),  # the default, auto, on sim time
     ({"SKID_MONITOR_EXECUTOR": "events"}, "EventsExecutor"),
     ({"SKID_MONITOR_EXECUTOR": "single"}, "SingleThreadedExecutor"),
     ({"SKID_MONITOR_EXECUTOR": "multi"}, "MultiThreadedExecutor (2 threads)"),
     ({"SKID_MONITOR_FALLBACKS": "all"}, "SingleThreadedExecutor"),
-], ids=["events", "single", "multi", "fallbacks"])
+], ids=["auto", "events", "single", "multi", "fallbacks"])
 def test_every_executor_and_fallback_gives_the_same_outputs(env, executor, start_node, dds_peer, ros_domain,
                                                             tmp_path):
     run = sim.simulate(sim.standard_power_oversteer(), seed=3)

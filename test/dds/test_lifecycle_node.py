@@ -20,7 +20,6 @@ import pytest
 
 from skid_monitor.core.samples import Acceleration, WheelSpeeds, YawRate
 
-ROS_DOMAIN_RANGE = (211, 215)
 pytestmark = pytest.mark.dds
 
 NS = 1_000_000_000

@@ -271,17 +271,11 @@ def test_stale_at_the_first_cycle_past_input_timeout_names_the_input_and_recover
     assert "Traceback" not in node.stderr()
 
 
-# rclpy's EventsExecutor (the node's default, SKID_MONITOR_EXECUTOR=events) on sim time: when two /clock
-# messages are taken back to back and the second one makes the cycle timer due, each queues a timer
-# update that reads the clock after both, so the timer is dispatched twice: the second call finds the
-# clock unchanged (no cycle) but moves the timer a period on, and the next cycle is skipped. Here that
-# is the 1000.100 s cycle never coming (5 of 12 runs on a loaded 2-core machine; 0 of 8 with `single`).
-EVENTS_SKIPS_A_CYCLE = pytest.mark.xfail(
-    reason="rclpy EventsExecutor dispatches a sim-time timer twice after a burst of /clock messages "
-           "and skips the next cycle (see the comment above)", strict=False)
-
-
-@pytest.mark.parametrize("executor", ["single", "multi", pytest.param("events", marks=EVENTS_SKIPS_A_CYCLE)])
+# The default (`auto`) takes the SingleThreadedExecutor on sim time: rclpy's EventsExecutor dispatches a
+# sim-time timer twice when two /clock messages arrive back to back and the second makes it due, and
+# then skips the next cycle (skid_monitor/ros/executor.py); this test, with /clock every 5 ms, saw it
+# in 5 of 12 runs with `events` on a loaded 2-core machine, so `events` is not among its cases.
+@pytest.mark.parametrize("executor", ["auto", "single", "multi"])
 def test_one_output_per_cycle_at_rate_hz_in_sim_time(executor, start_node, dds_peer, ros_domain, tmp_path):
     """/clock every 5 ms for one second of sim time: the node cycles at exactly the multiples of
     1 / rate_hz (its timer runs on the node clock), each cycle publishing every output once (blind: no

@@ -16,7 +16,6 @@ import yaml
 
 from skid_monitor.io.param_files import Section
 
-ROS_DOMAIN_RANGE = (210, 214)
 pytestmark = pytest.mark.dds
 REPO = Path(__file__).resolve().parents[2]
 

@@ -22,9 +22,6 @@ from skid_monitor.core.params import validate
 from skid_monitor.io.events import events
 from skid_monitor.ros.playback import live_events
 
-pytest.importorskip("rclpy")
-
-ROS_DOMAIN_RANGE = (210, 219)
 pytestmark = pytest.mark.dds
 REPO = Path(__file__).resolve().parents[2]
 T0 = 1_767_225_600.0
@@ -50,7 +47,6 @@ def _replay_live(bag: Path, domain: int) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_live_skid_bag_gives_the_offline_events_then_a_signal_stops_the_node(sig, start_node, dds_peer,
                                                                              ros_domain, tmp_path):

@@ -8,16 +8,12 @@ import time
 
 import pytest
 
-pytest.importorskip("rclpy")
-
-ROS_DOMAIN_RANGE = (200, 209)
 pytestmark = pytest.mark.dds
 STOP_WITHIN = 2.0  # s
 STALE = 3  # diagnostic_msgs/DiagnosticStatus.STALE
 
 
-@pytest.mark.flaky(reruns=2)  # real-time DDS timing: a starved machine can delay delivery
-@pytest.mark.parametrize("executor", ["events", "single", "multi"])
+@pytest.mark.parametrize("executor", ["auto", "events", "single", "multi"])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_stops_the_node_within_2_s_after_a_last_report(sig, executor, start_node, dds_peer, ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
@@ -38,6 +34,8 @@ def test_a_signal_stops_the_node_within_2_s_after_a_last_report(sig, executor, s
     assert code == 0, err
     assert took < STOP_WITHIN, f"stopped {took:.2f} s after {sig.name}"
     assert "Traceback" not in err and "Error" not in err, err
+    if executor == "auto":  # on the wall clock the default is rclpy's EventsExecutor (Kilted and Jazzy have it)
+        assert "executor EventsExecutor;" in err, err
     assert diag.wait_for(lambda msgs: msgs[-1].status[0].message.startswith(f"stopped ({sig.name})"), timeout=2), \
         [m.status[0].message for m in diag.msgs[-3:]]
     assert diag.msgs[-1].status[0].level == bytes([STALE])

@@ -9,8 +9,6 @@ import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[2]
 LAUNCH = REPO / "launch" / "skid_monitor.launch.xml"
 INTERFACE = REPO / "docs" / "INTERFACE.md"
@@ -63,7 +61,7 @@ def test_each_input_topic_of_the_interface_has_a_remapping_argument():
 
 
 def test_the_code_s_input_topics_are_those_of_the_interface():
-    messages = pytest.importorskip("skid_monitor.ros.messages")
+    from skid_monitor.ros import messages
     from skid_monitor.ros.node import CAN_TOPIC
 
     assert set(messages.INPUT_TOPICS) | {CAN_TOPIC} == set(interface_inputs())
