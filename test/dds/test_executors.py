@@ -1,11 +1,11 @@
 """Each executor (``SKID_MONITOR_EXECUTOR``) and every rclpy fallback (``SKID_MONITOR_FALLBACKS=all``:
 the ones Humble needs) give the installed node the same outputs as the offline replay, over real DDS
-in lock-step (``test_node_dds.lockstep``), and the start-up log names each choice."""
+in lock-step (``test_node_dds.drive_lockstep``), and the start-up log names each choice."""
 
 from __future__ import annotations
 
 import pytest
-from test_node_dds import assert_matches_offline, lockstep, sim_params
+from test_node_dds import assert_matches_offline, drive_lockstep, sim_params
 
 from skid_monitor.ros.compat import FEATURES
 from skid_monitor.sim import simulator as sim
@@ -32,7 +32,7 @@ def _set_integer_phi(peer, value: int):
     ({"SKID_MONITOR_EXECUTOR": "events"}, "EventsExecutor"),
     ({"SKID_MONITOR_EXECUTOR": "single"}, "SingleThreadedExecutor"),
     ({"SKID_MONITOR_EXECUTOR": "multi"}, "MultiThreadedExecutor (2 threads)"),
-    ({"SKID_MONITOR_FALLBACKS": "all"}, "SingleThreadedExecutor"),
+    ({"SKID_MONITOR_FALLBACKS": "all", "SKID_MONITOR_EXECUTOR": "events"}, "SingleThreadedExecutor"),
 ], ids=["auto", "events", "single", "multi", "fallbacks"])
 def test_every_executor_and_fallback_gives_the_same_outputs(env, executor, start_node, dds_peer, ros_domain,
                                                             tmp_path):
@@ -40,7 +40,7 @@ def test_every_executor_and_fallback_gives_the_same_outputs(env, executor, start
     path, params = sim_params(run, tmp_path)
     node = start_node(ros_domain, ros_args=["--params-file", str(path)], env=env)
     peer = dds_peer(ros_domain)
-    outs, offline = lockstep(peer, run.samples, params)
+    outs, offline = drive_lockstep(peer, run.samples, params)
     assert any(r.skid_risk for r in offline)
     assert_matches_offline(outs, offline)
 
