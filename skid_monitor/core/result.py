@@ -59,3 +59,4 @@ class CycleResult:
     front_slip_angle_std: float = float("nan")
     sideslip_angle_std: float = float("nan")
     extras: dict[str, float] = field(default_factory=dict)  # further key values for diagnostics
+    reason: str = ""  # the rule that raised or holds the flag, or that keeps it down (MODEL.md, "The gate")

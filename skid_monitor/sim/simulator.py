@@ -62,6 +62,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from skid_monitor.core import kinematics
 from skid_monitor.core.samples import Acceleration, RoadFriction, Sample, Steering, WheelSpeeds, YawRate
 from skid_monitor.errors import UserError
 
@@ -425,7 +426,7 @@ def rear_slip_angle(v_x: np.ndarray, v_y: np.ndarray, r: np.ndarray, b: float) -
     v_x, v_y, r = np.asarray(v_x, float), np.asarray(v_y, float), np.asarray(r, float)
     ok = np.abs(v_x) > V_TRUTH_MIN
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(ok, np.arctan((v_y - b * r) / np.where(ok, v_x, 1.0)), np.nan)
+        return np.where(ok, kinematics.axle_angle(np.where(ok, v_x, 1.0), v_y, r, -b, np.arctan), np.nan)
 
 
 def skid_onset(t: np.ndarray, v_x: np.ndarray, v_y: np.ndarray, r: np.ndarray, b: float) -> float | None:
@@ -442,15 +443,15 @@ def make_truth(tt: np.ndarray, delta: np.ndarray, v_x: np.ndarray, v_y: np.ndarr
     ``beta``: the model's sideslip state if it has one, else atan2(v_y, |v_x|) (a reversing car's
     relative to its direction of travel)."""
     if beta is None:
-        beta = np.arctan2(v_y, np.abs(v_x))
+        beta = kinematics.sideslip(np.abs(v_x), v_y, np.arctan2)
     s = np.where(r >= 0.0, 1.0, -1.0)
     ok = np.abs(v_x) > V_TRUTH_MIN
     with np.errstate(divide="ignore", invalid="ignore"):
         vx_ok = np.where(ok, v_x, 1.0)
-        delta1 = np.where(ok, -s * np.arctan((v_y + a * r) / vx_ok), np.nan)
-        alpha_r = np.where(ok, -s * np.arctan((v_y - b * r) / vx_ok), np.nan)
+        delta1 = np.where(ok, kinematics.front_slip_angle(vx_ok, v_y, r, a, s, np.arctan), np.nan)
+        alpha_r = np.where(ok, kinematics.rear_slip_angle(vx_ok, v_y, r, b, s, np.arctan), np.nan)
         v_circ = R * omega_r
-        s_x = np.where(v_circ > 0.1, 1.0 - v_x / v_circ, np.nan)
+        s_x = np.where(v_circ > 0.1, kinematics.drive_slip(v_x, v_circ), np.nan)
     over = np.flatnonzero(np.abs(beta) > BETA_SKID)
     a_abs = np.abs(np.nan_to_num(alpha_r, nan=0.0))
     labels: dict[str, float | None] = {

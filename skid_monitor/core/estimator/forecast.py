@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 from skid_monitor.core.estimator.tyre import TyreModel
+from skid_monitor.core.kinematics import axle_loads, rear_slip_angle
 
 FORECAST_STEP = 0.02  # s, Euler step of the forecast (the front axle's slip relaxes over ≈ 0.1 s)
 MIN_LOAD_SHARE = 0.1  # an axle keeps at least this share of its static load under load transfer
@@ -26,10 +27,11 @@ MIN_LOAD_SHARE = 0.1  # an axle keeps at least this share of its static load und
 def load_shares(a_x: float, cg_height: float, a: float, b: float, gravity: float) -> tuple[float, float]:
     """The front and rear axle loads as shares of their static ones (-) at the longitudinal
     acceleration ``a_x`` (m/s², + forwards), CG height ``cg_height`` and CG to axle ``a``, ``b`` (m):
-    1 ∓ a_x·h/(g·b | g·a), each at least MIN_LOAD_SHARE."""
-    shift = a_x * cg_height / gravity
-    front = 1.0 - shift / b
-    rear = 1.0 + shift / a
+    (g·b − a_x·h)/(g·b) and (g·a + a_x·h)/(g·a) (``kinematics.axle_loads``), each at least
+    MIN_LOAD_SHARE."""
+    front, rear = axle_loads(a_x, cg_height, a, b, gravity)
+    front /= gravity * b
+    rear /= gravity * a
     return (front if front > MIN_LOAD_SHARE else MIN_LOAD_SHARE,
             rear if rear > MIN_LOAD_SHARE else MIN_LOAD_SHARE)
 
@@ -54,7 +56,7 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
     load_f = loads[0] * math.cos(delta)
     load_r = loads[1]
     forces = tyres.forces
-    worst = -sign * math.atan((vy - b * r) / vx)
+    worst = rear_slip_angle(vx, vy, r, b, sign)
     for k in range(max(1, round(horizon / step))):
         f_front, f_rear = present if k == 0 and present is not None else forces(vx, vy, r, delta, mu, capacity,
                                                                                 False)[:2]
@@ -62,7 +64,7 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
         f_rear *= load_r
         vy += step * ((f_front + f_rear) / mass + offset - r * vx)
         r += step * (a * f_front - b * f_rear) / i_z
-        angle = -sign * math.atan((vy - b * r) / vx)
+        angle = rear_slip_angle(vx, vy, r, b, sign)
         if angle > worst:
             worst = angle
     return worst

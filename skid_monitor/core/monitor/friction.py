@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 
+from skid_monitor.core.kinematics import axle_loads
 from skid_monitor.core.monitor.config import MonitorConfig
 from skid_monitor.core.monitor.gate import GATE_KEEP, sliding_threshold
+from skid_monitor.core.monitor.rates import look_ahead
 
 MU_USED_MIN = 1e-3  # the friction in use below this is no measurement of the road
 _NAN = math.nan
@@ -44,8 +46,8 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
     v = cfg.vehicle
     g, a, h, L = v.gravity, v.a, v.cg_height, v.wheelbase
     b = L - a
+    load_f, load = axle_loads(ax, h, a, b, g)  # F_zf·L/m, F_zr·L/m
     ga = g * a
-    load = ga + ax * h
     if not load > 0.1 * ga:
         return _NAN
     if _hypot(ax, ay) < MU_USED_MIN * g:  # no force measured at all (a stuck accelerometer): ṙ alone is none
@@ -57,7 +59,6 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
     if drive < 0.0 and not braked:
         drive = 0.0
     rear = _hypot(drive, side) / load
-    load_f = g * b - ax * h
     if load_f > 0.0:
         c = math.cos(steer)
         mu_f = abs(front) / (load_f * c) if c > 0.1 else _NAN
@@ -107,7 +108,7 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     own = GATE_KEEP * sliding_threshold(phi, cfg)  # of φ's own threshold
     if own < onset:
         onset = own
-    ahead = angle + cfg.gate_lead_time * rate if rate > 0.0 and angle > onset else angle
+    ahead = look_ahead(angle, rate, cfg.gate_lead_time) if angle > onset else angle
     if ahead > limit or (flagged and ahead > keep):
         return mu, mu
     return phi, mu

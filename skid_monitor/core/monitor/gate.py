@@ -1,13 +1,34 @@
-"""The rear-sliding gate (pure functions): eq. (23) assumes the rear axle slides at the friction
-limit (eq. 21), so with ``monitor.gate = rear_sliding`` the raw risk counts only while it does;
-a sliding front axle with a gripping rear one is understeer, never skid risk (``understeer``)."""
+"""The rear-sliding gate: eq. (23) assumes the rear axle slides at the friction limit (eq. 21), so with
+``monitor.gate = rear_sliding`` the raw risk raises the flag only while the gate says the rear axle
+slides. The gate is one object (``Gate``) and one ordered table of named rules (``RULES``), each a
+small function of the cycle's ``GateView`` with the physics it stands for; the result is a
+``GateDecision`` (sliding, holding, reason). docs/MODEL.md, "The gate", describes the table.
+
+Order: the *raise* rules in turn — the first that holds says the rear axle slides; then, if one
+did, the *vetoes* in turn — the first that holds clears the rise (understeer in the making); then
+the *hold* rules — what keeps a raised flag up: any raise rule (a veto stops a rise, never a hold)
+or the rear at GATE_KEEP of its thresholds.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
 
+from skid_monitor.core.estimator import Estimator
 from skid_monitor.core.estimator.tyre import peak_slip_angle
+from skid_monitor.core.kinematics import brake_slip, front_tyre_slip
 from skid_monitor.core.monitor.config import MonitorConfig
+from skid_monitor.core.monitor.rates import RateFilter, look_ahead
+
+__all__ = [
+    "CIRCLE_MAX", "FRONT_PEAK", "FRONT_PLOW", "GATE_KEEP", "LOOK_ONSET", "RATE_TAU", "ROTATE_OUT",
+    "RULES", "SIDESLIP_GROWTH", "SLIP_PERSIST", "STEER_TAU", "STEER_WINDING", "Gate", "GateDecision",
+    "GateView", "Rule", "circle_slip", "decide", "front_at_peak", "front_sliding_threshold",
+    "front_tyre_slip", "rear_slip", "rotating_out", "sliding_threshold", "understeer",
+]
 
 RATE_TAU = 0.05  # s, low-pass time constant of the rates the gate looks ahead along
 GATE_KEEP = 0.5  # once up, the flag holds while the gate holds at this share of its thresholds
@@ -21,17 +42,191 @@ CIRCLE_MAX = 0.9  # the side demand weighs the rear slip up to this share of the
 STEER_TAU = 0.2  # s, low-pass time constant of the rate of the road-wheel angle's magnitude
 STEER_WINDING = 0.02  # rad/s, the driver still winds the steering on above this rate of |δ| (≈ 1.1°/s)
 
+_INF = math.inf
 
-def slip_angle_rate(rate: float, angle0: float, t0: float | None, t: float, angle: float,
-                    tau: float = RATE_TAU) -> float:
-    """The low-passed rate (unit/s, over ``tau`` s) of a gate quantity — the |rear slip angle| (rad),
-    the rear slip (-), |δ| (rad) — after seeing ``angle`` at ``t`` (s), from ``rate`` when it was
-    ``angle0`` at ``t0`` (None: never seen)."""
-    if t0 is not None and t > t0:
-        dt = t - t0
-        k = dt / (dt + tau)
-        return rate + k * ((angle - angle0) / dt - rate)
-    return rate
+
+class GateDecision(NamedTuple):
+    """What the gate says this cycle."""
+
+    sliding: bool  # a raise rule holds and no veto cleared it: the raw risk may raise the flag
+    holding: bool  # a raised flag holds (a raise rule, vetoed or not, or a hold rule)
+    reason: str  # the rule that raised (sliding), else the one that holds (holding); '' none
+    veto: str = ""  # the veto that cleared a rise ('' none)
+
+
+@dataclass(slots=True)
+class GateView:
+    """What the rules read, one cycle (SI units). ``Gate.decide`` fills it; tests build their own."""
+
+    angle: float = 0.0  # rad, the rear slip angle δ2 where > 0 (outwards), 0 inwards or below model_speed
+    rate: float = 0.0  # rad/s, its low-passed rate (0 without gate_lead_time)
+    threshold: float = 0.0  # rad, the rear sliding threshold (sliding_threshold)
+    slip: float = 0.0  # -, the rear slip (rear_slip), weighed by the friction circle (circle_slip)
+    slip_rate: float = 0.0  # 1/s, its low-passed rate (0 without gate_lead_time)
+    slip_held: float = -_INF  # s, how long the slip has been past GATE_KEEP of its ratio (-inf: not)
+    ratio: float = 0.0  # -, monitor.gate_slip_ratio
+    lead: float = 0.0  # s, monitor.gate_lead_time
+    kinematic: bool = False  # v_x below estimator.model_speed: the slip angles are the geometry's
+    can_forecast: bool = False  # monitor.gate_forecast with a fresh accelerometer
+    forecast: Callable[[], float] = float  # () → the largest rear slip angle ahead (rad), asked lazily
+    plowing: bool = False  # the front axle slides while the rear grips (understeer)
+    yaw_excess: float = 0.0  # m/s², |ω_z|·v_x − |a_y| (> 0: the body's sideslip grows)
+    front_slip: float = 0.0  # rad, |α_f|
+    front_threshold: float = _INF  # rad, where the front axle plows (front_sliding_threshold)
+    steer_rate: float = 0.0  # rad/s, the low-passed rate of |δ|
+
+
+class Rule(NamedTuple):
+    """One named rule of the gate: ``kind`` raise | veto | hold, ``test`` of the cycle's view."""
+
+    name: str
+    kind: str
+    test: Callable[[GateView], bool]
+
+
+# ---- the rules: each one line of physics (its docstring; MODEL.md, "The gate", lists them in order)
+def _slip_angle(v: GateView) -> bool:
+    """The rear axle is past the top of its tyre curve: more slip angle buys no more side force."""
+    return v.angle > v.threshold
+
+
+def _slip_angle_ahead(v: GateView) -> bool:
+    """A rising slip angle, past LOOK_ONSET of its threshold, crosses it within gate_lead_time."""
+    return v.angle > LOOK_ONSET * v.threshold and look_ahead(v.angle, v.rate, v.lead) > v.threshold
+
+
+def _rear_slip(v: GateView) -> bool:
+    """The rear wheels spin or lock (drive or brake slip beyond gate_slip_ratio, within the friction
+    circle): their force is at its limit, and their side grip goes with it."""
+    return v.slip > v.ratio
+
+
+def _rear_slip_ahead(v: GateView) -> bool:
+    """A rear slip past GATE_KEEP of its ratio for SLIP_PERSIST (no bump's spike), above model_speed,
+    rising across the ratio within gate_lead_time: an axle spinning up or locking."""
+    return (v.slip > GATE_KEEP * v.ratio and not v.kinematic and v.slip_held >= SLIP_PERSIST
+            and look_ahead(v.slip, v.slip_rate, v.lead) > v.ratio)
+
+
+def _forecast(v: GateView) -> bool:
+    """The filter's tyre model, run gate_lead_time ahead from the present state with the load
+    transfer and the car's present lateral acceleration, takes the rear slip angle past its threshold."""
+    return v.can_forecast and not v.kinematic and v.angle > 0.0 and v.forecast() > v.threshold
+
+
+def _understeer(v: GateView) -> bool:
+    """The front axle plows while the rear grips: the yaw moment is capped, the rear's rise is the
+    approach to the bend's steady state — unless the car rotates out all the same (rotating_out)."""
+    return v.plowing and not rotating_out(v.yaw_excess)
+
+
+def _front_at_peak(v: GateView) -> bool:
+    """Only a look-ahead said sliding while the front is at the top of its curve in a turn-in and the
+    car does not rotate out (front_at_peak): understeer in the making."""
+    return (not v.kinematic and v.angle <= v.threshold and v.slip <= v.ratio
+            and front_at_peak(v.front_slip, v.front_threshold, v.yaw_excess, v.steer_rate))
+
+
+def _keep_slip_angle(v: GateView) -> bool:
+    """The rear slip angle still past GATE_KEEP of its threshold: the slide has not ended."""
+    return v.angle > GATE_KEEP * v.threshold
+
+
+def _keep_rear_slip(v: GateView) -> bool:
+    """The rear slip still past GATE_KEEP of its ratio: the wheels have not caught up."""
+    return v.slip > GATE_KEEP * v.ratio
+
+
+RULES: tuple[Rule, ...] = (
+    Rule("slip_angle", "raise", _slip_angle),
+    Rule("slip_angle_ahead", "raise", _slip_angle_ahead),
+    Rule("rear_slip", "raise", _rear_slip),
+    Rule("rear_slip_ahead", "raise", _rear_slip_ahead),
+    Rule("forecast", "raise", _forecast),
+    Rule("understeer", "veto", _understeer),
+    Rule("front_at_peak", "veto", _front_at_peak),
+    Rule("keep_slip_angle", "hold", _keep_slip_angle),
+    Rule("keep_rear_slip", "hold", _keep_rear_slip),
+)
+_RAISE = tuple((r.name, r.test) for r in RULES if r.kind == "raise")
+_VETO = tuple((r.name, r.test) for r in RULES if r.kind == "veto")
+_HOLD = tuple((r.name, r.test) for r in RULES if r.kind == "hold")
+
+
+def decide(v: GateView) -> GateDecision:
+    """The gate's decision on ``v``: the table's rules in order (module docstring)."""
+    raised = ""
+    for name, test in _RAISE:
+        if test(v):
+            raised = name
+            break
+    if raised:
+        for name, test in _VETO:
+            if test(v):
+                return GateDecision(False, True, raised, name)
+        return GateDecision(True, True, raised)
+    for name, test in _HOLD:
+        if test(v):
+            return GateDecision(False, True, name)
+    return GateDecision(False, False, "")
+
+
+class Gate:
+    """The rear-sliding gate of one vehicle: the rates it looks ahead along, and its view per cycle.
+
+    Per cycle: ``rear_angle`` (the slip angle the gate and the friction in use look at), then
+    ``decide`` (with the φ in use). ``view`` is the last cycle's (the status reads its understeer).
+    """
+
+    __slots__ = ("_angle_rate", "_est", "_slip_rate", "_steer_rate", "_t_slip_up", "cfg", "view")
+
+    def __init__(self, cfg: MonitorConfig, est: Estimator) -> None:
+        self.cfg = cfg
+        self._est = est
+        self._angle_rate = RateFilter(RATE_TAU)  # |rear slip angle|
+        self._slip_rate = RateFilter(RATE_TAU)  # the gate's rear slip
+        self._steer_rate = RateFilter(STEER_TAU)  # |road-wheel angle|
+        self._t_slip_up = _INF  # s, since when the gate's rear slip is past GATE_KEEP of its ratio
+        self.view = GateView()
+
+    def rear_angle(self, t: float, delta2: float, kinematic: bool) -> tuple[float, float]:
+        """(angle, rate) at ``t`` (s): δ2 (rad) outwards only and none while ``kinematic``, and its
+        low-passed rate (rad/s; 0 without gate_lead_time)."""
+        angle = 0.0 if kinematic or delta2 < 0.0 else delta2
+        rate = self._angle_rate.update(t, angle) if self.cfg.gate_lead_time > 0.0 else 0.0
+        v = self.view
+        v.angle, v.rate, v.kinematic = angle, rate, kinematic
+        return angle, rate
+
+    def decide(self, t: float, phi: float, slip: float, acc: tuple[float, float] | None,
+               state: tuple[float, float, float]) -> GateDecision:
+        """The decision at ``t`` (s) after ``rear_angle``: grip ``phi``, the rear slip ``slip``
+        (rear_slip), the accelerometer ``acc`` (a_x, a_y in m/s², None: not fresh) and ``state``
+        (v_x, v_y, r in m/s, m/s, rad/s)."""
+        cfg, v, est = self.cfg, self.view, self._est
+        g = cfg.vehicle.gravity
+        if acc is not None:  # within the rear tyre's friction circle a slip counts the more, the more side force
+            slip = circle_slip(slip, acc[1], phi, g)
+        v.threshold = threshold = sliding_threshold(phi, cfg)
+        v.slip, v.ratio, v.lead = slip, cfg.gate_slip_ratio, cfg.gate_lead_time
+        if cfg.gate_lead_time > 0.0:
+            v.slip_rate = self._slip_rate.update(t, slip)
+            if not slip > GATE_KEEP * cfg.gate_slip_ratio:
+                self._t_slip_up = _INF
+            elif self._t_slip_up == _INF:
+                self._t_slip_up = t
+            v.slip_held = t - self._t_slip_up
+        v.can_forecast = cfg.gate_forecast and acc is not None
+        if cfg.gate_forecast and acc is not None:  # asked only where no rule before it raised
+            ax, ay, h, lead = acc[0], acc[1], cfg.vehicle.cg_height, cfg.gate_lead_time
+            v.forecast = lambda: est.forecast_rear_angle(lead, phi, ax, ay, h, slip)
+        vx, vy, r = state
+        v.front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, cfg.vehicle.a)
+        v.front_threshold = front_sliding_threshold(phi, abs(acc[1]) / g if acc is not None else math.nan, cfg)
+        v.plowing = not v.kinematic and understeer(v.front_slip, v.front_threshold, v.angle, slip, threshold, cfg)
+        v.steer_rate = self._steer_rate.update(t, abs(est.steering_angle))
+        v.yaw_excess = abs(r) * vx - (abs(acc[1]) if acc is not None else phi * g)  # β' > 0 above 0
+        return decide(v)
 
 
 def sliding_threshold(phi: float, cfg: MonitorConfig) -> float:
@@ -55,8 +250,8 @@ def rear_slip(s_x: float, s_x_prev: float, v_x: float, v_circ: float, v_circ_pre
     spinning one does: its force is at the friction limit and its lateral grip goes with it.
     """
     drive = s_x if not s_x_prev < s_x else s_x_prev  # nan keeps s_x
-    brake = 1.0 - v_circ / v_x
-    prev = 1.0 - v_circ_prev / v_x
+    brake = brake_slip(v_x, v_circ)
+    prev = brake_slip(v_x, v_circ_prev)
     if prev < brake:
         brake = prev
     return brake if brake > drive else drive
@@ -79,30 +274,6 @@ def circle_slip(slip: float, a_y: float, phi: float, gravity: float) -> float:
     return slip / math.sqrt(1.0 - u * u)
 
 
-def rear_sliding(angle: float, rate: float, s_x: float, threshold: float, cfg: MonitorConfig,
-                 slip_rate: float = 0.0) -> tuple[bool, bool]:
-    """(sliding, still sliding) of the rear axle.
-
-    Sliding: the slip angle above ``threshold`` (sliding_threshold), or, once it is past LOOK_ONSET
-    of it, looked ahead by ``gate_lead_time`` s along its rate, ``angle`` + lead·max(``rate``, 0)
-    (rad, rad/s), above it; or the rear slip ``s_x`` (rear_slip, weighed by circle_slip) above
-    ``gate_slip_ratio``, or, past GATE_KEEP of it, looked ahead along ``slip_rate`` (1/s; the caller
-    hands 0 where the slip is not to be looked ahead). (A slip angle near zero that jumps by the
-    estimate's noise is no slide running away: the look-ahead waits until the axle is LOOK_ONSET of
-    the way up to its threshold.) Still sliding (what holds a raised flag): sliding, or the present
-    ``angle`` or ``s_x`` above GATE_KEEP of those thresholds (a flag the look-ahead raised below
-    GATE_KEEP holds while the look-ahead does).
-    """
-    ratio = cfg.gate_slip_ratio
-    lead = cfg.gate_lead_time
-    keep = angle > GATE_KEEP * threshold
-    keep_slip = s_x > GATE_KEEP * ratio
-    onset = angle > LOOK_ONSET * threshold
-    sliding = (angle > threshold or (onset and angle + lead * max(rate, 0.0) > threshold) or s_x > ratio
-               or (keep_slip and s_x + lead * max(slip_rate, 0.0) > ratio))
-    return sliding, sliding or keep or keep_slip
-
-
 def front_at_peak(front_slip: float, front_threshold: float, yaw_excess: float, steer_rate: float) -> bool:
     """The front axle at the top of its tyre curve in a turn-in, the car not rotating out: |α_f|
     ``front_slip`` beyond FRONT_PEAK/FRONT_PLOW of ``front_threshold`` (front_sliding_threshold; rad),
@@ -115,12 +286,6 @@ def front_at_peak(front_slip: float, front_threshold: float, yaw_excess: float, 
     the rear still rises, the rise is a rear axle letting go and the look-ahead is back."""
     return (front_slip > FRONT_PEAK / FRONT_PLOW * front_threshold and yaw_excess < SIDESLIP_GROWTH
             and steer_rate > STEER_WINDING)
-
-
-def front_tyre_slip(vx: float, vy: float, r: float, delta: float, a: float) -> float:
-    """|α_f| (rad): the angle between the front wheels' heading, road-wheel angle ``delta`` (rad), and
-    the front axle's velocity (v_x, v_y + a·r) (m/s, rad/s, m; v_x > 0)."""
-    return abs(delta - math.atan((vy + a * r) / vx))
 
 
 def front_sliding_threshold(phi: float, mu_front: float, cfg: MonitorConfig) -> float:

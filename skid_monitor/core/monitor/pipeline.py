@@ -6,27 +6,15 @@ import math
 from collections.abc import Mapping
 from typing import cast
 
-from skid_monitor.core.estimator import Estimator
+from skid_monitor.core.estimator import Estimator, StateEstimate
+from skid_monitor.core.kinematics import drive_slip, front_slip_angle, rear_slip_angle, sideslip
 from skid_monitor.core.model import StabilityModel
 from skid_monitor.core.monitor.config import MonitorConfig
 from skid_monitor.core.monitor.friction import phi_from_sliding
-from skid_monitor.core.monitor.gate import (
-    GATE_KEEP,
-    SLIP_PERSIST,
-    STEER_TAU,
-    circle_slip,
-    front_at_peak,
-    front_sliding_threshold,
-    front_tyre_slip,
-    rear_sliding,
-    rear_slip,
-    rotating_out,
-    sliding_threshold,
-    slip_angle_rate,
-    understeer,
-)
-from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, flag_blocked, lowered, update_flag
+from skid_monitor.core.monitor.gate import RATE_TAU, Gate, GateDecision, rear_slip
+from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, block_reason, flag_reason, lowered, update_flag
 from skid_monitor.core.monitor.inputs import STANDBY, Inputs
+from skid_monitor.core.monitor.rates import RateFilter
 from skid_monitor.core.monitor.status import (
     UNDERSTEER_OVER,
     clamp_slip,
@@ -41,7 +29,6 @@ from skid_monitor.core.result import CycleResult, Level, Status
 from skid_monitor.core.samples import CHANNEL_NAMES, Channel, Sample
 
 _isfinite = math.isfinite
-_atan = math.atan
 _NAN = math.nan
 _NINF = -math.inf
 _INF = math.inf
@@ -87,6 +74,7 @@ class Monitor:
         old_drive = self.cfg.drive
         self._params, self.cfg, self.model = p, cfg, model
         self._inputs.cfg = cfg
+        self._gate.cfg = cfg
         self.est.set_config(cfg.estimator)
         if old_drive != cfg.drive:
             self.est.reset()
@@ -102,21 +90,10 @@ class Monitor:
         self._inputs.clear()
         self._last: dict[Channel, float] = {}  # last accepted stamp per channel, s
         self._flag = FLAG_DOWN
-        self._angle = 0.0  # rad, |rear slip angle| at _t_angle (gate look-ahead)
-        self._t_angle: float | None = None  # s
-        self._angle_rate = 0.0  # rad/s, its low-passed rate
-        self._slip = 0.0  # the gate's rear slip (drive or brake) at _t_slip
-        self._t_slip: float | None = None  # s
-        self._slip_rate = 0.0  # 1/s, its low-passed rate
-        self._t_slip_up = _INF  # s, since when the gate's rear slip is above GATE_KEEP of its ratio
-        self._steer = 0.0  # rad, |road-wheel angle| at _t_steer
-        self._t_steer: float | None = None  # s
-        self._steer_rate = 0.0  # rad/s, its low-passed rate (over STEER_TAU)
+        self._gate = Gate(self.cfg, self.est)  # the rear-sliding gate and the rates it looks ahead along
         self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
         self._t_used: float | None = None  # s
-        self._yaw_acc = 0.0  # rad/s², low-passed rate of the yaw rate (the friction in use's I_z·ṙ)
-        self._r_prev = 0.0  # rad/s, yaw rate at _t_r
-        self._t_r: float | None = None  # s
+        self._yaw_acc = RateFilter(RATE_TAU)  # ṙ, rad/s² (the friction in use's I_z·ṙ)
         self._t_cycle: float | None = None  # s, last cycle time
         self._t_reset = _NINF  # s, last filter reset
         self._any = False  # any sample used yet
@@ -243,7 +220,7 @@ class Monitor:
             phi = est.mu
         if cfg.phi_from_sliding and angle == angle:
             phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used,
-                                       self._t_used, t, cfg, self._yaw_acc, est.steering_angle, rate, braked)
+                                       self._t_used, t, cfg, self._yaw_acc.rate, est.steering_angle, rate, braked)
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
@@ -259,60 +236,47 @@ class Monitor:
         if not est.initialised:
             return _invalid(t, self._decide_phi(t, _NAN), Status.STALE, Level.STALE,
                             "waiting for wheel speeds: " + ", ".join(stale), stale)
-        vx, vy, r, bias, k_ay, _mu = est.state()
-        veh = cfg.vehicle
-        a = veh.a
-        b = veh.wheelbase - a  # veh.b
+        x = est.state()
+        vx, vy, r = x[0], x[1], x[2]
         no_wheels = speed_only(t, self._last, cfg.input_timeout)  # V from vehicle_speed alone
-        v_circ = _NAN if no_wheels else veh.wheel_radius * self._inputs.w_rear
+        v_circ = _NAN if no_wheels else cfg.vehicle.wheel_radius * self._inputs.w_rear
         circ_ok = _isfinite(v_circ) and v_circ > 0.1
-        s_x = 1.0 - vx / v_circ if circ_ok else 0.0
+        s_x = drive_slip(vx, v_circ) if circ_ok else 0.0
         est.set_drive_slip(s_x)
-        finite = _isfinite(vx) and _isfinite(vy) and _isfinite(r)
-        if not finite or vx <= 0.0:
-            phi = self._decide_phi(t, _NAN)
-            if not finite:
-                est.restart(est.t)
-                self._t_reset = t
-            if _isfinite(vx) and vx <= 0.0:
-                return self._result_standstill(t, vx, r, phi, stale)
-            return _invalid(t, phi, Status.INVALID, Level.ERROR, "estimator state not finite", stale)
+        if not (_isfinite(vx) and _isfinite(vy) and _isfinite(r)) or vx <= 0.0:
+            return self._unevaluated(t, vx, vy, r, stale)
         if cfg.phi_from_sliding:  # ṙ for the rear axle's side force (monitor.phi_from_sliding)
-            self._yaw_acc = slip_angle_rate(self._yaw_acc, self._r_prev, self._t_r, t, r)
-            self._r_prev, self._t_r = r, t
-        s = 1.0 if r >= 0.0 else -1.0
-        beta = math.atan2(vy, vx)
-        delta1 = -s * _atan((vy + a * r) / vx)
-        delta2 = -s * _atan((vy - b * r) / vx)
-        s_eval, mode = clamp_slip(s_x)
-        # the gate watches the rear axle sliding outwards (δ2 > 0, the paper's skid; MODEL.md); below
-        # estimator.model_speed the filter follows the kinematic single track: its slip angles are the
-        # geometry's, not measured, so the gate and the understeer test see none (drive slip still counts)
-        kinematic = vx < cfg.estimator.model_speed
-        angle = 0.0 if kinematic or delta2 < 0.0 else delta2
-        rate = 0.0
-        if cfg.gate_lead_time > 0.0:  # the gate looks ahead along the slip angle's rate
-            self._angle_rate = rate = slip_angle_rate(self._angle_rate, self._angle, self._t_angle, t, angle)
-            self._angle, self._t_angle = angle, t
-        # the gate's rear slip: drive or brake slip, spike-proof over the last two wheel samples (rear_slip)
-        if circ_ok:
-            v_prev = veh.wheel_radius * self._inputs.w_rear_prev
-            if not (_isfinite(v_prev) and v_prev > 0.1):
-                v_prev = _NAN
-            s_gate = rear_slip(s_x, 1.0 - vx / v_prev, vx, v_circ, v_prev)
-        else:
-            s_gate = s_x
-        # the friction in use replaces φ when the rear axle is, or within the gate's look-ahead will be, at
-        # the top of its curve for that friction (the look-ahead from half of that curve's threshold); its
-        # brake force counts while the rear axle is braked beyond gate_slip_ratio
-        acc = est.acceleration_in_use()
+            self._yaw_acc.update(t, r)
+        sign = 1.0 if r >= 0.0 else -1.0
+        delta1 = front_slip_angle(vx, vy, r, cfg.vehicle.a, sign)
+        delta2 = rear_slip_angle(vx, vy, r, cfg.vehicle.wheelbase - cfg.vehicle.a, sign)
+        # the gate watches the rear axle sliding outwards; below estimator.model_speed the filter follows
+        # the kinematic single track, its slip angles the geometry's, not measured (Gate.rear_angle)
+        angle, rate = self._gate.rear_angle(t, delta2, vx < cfg.estimator.model_speed)
+        s_gate = self._rear_slip(vx, v_circ, s_x) if circ_ok else s_x
+        acc = est.acceleration_in_use()  # a braked rear axle's brake force counts in the friction in use
         phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio, acc)
-        # within the rear tyre's friction circle a slip counts the more, the more side force it carries
-        if acc is not None:
-            s_gate = circle_slip(s_gate, acc[1], phi, veh.gravity)
-        model = self.model
+        gate = self._gate.decide(t, phi, s_gate, acc, (vx, vy, r))
+        res = self._judge(t, stale, x, phi, s_x, delta1, delta2, gate, no_wheels)
+        res.slip_ratio_std = res.v_x_std / v_circ if circ_ok else _NAN
+        res.extras["v_circ"] = v_circ if _isfinite(v_circ) else _NAN
+        return res
+
+    def _rear_slip(self, vx: float, v_circ: float, s_x: float) -> float:
+        """The gate's rear slip (drive or brake), spike-proof over the last two wheel samples (rear_slip)."""
+        v_prev = self.cfg.vehicle.wheel_radius * self._inputs.w_rear_prev
+        if not (_isfinite(v_prev) and v_prev > 0.1):
+            v_prev = _NAN
+        return rear_slip(s_x, drive_slip(vx, v_prev), vx, v_circ, v_prev)
+
+    def _judge(self, t: float, stale: tuple[str, ...], x: StateEstimate, phi: float, s_x: float, delta1: float,
+               delta2: float, gate: GateDecision, no_wheels: bool) -> CycleResult:
+        """Eq. (23) and V_Xstab at the state ``x``, the flag from them and the ``gate``, the status: the
+        cycle's result (the caller adds S_x's σ and the rim speed)."""
+        cfg, model, est = self.cfg, self.model, self.est
+        vx, vy, r = x[0], x[1], x[2]
+        s_eval, mode = clamp_slip(s_x)
         ev = model.evaluate(vx, r, phi, s_eval, delta1)
-        singular = bool(ev.singular)
         moving = vx >= cfg.v_min
         rotating = abs(r) >= cfg.omega_min
         vxs = _NAN
@@ -320,54 +284,36 @@ class Monitor:
         if moving and rotating:
             vxs = model.v_xstab(r, phi, s_eval, delta1)
             raw = vx > vxs
-        threshold = sliding_threshold(phi, cfg)
-        slip_rate = 0.0
-        if cfg.gate_lead_time > 0.0:  # its look-ahead, once it has held past GATE_KEEP for SLIP_PERSIST
-            self._slip_rate = slip_rate = slip_angle_rate(self._slip_rate, self._slip, self._t_slip, t, s_gate)
-            self._slip, self._t_slip = s_gate, t
-            if not s_gate > GATE_KEEP * cfg.gate_slip_ratio:
-                self._t_slip_up = _INF
-            elif self._t_slip_up == _INF:
-                self._t_slip_up = t
-            if kinematic or t - self._t_slip_up < SLIP_PERSIST:  # creeping: the slip is the wheels' geometry
-                slip_rate = 0.0
-        sliding, still_sliding = rear_sliding(angle, rate, s_gate, threshold, cfg, slip_rate)
-        if (cfg.gate_forecast and acc is not None and not sliding and not kinematic and angle > 0.0
-                and est.forecast_rear_angle(cfg.gate_lead_time, phi, acc[0], acc[1], veh.cg_height, s_gate)
-                > threshold):
-            sliding = still_sliding = True  # the tyre model says: sliding within the look-ahead
-        # understeer: the front axle past its peak while the rear grips; the gate does not look ahead then
-        # (unless the car rotates out all the same), nor while the front is at the top of its curve and the
-        # car does not rotate out (front_at_peak)
-        front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, a)
-        mu_front = abs(acc[1]) / veh.gravity if acc is not None else _NAN
-        front_threshold = front_sliding_threshold(phi, mu_front, cfg)
-        plowing = not kinematic and understeer(front_slip, front_threshold, angle, s_gate, threshold, cfg)
-        steer = abs(est.steering_angle)
-        self._steer_rate = slip_angle_rate(self._steer_rate, self._steer, self._t_steer, t, steer, STEER_TAU)
-        self._steer, self._t_steer = steer, t
-        yaw_excess = abs(r) * vx - (abs(acc[1]) if acc is not None else phi * veh.gravity)  # β' > 0 above 0
-        if plowing and not rotating_out(yaw_excess):
-            sliding = False  # a plowing front caps the yaw moment, unless the car rotates out all the same
-        elif (sliding and not kinematic and angle <= threshold and s_gate <= cfg.gate_slip_ratio
-              and front_at_peak(front_slip, front_threshold, yaw_excess, self._steer_rate)):
-            sliding = False  # only the look-ahead said sliding
         eps = cast(float, ev.epsilon_z)
-        blocked = flag_blocked(bool(stale), moving, rotating, cfg.rear_drive, eps)  # incl. the singular rule
-        self._flag = flag = update_flag(self._flag, t, blocked, raw, vx, vxs, sliding, still_sliding, cfg)
-        status, level, msg = cycle_status(stale, t - self._t_reset, cfg.drive, singular, moving, rotating, mode,
-                                          vx, r, s_x, no_wheels)
-        if plowing and not flag.on and status in _UNDERSTEER_OVER:
-            status, level, msg = understeer_status(front_slip, front_threshold, angle)
-        vstd, beta_std, d1_std = est.stds(a)
-        # positional in CycleResult's field order (t … valid, v_x_std … sideslip_angle_std, extras)
+        block = block_reason(bool(stale), moving, rotating, cfg.rear_drive, eps)  # incl. the singular rule
+        before = self._flag
+        self._flag = flag = update_flag(before, t, block != "", raw, vx, vxs, gate.sliding, gate.holding, cfg)
+        status, level, msg = cycle_status(stale, t - self._t_reset, cfg.drive, bool(ev.singular), moving, rotating,
+                                          mode, vx, r, s_x, no_wheels)
+        view = self._gate.view
+        if view.plowing and not flag.on and status in _UNDERSTEER_OVER:
+            status, level, msg = understeer_status(view.front_slip, view.front_threshold, view.angle)
+        vstd, beta_std, d1_std = est.stds(cfg.vehicle.a)
+        # positional in CycleResult's field order (t … valid, v_x_std … sideslip_angle_std, extras, reason)
         return CycleResult(
-            t, vx, r, s_x, delta1, delta2, beta, phi, eps, vxs, raw, flag.on, status, level,
-            msg, stale, True, vstd, vstd / v_circ if circ_ok else _NAN, d1_std, beta_std,
-            {"v_y": vy, "gyro_bias": bias, "accel_scale": k_ay, "steering": est.steering_angle,
-             "gate_sliding": float(sliding), "v_circ": v_circ if _isfinite(v_circ) else _NAN,
-             "front_tyre_slip": front_slip},
+            t, vx, r, s_x, delta1, delta2, sideslip(vx, vy), phi, eps, vxs, raw, flag.on, status, level,
+            msg, stale, True, vstd, _NAN, d1_std, beta_std,
+            {"v_y": vy, "gyro_bias": x[3], "accel_scale": x[4], "steering": est.steering_angle,
+             "gate_sliding": float(gate.sliding), "v_circ": _NAN, "front_tyre_slip": view.front_slip},
+            flag_reason(before, flag, t, block, raw, gate, cfg),
         )
+
+    def _unevaluated(self, t: float, vx: float, vy: float, r: float, stale: tuple[str, ...]) -> CycleResult:
+        """A state that eq. (23) cannot take: standing or reversing (v_x ≤ 0), or not finite (restarts the filter)."""
+        est = self.est
+        phi = self._decide_phi(t, _NAN)
+        finite = _isfinite(vx) and _isfinite(vy) and _isfinite(r)
+        if not finite:
+            est.restart(est.t)
+            self._t_reset = t
+        if _isfinite(vx) and vx <= 0.0:
+            return self._result_standstill(t, vx, r, phi, stale)
+        return _invalid(t, phi, Status.INVALID, Level.ERROR, "estimator state not finite", stale)
 
     def _result_standstill(self, t: float, vx: float, r: float, phi: float, stale: tuple[str, ...]) -> CycleResult:
         status, level, msg = standstill_status(stale, vx)
