@@ -70,7 +70,8 @@ class LogRun:
             "log": str(self.path), "span_s": self.span, "cycles": len(self.results), "samples": self.n_samples,
             "processing_s": self.seconds, "status_counts": self.statuses,
             "events": [{"start": e.start, "end": e.end, "duration": e.duration,
-                        "peak_epsilon_z": num(e.peak_epsilon_z), "min_margin": num(e.min_margin)}
+                        "peak_epsilon_z": num(e.peak_epsilon_z), "min_margin": num(e.min_margin),
+                        "reason": e.reason}
                        for e in self.events],
             "accounting": self.accounting.as_dict(), "monitor_counts": self.monitor_counts,
         }

@@ -42,7 +42,7 @@ def safe_name(text: str) -> str:
 
 
 CYCLE_FLAGS = frozenset({"skid_risk", "raw_risk"})  # result-table columns stored as booleans
-CYCLE_TEXTS = frozenset({"status", "level", "message"})  # ... as strings; every other one is a float
+CYCLE_TEXTS = frozenset({"status", "level", "message", "reason"})  # ... as strings; every other one is a float
 
 
 def cycles_schema() -> pa.Schema:

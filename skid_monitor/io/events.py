@@ -28,6 +28,7 @@ class Event:
     end: float
     peak_epsilon_z: float  # rad/s², largest finite ε_z while flagged (nan: none finite)
     min_margin: float  # m/s, smallest finite V − V_Xstab while flagged (negative inside the hysteresis; nan: none)
+    reason: str = ""  # the gate's rule that raised the flag (the ``reason`` of the event's first cycle)
 
     @property
     def duration(self) -> float:
@@ -70,7 +71,7 @@ class EventTracker:
         if r.skid_risk:
             margin = r.v_x - r.v_xstab
             if self._open is None:
-                self._open = Event(r.t, r.t, _NAN, _NAN)
+                self._open = Event(r.t, r.t, _NAN, _NAN, r.reason)
                 self.events.append(self._open)
             ev = self._open
             ev.end = r.t
@@ -120,7 +121,8 @@ def format_events(evts: list[Event], understeer: list[Episode] | None = None) ->
         for i, e in enumerate(evts, 1):
             yield (f"  {i}: t = {e.start:.2f} … {e.end:.2f} s ({e.duration:.2f} s), "
                    f"peak ε_z = {_num(e.peak_epsilon_z, '.3f', 'rad/s²')}, "
-                   f"min V − V_Xstab = {_num(e.min_margin, '.2f', 'm/s')}")
+                   f"min V − V_Xstab = {_num(e.min_margin, '.2f', 'm/s')}"
+                   + (f", raised by {e.reason}" if e.reason else ""))
     if understeer:
         yield f"{len(understeer)} understeer episode(s) (front axle sliding, not skid risk):"
         for i, u in enumerate(understeer, 1):

@@ -45,7 +45,7 @@ BOOL_CDR = (CDR_LE + b"\x00", CDR_LE + b"\x01")
 FLOAT_OUTPUTS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
 # skid_state's key values, in this order (the CSV's column names where there is one)
 STATE_KEYS = ("valid", "status", "skid_risk", "raw_risk", "v_x", "v_xstab", "epsilon_z", "slip_ratio",
-              "front_slip_angle", "sideslip_angle", "rear_slip_angle", "omega_z", "v_y", "phi", "stale")
+              "front_slip_angle", "sideslip_angle", "rear_slip_angle", "omega_z", "v_y", "phi", "stale", "reason")
 _pack_double = struct.Struct("<d").pack
 _pack_u32 = struct.Struct("<I").pack
 _pack_stamp = struct.Struct("<iI").pack
@@ -96,6 +96,7 @@ def state_values(r: CycleResult) -> list[tuple[str, str]]:
         ("v_y", _num(r.extras.get("v_y", _NAN))),
         ("phi", _num(r.phi)),
         ("stale", ",".join(r.stale)),
+        ("reason", r.reason),  # the gate's rule that raised or holds the flag, or what keeps it down
     ]
 
 

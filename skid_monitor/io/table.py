@@ -19,7 +19,7 @@ __all__ = ["COLUMNS", "TableWriter", "read_csv", "row", "write_csv"]
 COLUMNS: tuple[str, ...] = (
     "t", "v_x", "omega_z", "slip_ratio", "front_slip_angle", "sideslip_angle", "phi",
     "epsilon_z", "v_xstab", "skid_risk", "status",
-    "raw_risk", "rear_slip_angle", "level", "message",
+    "raw_risk", "rear_slip_angle", "level", "message", "reason",
 )
 
 
@@ -29,7 +29,7 @@ def row(r: CycleResult) -> list[float | str]:
         float(r.t), float(r.v_x), float(r.omega_z), float(r.slip_ratio), float(r.front_slip_angle),
         float(r.sideslip_angle), float(r.phi), float(r.epsilon_z), float(r.v_xstab),
         "1" if r.skid_risk else "0", r.status,
-        "1" if r.raw_risk else "0", float(r.rear_slip_angle), r.level.name, r.message,
+        "1" if r.raw_risk else "0", float(r.rear_slip_angle), r.level.name, r.message, r.reason,
     ]
 
 

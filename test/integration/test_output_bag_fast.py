@@ -70,7 +70,7 @@ def _old_row(r: CycleResult) -> list[str]:
     return [_old_num(r.t), _old_num(r.v_x), _old_num(r.omega_z), _old_num(r.slip_ratio),
             _old_num(r.front_slip_angle), _old_num(r.sideslip_angle), _old_num(r.phi), _old_num(r.epsilon_z),
             _old_num(r.v_xstab), "1" if r.skid_risk else "0", r.status, "1" if r.raw_risk else "0",
-            _old_num(r.rear_slip_angle), r.level.name, r.message]
+            _old_num(r.rear_slip_angle), r.level.name, r.message, r.reason]
 
 
 def test_csv_is_what_csv_writer_writes_for_the_rows():

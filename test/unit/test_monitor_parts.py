@@ -23,15 +23,16 @@ from skid_monitor.core.monitor.gate import (
     SIDESLIP_GROWTH,
     STEER_TAU,
     STEER_WINDING,
+    GateView,
     circle_slip,
+    decide,
     front_at_peak,
-    rear_sliding,
     rear_slip,
     rotating_out,
     sliding_threshold,
-    slip_angle_rate,
 )
 from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, FlagState, lowered, update_flag
+from skid_monitor.core.monitor.rates import RateFilter
 from skid_monitor.core.monitor.status import (
     BRAKE_DEADBAND,
     RESET_HOLD,
@@ -52,6 +53,22 @@ def cfg_of(**params) -> MonitorConfig:
 
 
 DEFAULT = cfg_of()
+
+
+def rear_sliding(angle, rate, s_x, threshold, cfg, slip_rate=0.0):
+    """(sliding, holding) of the gate's raise and hold rules on the rear axle alone (no front, no forecast)."""
+    d = decide(GateView(angle=angle, rate=rate, threshold=threshold, slip=s_x, slip_rate=slip_rate,
+                        slip_held=math.inf, ratio=cfg.gate_slip_ratio, lead=cfg.gate_lead_time))
+    return d.sliding, d.holding
+
+
+def slip_angle_rate(rate, angle0, t0, t, angle, tau=RATE_TAU):
+    """The gate's rate filter after one more sight, from its state (rate, angle0 at t0; None: never seen)."""
+    f = RateFilter(tau)
+    if t0 is not None:
+        f.update(t0, angle0)
+    f.rate = rate
+    return f.update(t, angle)
 
 
 # ---------------------------------------------------------------- MonitorConfig

@@ -321,7 +321,7 @@ class Monitor:
         return CycleResult(t=t, v_x=vx, omega_z=r, slip_ratio=0.0, front_slip_angle=0.0,
                            rear_slip_angle=0.0, sideslip_angle=0.0, phi=phi, epsilon_z=_NAN,
                            v_xstab=_NAN, raw_risk=False, skid_risk=False, status=status, level=level,
-                           message=msg, stale=stale)
+                           message=msg, stale=stale, reason=Status.STALE if stale else Status.NOT_MOVING)
 
 
 def _stamp(s: Sample) -> tuple[float, int]:
@@ -332,4 +332,4 @@ def _invalid(t: float, phi: float, status: str, level: Level, msg: str, stale: t
     return CycleResult(t=t, v_x=_NAN, omega_z=_NAN, slip_ratio=_NAN, front_slip_angle=_NAN,
                        rear_slip_angle=_NAN, sideslip_angle=_NAN, phi=phi, epsilon_z=_NAN, v_xstab=_NAN,
                        raw_risk=False, skid_risk=False, status=status, level=level, message=msg,
-                       stale=stale, valid=False)
+                       stale=stale, valid=False, reason=status)  # the flag is down: no state to judge
