@@ -35,7 +35,7 @@ FLAG_COLUMNS = frozenset({
     "flag_baseline", "lead_baseline", "share_baseline", "pre_event_baseline", "t_evidence", "share_understeer",
     "truth", "monitor_error",
 })
-IGNORED = frozenset({"sim_cpu_s", "monitor_cpu_s", "wall_s", "cpu_s", "elapsed_s"})
+IGNORED = frozenset({"sim_cpu_s", "monitor_cpu_s", "wall_s", "cpu_s", "elapsed_s", "processing_s"})  # timings
 SCENARIO_KEY = ("name", "sim", "seed", "phi")
 
 

@@ -46,14 +46,16 @@ def axle_angle(v_x: Num, v_y: Num, r: Num, lever: float, atan: Callable[[Num], N
 
 def front_slip_angle(v_x: Num, v_y: Num, r: Num, a: float, sign: Num, atan: Callable[[Num], Num] = _ATAN) -> Num:
     """δ1 (rad), the front axle's velocity angle oriented as in MODEL.md: −sign·atan((v_y + a·r)/v_x),
-    ``sign`` = +1 in a left turn (r ≥ 0), −1 in a right one."""
-    return -sign * axle_angle(v_x, v_y, r, a, atan)
+    ``sign`` = +1 in a left turn (r ≥ 0), −1 in a right one. (``axle_angle`` at lever a, written
+    out: the forecast asks it in every step.)"""
+    return -sign * atan((v_y + a * r) / v_x)
 
 
 def rear_slip_angle(v_x: Num, v_y: Num, r: Num, b: float, sign: Num, atan: Callable[[Num], Num] = _ATAN) -> Num:
     """δ2 (rad), the rear slip angle oriented as in MODEL.md: −sign·atan((v_y − b·r)/v_x), > 0 while the
-    rear axle slides outwards of the turn (``sign`` as in ``front_slip_angle``)."""
-    return -sign * axle_angle(v_x, v_y, r, -b, atan)
+    rear axle slides outwards of the turn (``sign`` as in ``front_slip_angle``; ``axle_angle`` at
+    lever −b, written out)."""
+    return -sign * atan((v_y - b * r) / v_x)
 
 
 def front_tyre_slip(vx: float, vy: float, r: float, delta: float, a: float) -> float:
