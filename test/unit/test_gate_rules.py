@@ -179,6 +179,9 @@ def test_a_simulated_skid_says_which_rule_raised_the_flag_in_the_csv_the_state_a
     assert all(r.reason in ("", "no_data", "stale", "not_moving", "not_rotating", "rear_gripping", "understeer",
                             "front_at_peak")
                for r in res if not r.skid_risk and r.t < 2.5)  # before the throttle nothing holds a flag
+    down = {r.reason for r in res if not r.skid_risk}
+    assert {"not_rotating", "rear_gripping"} <= down  # a straight start forces it down; a raw risk, the rear gripping
+    assert not down & {r.name for r in RULES if r.kind != "veto"}  # raise and hold rules name a raised flag only
     path = tmp_path / "r.csv"
     write_csv(path, res)
     rows = read_csv(path)
@@ -203,7 +206,9 @@ def test_the_rate_filter_is_low_passed_and_needs_a_previous_sight():
     dt = 0.01
     assert f.update(1.0 + dt, 0.09) == pytest.approx(dt / (dt + 0.05) * 0.01 / dt)
     ramp = RateFilter(0.2)  # a steady ramp of 0.2 unit/s: the rate converges to it, over its own time constant
-    for k in range(400):
+    ramp.update(0.0, 0.0)
+    assert ramp.update(dt, 0.2 * dt) == pytest.approx(dt / (dt + 0.2) * 0.2)
+    for k in range(2, 400):
         ramp.update(k * dt, 0.2 * k * dt)
     assert ramp.rate == pytest.approx(0.2, rel=1e-6)
 
