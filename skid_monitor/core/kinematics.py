@@ -60,8 +60,9 @@ def rear_slip_angle(v_x: Num, v_y: Num, r: Num, b: float, sign: Num, atan: Calla
 
 def front_tyre_slip(vx: float, vy: float, r: float, delta: float, a: float) -> float:
     """|α_f| (rad): the angle between the front wheels' heading, road-wheel angle ``delta`` (rad), and
-    the front axle's velocity (v_x, v_y + a·r) (m/s, rad/s, m; v_x > 0)."""
-    return abs(delta - axle_angle(vx, vy, r, a))
+    the front axle's velocity (v_x, v_y + a·r) (m/s, rad/s, m; v_x > 0): |δ − ``axle_angle`` at lever a|,
+    written out (once a cycle on the monitor's path)."""
+    return abs(delta - math.atan((vy + a * r) / vx))
 
 
 def sideslip(v_x: Num, v_y: Num, atan2: Callable[[Num, Num], Num] = _ATAN2) -> Num:

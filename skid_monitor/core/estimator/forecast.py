@@ -56,15 +56,20 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
     load_f = loads[0] * math.cos(delta)
     load_r = loads[1]
     forces = tyres.forces
-    worst = rear_slip_angle(vx, vy, r, b, sign)
+    # v_x is held, so the largest slip angle is where the rear axle's outward lateral velocity
+    # −sign·(v_y − b·r) is largest (the angle rises with it): the angle is taken once, at that step
+    worst, vy_w, r_w = -sign * (vy - b * r), vy, r
     for k in range(max(1, round(horizon / step))):
-        f_front, f_rear = present if k == 0 and present is not None else forces(vx, vy, r, delta, mu, capacity,
-                                                                                False)[:2]
+        if k == 0 and present is not None:
+            f_front, f_rear = present
+        else:
+            f = forces(vx, vy, r, delta, mu, capacity, False)
+            f_front, f_rear = f[0], f[1]
         f_front *= load_f
         f_rear *= load_r
         vy += step * ((f_front + f_rear) / mass + offset - r * vx)
         r += step * (a * f_front - b * f_rear) / i_z
-        angle = rear_slip_angle(vx, vy, r, b, sign)
-        if angle > worst:
-            worst = angle
-    return worst
+        outward = -sign * (vy - b * r)
+        if outward > worst:
+            worst, vy_w, r_w = outward, vy, r
+    return rear_slip_angle(vx, vy_w, r_w, b, sign)

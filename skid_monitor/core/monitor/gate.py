@@ -151,24 +151,25 @@ RULES: tuple[Rule, ...] = (
 _RAISE = tuple((r.name, r.test) for r in RULES if r.kind == "raise")
 _VETO = tuple((r.name, r.test) for r in RULES if r.kind == "veto")
 _HOLD = tuple((r.name, r.test) for r in RULES if r.kind == "hold")
+# every decision the table can reach, made once
+_SLIDING = {name: GateDecision(True, True, name) for name, _ in _RAISE}
+_VETOED = {(name, veto): GateDecision(False, True, name, veto) for name, _ in _RAISE for veto, _ in _VETO}
+_HELD = {name: GateDecision(False, True, name) for name, _ in _HOLD}
+_QUIET = GateDecision(False, False, "")
 
 
 def decide(v: GateView) -> GateDecision:
     """The gate's decision on ``v``: the table's rules in order (module docstring)."""
-    raised = ""
     for name, test in _RAISE:
         if test(v):
-            raised = name
-            break
-    if raised:
-        for name, test in _VETO:
-            if test(v):
-                return GateDecision(False, True, raised, name)
-        return GateDecision(True, True, raised)
+            for veto, vetoes in _VETO:
+                if vetoes(v):
+                    return _VETOED[name, veto]
+            return _SLIDING[name]
     for name, test in _HOLD:
         if test(v):
-            return GateDecision(False, True, name)
-    return GateDecision(False, False, "")
+            return _HELD[name]
+    return _QUIET
 
 
 class Gate:
@@ -178,7 +179,7 @@ class Gate:
     ``decide`` (with the φ in use). ``view`` is the last cycle's (the status reads its understeer).
     """
 
-    __slots__ = ("_angle_rate", "_est", "_slip_rate", "_steer_rate", "_t_slip_up", "cfg", "view")
+    __slots__ = ("_ahead", "_angle_rate", "_est", "_slip_rate", "_steer_rate", "_t_slip_up", "cfg", "view")
 
     def __init__(self, cfg: MonitorConfig, est: Estimator) -> None:
         self.cfg = cfg
@@ -187,7 +188,12 @@ class Gate:
         self._slip_rate = RateFilter(RATE_TAU)  # the gate's rear slip
         self._steer_rate = RateFilter(STEER_TAU)  # |road-wheel angle|
         self._t_slip_up = _INF  # s, since when the gate's rear slip is past GATE_KEEP of its ratio
-        self.view = GateView()
+        self._ahead: tuple[float, float, float, float, float, float] = (0.0,) * 6  # the forecast's arguments
+        self.view = GateView(forecast=self._forecast)
+
+    def _forecast(self) -> float:
+        """The largest rear slip angle (rad) the estimator's tyre model reaches within gate_lead_time."""
+        return self._est.forecast_rear_angle(*self._ahead)
 
     def rear_angle(self, t: float, delta2: float, kinematic: bool) -> tuple[float, float]:
         """(angle, rate) at ``t`` (s): δ2 (rad) outwards only and none while ``kinematic``, and its
@@ -199,33 +205,37 @@ class Gate:
         return angle, rate
 
     def decide(self, t: float, phi: float, slip: float, acc: tuple[float, float] | None,
-               state: tuple[float, float, float]) -> GateDecision:
+               vx: float, vy: float, r: float) -> GateDecision:
         """The decision at ``t`` (s) after ``rear_angle``: grip ``phi``, the rear slip ``slip``
-        (rear_slip), the accelerometer ``acc`` (a_x, a_y in m/s², None: not fresh) and ``state``
-        (v_x, v_y, r in m/s, m/s, rad/s)."""
-        cfg, v, est = self.cfg, self.view, self._est
-        g = cfg.vehicle.gravity
-        if acc is not None:  # within the rear tyre's friction circle a slip counts the more, the more side force
+        (rear_slip), the accelerometer ``acc`` (a_x, a_y in m/s², None: not fresh) and the state
+        ``vx``, ``vy``, ``r`` (m/s, m/s, rad/s)."""
+        cfg, v = self.cfg, self.view
+        g, ratio, lead = cfg.vehicle.gravity, cfg.gate_slip_ratio, cfg.gate_lead_time
+        if acc is None:
+            side, mu_front = phi * g, math.nan  # |a_y| unknown: the grip's
+        else:  # within the rear tyre's friction circle a slip counts the more, the more side force
             slip = circle_slip(slip, acc[1], phi, g)
-        v.threshold = threshold = sliding_threshold(phi, cfg)
-        v.slip, v.ratio, v.lead = slip, cfg.gate_slip_ratio, cfg.gate_lead_time
-        if cfg.gate_lead_time > 0.0:
+            side = abs(acc[1])
+            mu_front = side / g  # the friction the front axle uses
+            if cfg.gate_forecast:  # asked only where no rule before it raised
+                self._ahead = (lead, phi, acc[0], acc[1], cfg.vehicle.cg_height, slip)
+        threshold = sliding_threshold(phi, cfg)
+        if lead > 0.0:
             v.slip_rate = self._slip_rate.update(t, slip)
-            if not slip > GATE_KEEP * cfg.gate_slip_ratio:
+            if not slip > GATE_KEEP * ratio:
                 self._t_slip_up = _INF
             elif self._t_slip_up == _INF:
                 self._t_slip_up = t
             v.slip_held = t - self._t_slip_up
+        steering = self._est.steering_angle
+        front_slip = front_tyre_slip(vx, vy, r, steering, cfg.vehicle.a)
+        front_threshold = front_sliding_threshold(phi, mu_front, cfg)
+        v.threshold, v.slip, v.ratio, v.lead = threshold, slip, ratio, lead
         v.can_forecast = cfg.gate_forecast and acc is not None
-        if cfg.gate_forecast and acc is not None:  # asked only where no rule before it raised
-            ax, ay, h, lead = acc[0], acc[1], cfg.vehicle.cg_height, cfg.gate_lead_time
-            v.forecast = lambda: est.forecast_rear_angle(lead, phi, ax, ay, h, slip)
-        vx, vy, r = state
-        v.front_slip = front_tyre_slip(vx, vy, r, est.steering_angle, cfg.vehicle.a)
-        v.front_threshold = front_sliding_threshold(phi, abs(acc[1]) / g if acc is not None else math.nan, cfg)
-        v.plowing = not v.kinematic and understeer(v.front_slip, v.front_threshold, v.angle, slip, threshold, cfg)
-        v.steer_rate = self._steer_rate.update(t, abs(est.steering_angle))
-        v.yaw_excess = abs(r) * vx - (abs(acc[1]) if acc is not None else phi * g)  # β' > 0 above 0
+        v.front_slip, v.front_threshold = front_slip, front_threshold
+        v.plowing = not v.kinematic and understeer(front_slip, front_threshold, v.angle, slip, threshold, cfg)
+        v.steer_rate = self._steer_rate.update(t, abs(steering))
+        v.yaw_excess = abs(r) * vx - side  # m/s², β' > 0 above 0
         return decide(v)
 
 

@@ -256,7 +256,7 @@ class Monitor:
         s_gate = self._rear_slip(vx, v_circ, s_x) if circ_ok else s_x
         acc = est.acceleration_in_use()  # a braked rear axle's brake force counts in the friction in use
         phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio, acc)
-        gate = self._gate.decide(t, phi, s_gate, acc, (vx, vy, r))
+        gate = self._gate.decide(t, phi, s_gate, acc, vx, vy, r)
         res = self._judge(t, stale, x, phi, s_x, delta1, delta2, gate, no_wheels)
         res.slip_ratio_std = res.v_x_std / v_circ if circ_ok else _NAN
         res.extras["v_circ"] = v_circ if _isfinite(v_circ) else _NAN

@@ -23,12 +23,14 @@ class RateFilter:
 
     def update(self, t: float, x: float) -> float:
         """See ``x`` at ``t`` (s); return the rate after it."""
-        t0 = self._t
+        t0, x0 = self._t, self._x
+        self._t = t
+        self._x = x
         if t0 is not None and t > t0:
             dt = t - t0
-            k = dt / (dt + self.tau)
-            self.rate += k * ((x - self._x) / dt - self.rate)
-        self._x, self._t = x, t
+            rate = self.rate
+            self.rate = rate = rate + dt / (dt + self.tau) * ((x - x0) / dt - rate)  # k = dt/(dt + τ)
+            return rate
         return self.rate
 
 
