@@ -17,7 +17,16 @@ too). Per pair of cells in the columns both have:
 One line per file (rows, flags identical or not, the largest relative difference and where), then a
 summary; exit 1 if any flag differs or any number is beyond the tolerance.
 
-    python tools/compare_runs.py /tmp/cmp/base-scen /tmp/cmp/new-scen
+The side by side of a refactoring (old = a throwaway checkout of the base, ``git worktree add --detach
+/tmp/old base``; run each from its own tree, ``PYTHONPATH=<tree>``, the same inputs for both):
+
+    python -m skid_monitor scenarios --jobs 2 --sim both --seeds 0,1,2 --phi-unknown --out /tmp/cmp/<old|new>-scen
+    skid-monitor replay skid_monitor/data/sample_drive.mcap --params skid_monitor/data/sample_drive.yaml \
+        --out /tmp/cmp/<old|new>-replay
+    skid-monitor canlog toyota_rav4_2020_city_drive.log --profile toyota --out /tmp/cmp/<old|new>-canlog
+    python tools/make_fleet_example.py /tmp/cmp/flr     # once, then in /tmp/cmp/flr:
+    skid-monitor fleet --manifest fleet.csv --profile bmw_e9x --out /tmp/cmp/<old|new>-fleet --workers 1
+    python tools/compare_runs.py /tmp/cmp/old-scen /tmp/cmp/new-scen      # and so on for each pair
 """
 
 from __future__ import annotations
