@@ -195,7 +195,7 @@ def test_documented_key_lists_are_read():
     """The two lists the node is held to below, as read from INTERFACE.md (a reworded doc must fail here,
     not silently empty them)."""
     state = documented_keys(*STATE_KEYS_DOC)
-    assert state[:2] == ["valid", "status"] and state[-2:] == ["phi", "stale"] and len(state) == 15, state
+    assert state[:2] == ["valid", "status"] and state[-3:] == ["phi", "stale", "reason"] and len(state) == 16, state
     diag = documented_keys(*DIAG_KEYS_DOC)
     assert diag[0] == "status" and "stale inputs" in diag and diag[-1] == "front_tyre_slip", diag
 
