@@ -11,6 +11,7 @@ from skid_monitor.core.estimator import (
     OBSERVATIONS,
     REJECT_OUTLIER,
     REJECT_TOO_OLD,
+    SAMPLES,
     Estimator,
     EstimatorConfig,
     Observation,
@@ -20,6 +21,7 @@ from skid_monitor.core.estimator import (
 )
 from skid_monitor.core.estimator.observations import ObservationNoise
 from skid_monitor.core.estimator.process import ProcessInput
+from skid_monitor.core.estimator.states import row
 from skid_monitor.core.estimator.tyre import AxleForces
 from skid_monitor.core.params import defaults, validate
 from skid_monitor.errors import ParameterError
@@ -172,9 +174,12 @@ def test_prediction_is_one_euler_step_of_the_process_model():
     J[:3, :3] = est._process.derivatives(*x[:3].tolist(), u, True)[3]
     J[States.V_Y, States.ACCEL_SCALE] = u.day_dk
     F = np.eye(6) + 0.007 * J
-    q = est._q * 0.007
-    q[States.V_X] = q[States.V_Y] = est.cfg.accel_noise**2 * 0.007  # IMU as process input
-    P = F @ P0 @ F.T + np.diag(q)
+    cfg = est.cfg
+    q = np.zeros(6)  # per s, by state: the IMU as process input drives the velocities
+    q[States.V_X] = q[States.V_Y] = cfg.accel_noise**2
+    q[States.YAW_RATE], q[States.GYRO_BIAS], q[States.ACCEL_SCALE] = cfg.q_yaw**2, cfg.q_bias**2, cfg.q_scale**2
+    assert not cfg.estimate_mu  # μ frozen: no noise on it
+    P = F @ P0 @ F.T + np.diag(q * 0.007)
     np.testing.assert_allclose(est.x, x, rtol=0.0, atol=0.0)
     np.testing.assert_allclose(est.P, P, rtol=1e-12, atol=1e-15)
 
@@ -234,8 +239,55 @@ def test_observation_rows_are_the_derivatives_of_h(obs: Observation):
         assert H[j] == pytest.approx(num, rel=1e-4, abs=1e-4), (obs, j)
     noise = ObservationNoise.from_config(est.cfg)
     var_args = {Observation.FRONT_AXLE_SPEED: (0.0,), Observation.REAR_AXLE_SPEED: (0.8,),
-                Observation.LATERAL_ACCELERATION: (0.2, 0.05), Observation.STEADY_CORNERING: (0.05,)}.get(obs, ())
+                Observation.LATERAL_ACCELERATION: (0.2, 0.05), Observation.STEADY_CORNERING: (0.05, 0.1)}.get(obs, ())
     assert OBSERVATIONS[obs].variance(noise, *var_args) > 0.0
+
+
+def test_row_is_written_by_state_name():
+    """``row(name=…)`` puts the value at that state's index, 0 elsewhere: H, Q and P0 are laid out by it."""
+    names = {"v_x": States.V_X, "v_y": States.V_Y, "yaw_rate": States.YAW_RATE, "gyro_bias": States.GYRO_BIAS,
+             "accel_scale": States.ACCEL_SCALE, "friction": States.FRICTION}
+    for name, index in names.items():
+        r = row(**{name: 2.5})
+        assert r[index] == 2.5 and sum(r) == 2.5, name
+    est = make()  # the prior, by name: σ 0.01 rad/s of the gyro bias, 0.1 of k, μ frozen
+    assert est.P[States.GYRO_BIAS, States.GYRO_BIAS] == 0.01**2
+    assert est.P[States.ACCEL_SCALE, States.ACCEL_SCALE] == 0.1**2
+    assert est.P[States.FRICTION, States.FRICTION] == 0.0
+    assert np.count_nonzero(est.P - np.diag(np.diag(est.P))) == 0
+
+
+def test_every_update_goes_through_the_observation_table_from_its_sample_kind():
+    """SAMPLES dispatches each kind; each scalar update is an OBSERVATIONS row from the kind it names,
+    and over a drive (standstill, straight, a steady bend with the accelerometer, a reported speed)
+    every row of the table is applied."""
+    assert set(SAMPLES) == set(ObservationKind)
+    assert [k for k, s in SAMPLES.items() if not s.predict] == [ObservationKind.STEERING]
+    est = make(drive="all")  # both axles observed
+    seen: list[tuple[ObservationKind, Observation]] = []
+    current: list[ObservationKind] = []
+    observe, dispatch = est._observe, est.predict_and_observe
+
+    def spy_observe(obs: Observation, *args: object) -> bool:
+        seen.append((current[-1], obs))
+        return observe(obs, *args)
+
+    def spy_dispatch(t: float, kind: ObservationKind, z: tuple[float, ...]) -> str:
+        current.append(kind)
+        return dispatch(t, kind, z)
+
+    est._observe, est.predict_and_observe = spy_observe, spy_dispatch
+    t = 0.0
+    for _ in range(20):
+        est.wheels(t, 0.0, 0.0, 0.0, 0.0)
+        est.yaw_rate(t, 0.0)
+        t += 0.01
+    drive_straight(est, 15.0, t, t + 0.5)
+    _corner(est, t + 0.51, t + 2.0, 15.0, 0.2, 1.07 * 0.2 * 15.0)
+    est.vehicle_speed(est.t, 15.0)
+    assert {obs for _kind, obs in seen} == set(Observation)
+    for kind, obs in seen:
+        assert OBSERVATIONS[obs].kind is kind, (kind, obs)
 
 
 def test_the_state_table_names_every_state_once():

@@ -1,9 +1,15 @@
-"""The Estimator: an extended Kalman filter over the States, fed one sample at a time."""
+"""The Estimator: an extended Kalman filter over the States, fed one sample at a time.
+
+Table-driven, as openpilot's car_kf: ``SAMPLES`` says for each ``ObservationKind`` whether the
+sample is predicted to and which method applies it (``predict_and_observe`` dispatches on it), and
+every scalar update goes through the observation table ``OBSERVATIONS`` (h, H and R by name).
+"""
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -13,33 +19,33 @@ from skid_monitor.core.estimator.forecast import load_shares, rear_angle_ahead
 from skid_monitor.core.estimator.observations import (
     ANCHOR_DT,
     ANCHOR_GAP,
+    OBSERVATIONS,
     SAT_MAX,
-    STANDSTILL_VARIANCE,
     STEADY_AY,
     STEADY_DDOT,
     STEADY_RDOT,
     STEADY_TAU,
     STEADY_TIME,
+    Observation,
     ObservationKind,
     ObservationNoise,
-    Row,
-    front_axle_speed,
-    gyro,
-    lateral_acceleration,
-    rear_axle_speed,
-    standstill,
-    steady_lateral_acceleration,
-    vehicle_speed,
 )
-from skid_monitor.core.estimator.process import GYRO_HOLD, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel, substeps
-from skid_monitor.core.estimator.states import N_STATES, States
+from skid_monitor.core.estimator.process import (
+    GYRO_HOLD,
+    MAX_GAP,
+    MAX_STEP,
+    ProcessInput,
+    ProcessModel,
+    process_noise,
+    substeps,
+)
+from skid_monitor.core.estimator.states import N_STATES, P0, Row, States
 from skid_monitor.core.estimator.tyre import TyreModel, drive_capacity
 
-__all__ = ["ACCEPTED", "K_MAX", "REJECT_NONFINITE", "REJECT_OUTLIER", "REJECT_TOO_OLD", "Estimator", "StateEstimate"]
+__all__ = ["ACCEPTED", "K_MAX", "REJECT_NONFINITE", "REJECT_OUTLIER", "REJECT_TOO_OLD", "SAMPLES", "Estimator",
+           "Intake", "StateEstimate"]
 
 P_STEP = 0.005  # s, the covariance is propagated in steps of at least this (the state: to every stamp)
-BIAS0 = 0.01  # rad/s, prior σ of the gyro bias
-SCALE0 = 0.1  # prior σ of the lateral accelerometer's scale error k
 K_MAX = 0.3  # |k| used at most
 MU_MIN, MU_MAX = 0.05, 1.5  # range of the estimated grip coefficient
 STANDSTILL = 0.02  # m/s, all wheels slower than this: the car stands still
@@ -54,6 +60,9 @@ REJECT_NONFINITE = "nonfinite"
 _isfinite = math.isfinite
 _WHEELS, _YAW_RATE, _STEERING = ObservationKind.WHEELS, ObservationKind.YAW_RATE, ObservationKind.STEERING
 _ACCELERATION, _VEHICLE_SPEED = ObservationKind.ACCELERATION, ObservationKind.VEHICLE_SPEED
+_FRONT, _REAR, _GYRO = Observation.FRONT_AXLE_SPEED, Observation.REAR_AXLE_SPEED, Observation.GYRO
+_LATERAL, _STEADY = Observation.LATERAL_ACCELERATION, Observation.STEADY_CORNERING
+_STANDSTILL, _SPEED = Observation.STANDSTILL, Observation.VEHICLE_SPEED
 _VX, _VY, _R, _BG, _K, _MU = (States.V_X, States.V_Y, States.YAW_RATE, States.GYRO_BIAS, States.ACCEL_SCALE,
                               States.FRICTION)
 
@@ -98,8 +107,9 @@ class Estimator:
         self.x, self.P = state_arrays()
         self._F = np.eye(n)
         self._eye = np.eye(n)
-        self._H = np.zeros(n)  # the row of the current update, unless it is …
-        self._H_gyro = np.array(gyro([0.0] * n)[1])  # … the gyro's, which does not depend on x
+        self._H = np.zeros(n)  # the row of the current update, unless it is one of the prebuilt:
+        gyro_row = OBSERVATIONS[_GYRO].h([0.0] * n)[1]  # the gyro's (the most frequent) does not depend on x
+        self._H_fixed: dict[Observation, Array] = {_GYRO: np.array(gyro_row)}
         self._Qh = np.zeros((n, n))
         self._qh_h, self._qh_acc = -1.0, False  # step (s) and process-noise kind for which _Qh holds
         self._u = ProcessInput()
@@ -117,11 +127,7 @@ class Estimator:
         self._tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
         self._process = ProcessModel(self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
         self._noise = ObservationNoise.from_config(cfg)
-        self._q = np.array([cfg.q_accel**2, cfg.q_accel**2, cfg.q_yaw**2, cfg.q_bias**2, cfg.q_scale**2,
-                            cfg.q_mu**2 if cfg.estimate_mu else 0.0])  # per s
-        self._Q = np.diag(self._q)
-        self._Q_acc = self._Q.copy()  # with the IMU as process input the velocities carry its noise only
-        self._Q_acc[_VX, _VX] = self._Q_acc[_VY, _VY] = cfg.accel_noise**2
+        self._Q, self._Q_acc = process_noise(cfg)  # per s; _Q_acc: the IMU as process input
         self._qh_h = -1.0
         self._set_mu_source()
         if cfg.backend != self._backend_name:
@@ -133,7 +139,7 @@ class Estimator:
         self.x[:] = 0.0
         self.x[_K] = self.cfg.k0
         self.x[_MU] = self.phi
-        self.P[:] = np.diag([100.0, 4.0, 1.0, BIAS0**2, SCALE0**2, 0.0])
+        self.P[:] = np.diag(P0)
         self.t: float | None = None  # filter time, s
         self._p_dt = 0.0  # s of prediction not yet applied to the covariance
         self.initialised = False
@@ -219,19 +225,15 @@ class Estimator:
 
         A sample older than the filter time by at most max_sample_age is applied at the filter
         time (no prediction backwards); an older one is rejected. A clock that jumped back is the
-        monitor's to detect (restart): a single stray old stamp must not reset the filter.
+        monitor's to detect (restart): a single stray old stamp must not reset the filter. How the
+        kind is applied is its row of ``SAMPLES``.
         """
-        if kind is _STEERING:  # a held input, applied from the filter time on: no prediction to its stamp
-            if self.t is None:
-                self.t = t
-            elif t < self.t - self.cfg.max_sample_age:
-                return REJECT_TOO_OLD
-            if t >= self._t_delta:
-                self._u.delta = z[0]
-                self._t_delta = t
-            return ACCEPTED
+        intake = SAMPLES[kind]
         if self.t is None:
             self.t = t
+        elif not intake.predict:  # a held input, applied from the filter time on: no prediction to its stamp
+            if t < self.t - self.cfg.max_sample_age:
+                return REJECT_TOO_OLD
         else:
             dt = t - self.t
             if dt > 0.0:
@@ -239,13 +241,7 @@ class Estimator:
                 self.t = t
             elif dt < 0.0 and -dt > self.cfg.max_sample_age:
                 return REJECT_TOO_OLD
-        if kind is _YAW_RATE:
-            return self._gyro(t, z[0])
-        if kind is _ACCELERATION:
-            return self._acceleration(t, z[0], z[1])
-        if kind is _WHEELS:
-            return self._wheels(t, z[0], z[1], z[2], z[3])
-        return self._vehicle_speed(z[0], self._noise.speed if len(z) < 2 else z[1])
+        return intake.apply(self, t, z)
 
     def wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
         """Wheel angular speeds (rad/s, nan = not measured)."""
@@ -342,9 +338,29 @@ class Estimator:
         backend.update(H, p, S, z, hx, var)
         return True
 
+    def _observe(self, obs: Observation, z: float, h_args: tuple[Any, ...] = (),
+                 r_args: tuple[Any, ...] = ()) -> bool:
+        """Scalar update with the observation table's row ``obs``: h(x, *h_args), its H and
+        R(noise, *r_args); False if the row does not admit z or the innovation is beyond the gate."""
+        model = OBSERVATIONS[obs]
+        hx, row = model.h(self.x.tolist(), *h_args)
+        var = model.variance(self._noise, *r_args)
+        admits = model.admits
+        if admits is not None and not admits(z, hx, var):
+            return False
+        return self._update(z, hx, row, var, self._H_fixed.get(obs))
+
     # ---------------------------------------------------------------- samples
-    def _acceleration(self, t: float, ax: float, ay: float) -> str:
+    def _steering(self, t: float, z: tuple[float, ...]) -> str:
+        """δ (rad) held as process input from the filter time on (the newest stamp wins)."""
+        if t >= self._t_delta:
+            self._u.delta = z[0]
+            self._t_delta = t
+        return ACCEPTED
+
+    def _acceleration(self, t: float, z: tuple[float, ...]) -> str:
         """Held as process input; a_y also anchors v_y to the tyre model every ANCHOR_DT."""
+        ax, ay = z[0], z[1]
         self._ax, self._ay, self._t_acc = ax, ay, max(self._t_acc, t)
         cfg = self.cfg
         if not (self.initialised and cfg.use_acceleration and _isfinite(ay)):
@@ -363,8 +379,8 @@ class Estimator:
         est_mu = cfg.estimate_mu and not self.phi_informed
         if forces.saturation > SAT_MAX and not est_mu:  # near the peak the model says nothing about α …
             return ACCEPTED  # … but with μ estimated, exactly there it says something about μ
-        hx, row = lateral_acceleration(x, forces, math.cos(u.delta), cfg.mass, _clamp_k(x[_K]), est_mu)
-        ok = self._update(ay, hx, row, self._noise.lateral(forces.saturation, elapsed))
+        ok = self._observe(_LATERAL, ay, (forces, math.cos(u.delta), cfg.mass, _clamp_k(x[_K]), est_mu),
+                           (forces.saturation, elapsed))
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def _steady_anchor(self, x: list[float], ay: float, elapsed: float) -> None:
@@ -389,38 +405,34 @@ class Estimator:
         self._steady = self._steady + elapsed if abs(rdot) < STEADY_RDOT and abs(ddot) < STEADY_DDOT else 0.0
         if self._steady < STEADY_TIME or abs(ay) < STEADY_AY:
             return
-        cfg = self.cfg
-        lever = (cfg.wheelbase - cfg.a) * rdot
-        hx, row = steady_lateral_acceleration(x, _clamp_k(x[_K]))
-        var = self._noise.steady(elapsed) + lever * lever
-        y = ay - hx
-        if (y if ay > 0.0 else -y) < -math.sqrt(var):  # reads clearly less than r·v_x: v_y moving outwards,
-            return  # the rear sliding out (roll leakage only ever adds): not steady, leave k alone
-        self._update(ay, hx, row, var)
+        cfg = self.cfg  # one-sided (the table's admits): a reading clearly less than r·v_x leaves k alone
+        self._observe(_STEADY, ay, (_clamp_k(x[_K]),), (elapsed, (cfg.wheelbase - cfg.a) * rdot))
 
-    def _gyro(self, t: float, r: float) -> str:
+    def _gyro(self, t: float, z: tuple[float, ...]) -> str:
+        """r + b_g (rad/s) observed; the first sample initialises r."""
+        r = z[0]
         x = self.x
         if not self.initialised:
             x[_R] = r - x[_BG]
         if t > self._t_gyro:
             self._t_gyro = t
-        hx, row = gyro(x.tolist())
-        ok = self._update(r, hx, row, self._noise.yaw, self._H_gyro)
-        return ACCEPTED if ok else REJECT_OUTLIER
+        return ACCEPTED if self._observe(_GYRO, r) else REJECT_OUTLIER
 
-    def _vehicle_speed(self, v: float, var: float) -> str:
-        """v_x observed; the first speed before any wheel speeds initialises v_x (v_y = 0), as those would."""
+    def _vehicle_speed(self, _t: float, z: tuple[float, ...]) -> str:
+        """v_x observed, with z's own variance if it has one; the first speed before any wheel speeds
+        initialises v_x (v_y = 0), as those would."""
+        v = z[0]
         if not self.initialised:
             self.x[_VX] = v
             self.x[_VY] = 0.0
             self.initialised = True
             return ACCEPTED
-        hx, row = vehicle_speed(self.x.tolist())
-        ok = self._update(v, hx, row, var)
+        ok = self._observe(_SPEED, v, (), (None if len(z) < 2 else z[1],))
         return ACCEPTED if ok else REJECT_OUTLIER
 
-    def _wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
+    def _wheels(self, t: float, z: tuple[float, ...]) -> str:
         """Updates with the undriven axle(s): the mean of an axle's wheels, or the one measured."""
+        fl, fr, rl, rr = z[0], z[1], z[2], z[3]
         cfg = self.cfg
         rd = cfg.wheel_radius
         drive = cfg.drive
@@ -428,22 +440,19 @@ class Estimator:
             return self._first_wheels(t, fl, fr, rl, rr)
         half = 0.5 * cfg.track
         tried = accepted = 0
-        noise = self._noise
         if drive != "front":  # front wheels undriven (or all driven)
             side = _side(fl, fr, half)
             if side is not None:
                 tried += 1
-                z = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
+                v = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
                 delta = self._u.delta
-                hx, row = front_axle_speed(self.x.tolist(), math.cos(delta), math.sin(delta), side, cfg.a)
-                accepted += self._update(z, hx, row, noise.axle(side))
+                accepted += self._observe(_FRONT, v, (math.cos(delta), math.sin(delta), side, cfg.a), (side,))
         if drive != "rear":
             side = _side(rl, rr, half)
             if side is not None:
                 tried += 1
-                z = rd * (0.5 * (rl + rr) if side == 0.0 else (rl if side < 0.0 else rr))
-                hx, row = rear_axle_speed(self.x.tolist(), side)
-                accepted += self._update(z, hx, row, noise.axle(side))
+                v = rd * (0.5 * (rl + rr) if side == 0.0 else (rl if side < 0.0 else rr))
+                accepted += self._observe(_REAR, v, (side,), (side,))
         if tried and not accepted:
             return self._wheels_rejected(t)
         if accepted and drive != "all":
@@ -455,8 +464,7 @@ class Estimator:
                 or lim <= abs(rr) * rd < inf) and (_isfinite(fl) or _isfinite(fr) or _isfinite(rl)
                                                    or _isfinite(rr)):
             for state in (_VY, _R):  # at rest the car neither moves sideways nor turns: learns b_g
-                hx, row = standstill(self.x.tolist(), state)
-                self._update(0.0, hx, row, STANDSTILL_VARIANCE)
+                self._observe(_STANDSTILL, 0.0, (state,))
         return ACCEPTED
 
     def _first_wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:
@@ -534,3 +542,21 @@ class Estimator:
                    + 2.0 * (g0 * g1 * p01 + g0 * g2 * p02 + g1 * g2 * p12))
             out.append(math.sqrt(var) if var > 0.0 else 0.0)
         return out[0], out[1], out[2]
+
+
+class Intake(NamedTuple):
+    """How a kind of sample enters the filter: one row of ``SAMPLES``."""
+
+    predict: bool  # the filter predicts to the sample's stamp first (else a held input, from the filter time on)
+    apply: Callable[[Estimator, float, tuple[float, ...]], str]  # (estimator, t, z) -> '' or the rejection reason
+
+
+# The dispatch of predict_and_observe: each kind's z layout is ObservationKind's, the scalar
+# observations it gives are the rows of OBSERVATIONS naming it.
+SAMPLES: dict[ObservationKind, Intake] = {
+    _WHEELS: Intake(True, Estimator._wheels),  # front/rear axle speed, standstill
+    _YAW_RATE: Intake(True, Estimator._gyro),  # gyro
+    _STEERING: Intake(False, Estimator._steering),  # a held process input, no observation
+    _ACCELERATION: Intake(True, Estimator._acceleration),  # process input; lateral acceleration, steady cornering
+    _VEHICLE_SPEED: Intake(True, Estimator._vehicle_speed),  # vehicle speed
+}

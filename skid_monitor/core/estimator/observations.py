@@ -1,17 +1,20 @@
 """The observation table: each measurement the filter uses, with its h(x), its row H = ∂h/∂x and R.
 
 Every update is scalar: ``h(x, …)`` returns the predicted measurement and its row H over the
-States; the variance R is given in the measurement's unit squared.
+States, written by state name (``states.row``); the variance R is given in the measurement's unit
+squared. ``OBSERVATIONS`` is what the filter applies: each entry names the sample kind it comes
+from, its h and its R, and the filter's every update goes through it.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
 from skid_monitor.core.estimator.config import EstimatorConfig
-from skid_monitor.core.estimator.states import N_STATES, States
+from skid_monitor.core.estimator.states import STATE_NAMES, Row, States, row
 from skid_monitor.core.estimator.tyre import AxleForces
 
 __all__ = ["ANCHOR_DT", "ANCHOR_GAP", "NOISE_DT", "OBSERVATIONS", "SAT_GAIN", "SAT_MAX", "STANDSTILL_VARIANCE",
@@ -35,17 +38,8 @@ STEADY_SIGMA = 0.5  # m/s² (1σ per ANCHOR_DT) of v_y' in steady cornering, acc
 STANDSTILL_VARIANCE = 1e-6  # (m/s)², (rad/s)²: the car at rest neither moves sideways nor turns
 VEHICLE_SPEED_VARIANCE = 0.3**2  # (m/s)², a speed the car reports itself (estimator.vehicle_speed_noise's default²)
 
-Row = tuple[float, float, float, float, float, float]  # H over the States
-
-
-def _row(*states: int) -> Row:
-    """H with 1 at the given states, 0 elsewhere."""
-    v = [1.0 if i in states else 0.0 for i in range(N_STATES)]
-    return v[0], v[1], v[2], v[3], v[4], v[5]
-
-
-_UNIT_ROWS = tuple(_row(i) for i in range(N_STATES))
-_GYRO_ROW = _row(States.YAW_RATE, States.GYRO_BIAS)
+_UNIT_ROWS = tuple(row(**{name: 1.0}) for name in STATE_NAMES)  # the state itself, by index
+_GYRO_ROW = row(yaw_rate=1.0, gyro_bias=1.0)
 
 
 class ObservationKind(Enum):
@@ -106,12 +100,13 @@ def front_axle_speed(x: list[float], cos_d: float, sin_d: float, side: float, a:
     ``(v_x + side·r)·cos δ + (v_y + a·r)·sin δ``.
     """
     vx, vy, r = x[States.V_X], x[States.V_Y], x[States.YAW_RATE]
-    return (vx + side * r) * cos_d + (vy + a * r) * sin_d, (cos_d, sin_d, side * cos_d + a * sin_d, 0.0, 0.0, 0.0)
+    return (vx + side * r) * cos_d + (vy + a * r) * sin_d, row(v_x=cos_d, v_y=sin_d,
+                                                                yaw_rate=side * cos_d + a * sin_d)
 
 
 def rear_axle_speed(x: list[float], side: float) -> tuple[float, Row]:
     """m/s at the rear axle at lateral offset ``side`` (m): ``v_x + side·r``."""
-    return x[States.V_X] + side * x[States.YAW_RATE], (1.0, 0.0, side, 0.0, 0.0, 0.0)
+    return x[States.V_X] + side * x[States.YAW_RATE], row(v_x=1.0, yaw_rate=side)
 
 
 def gyro(x: list[float]) -> tuple[float, Row]:
@@ -139,9 +134,9 @@ def lateral_acceleration(x: list[float], forces: AxleForces, cos_d: float, mass:
     g = 1.0 + k
     d = forces.partials
     ay_mod = (forces.front * cos_d + forces.rear) / mass
-    row = (g * (d[0] * cos_d + d[3]) / mass, g * (d[1] * cos_d + d[4]) / mass, g * (d[2] * cos_d + d[5]) / mass,
-           0.0, ay_mod, g * (forces.d_mu[0] * cos_d + forces.d_mu[1]) / mass if d_mu else 0.0)
-    return g * ay_mod, row
+    return g * ay_mod, row(v_x=g * (d[0] * cos_d + d[3]) / mass, v_y=g * (d[1] * cos_d + d[4]) / mass,
+                           yaw_rate=g * (d[2] * cos_d + d[5]) / mass, accel_scale=ay_mod,
+                           friction=g * (forces.d_mu[0] * cos_d + forces.d_mu[1]) / mass if d_mu else 0.0)
 
 
 def steady_lateral_acceleration(x: list[float], k: float) -> tuple[float, Row]:
@@ -151,36 +146,56 @@ def steady_lateral_acceleration(x: list[float], k: float) -> tuple[float, Row]:
     """
     g = 1.0 + k
     vx, r = x[States.V_X], x[States.YAW_RATE]
-    return g * r * vx, (g * r, 0.0, g * vx, 0.0, r * vx, 0.0)
+    return g * r * vx, row(v_x=g * r, yaw_rate=g * vx, accel_scale=r * vx)
 
 
 def _gyro_variance(noise: ObservationNoise) -> float:
     return noise.yaw
 
 
+def _steady_variance(noise: ObservationNoise, elapsed: float, lever: float) -> float:
+    """R of the steady-cornering a_y standing for ``elapsed`` s, plus lever² (lever = b·ṙ, m/s²)."""
+    return noise.steady(elapsed) + lever * lever
+
+
+def _steady_admits(z: float, hx: float, var: float) -> bool:
+    """One-sided: a reading more than 1σ below (1 + k)·r·v_x in magnitude is v_y moving outwards (the
+    rear sliding out; roll leakage only ever adds), not steady cornering: skipped."""
+    y = z - hx
+    return not (y if z > 0.0 else -y) < -math.sqrt(var)
+
+
 def _standstill_variance(_noise: ObservationNoise) -> float:
     return STANDSTILL_VARIANCE
 
 
-def _vehicle_speed_variance(noise: ObservationNoise) -> float:
-    return noise.speed
+def _vehicle_speed_variance(noise: ObservationNoise, given: float | None = None) -> float:
+    """The sample's own variance ((m/s)²) when it carries one, else the configuration's."""
+    return noise.speed if given is None else given
 
 
 @dataclass(frozen=True, slots=True)
 class ObservationModel:
-    """One row of the table: h(x) with its H, R from the noise settings, and the unit of z."""
+    """One row of the table: the sample kind it comes from, h(x) with its H, R from the noise
+    settings, and the unit of z."""
 
-    h: Callable[..., tuple[float, Row]]
+    kind: ObservationKind  # the sample it is taken from
+    h: Callable[..., tuple[float, Row]]  # (x, context…) -> (h(x), H)
     variance: Callable[..., float]  # (ObservationNoise, context…) -> R
     unit: str
+    admits: Callable[[float, float, float], bool] | None = None  # (z, h(x), R) -> applied at all (before the gate)
 
+
+_WHEELS, _YAW, _ACC = ObservationKind.WHEELS, ObservationKind.YAW_RATE, ObservationKind.ACCELERATION
 
 OBSERVATIONS: dict[Observation, ObservationModel] = {
-    Observation.FRONT_AXLE_SPEED: ObservationModel(front_axle_speed, ObservationNoise.axle, "m/s"),
-    Observation.REAR_AXLE_SPEED: ObservationModel(rear_axle_speed, ObservationNoise.axle, "m/s"),
-    Observation.GYRO: ObservationModel(gyro, _gyro_variance, "rad/s"),
-    Observation.LATERAL_ACCELERATION: ObservationModel(lateral_acceleration, ObservationNoise.lateral, "m/s²"),
-    Observation.STEADY_CORNERING: ObservationModel(steady_lateral_acceleration, ObservationNoise.steady, "m/s²"),
-    Observation.STANDSTILL: ObservationModel(standstill, _standstill_variance, "m/s | rad/s"),
-    Observation.VEHICLE_SPEED: ObservationModel(vehicle_speed, _vehicle_speed_variance, "m/s"),
+    Observation.FRONT_AXLE_SPEED: ObservationModel(_WHEELS, front_axle_speed, ObservationNoise.axle, "m/s"),
+    Observation.REAR_AXLE_SPEED: ObservationModel(_WHEELS, rear_axle_speed, ObservationNoise.axle, "m/s"),
+    Observation.STANDSTILL: ObservationModel(_WHEELS, standstill, _standstill_variance, "m/s | rad/s"),
+    Observation.GYRO: ObservationModel(_YAW, gyro, _gyro_variance, "rad/s"),
+    Observation.LATERAL_ACCELERATION: ObservationModel(_ACC, lateral_acceleration, ObservationNoise.lateral, "m/s²"),
+    Observation.STEADY_CORNERING: ObservationModel(_ACC, steady_lateral_acceleration, _steady_variance, "m/s²",
+                                                   _steady_admits),
+    Observation.VEHICLE_SPEED: ObservationModel(ObservationKind.VEHICLE_SPEED, vehicle_speed,
+                                                _vehicle_speed_variance, "m/s"),
 }

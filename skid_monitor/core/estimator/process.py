@@ -10,6 +10,8 @@ Single track at the centre of mass, explicit Euler in sub-steps of at most ``MAX
   single track, blended in between half of it and it: ``v_y = b·r`` about the gyro's r while the gyro
   is fresh and turns the way the steering does, else ``r = v_x·tan δ/L``, ``v_y = b·r``;
 - ``b_g' = k' = μ' = 0`` (random walks).
+
+``process_noise`` gives the process noise Q per second, written by state name.
 """
 
 from __future__ import annotations
@@ -19,10 +21,12 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from skid_monitor.core.estimator.states import States
+from skid_monitor.core.estimator.config import EstimatorConfig
+from skid_monitor.core.estimator.states import States, row
 from skid_monitor.core.estimator.tyre import TyreModel
 
-__all__ = ["GYRO_HOLD", "KIN_TAU", "MAX_GAP", "MAX_STEP", "Jacobian", "ProcessInput", "ProcessModel", "substeps"]
+__all__ = ["GYRO_HOLD", "KIN_TAU", "MAX_GAP", "MAX_STEP", "Jacobian", "ProcessInput", "ProcessModel", "process_noise",
+           "substeps"]
 
 MAX_STEP = 0.01  # s, longest explicit Euler step
 MAX_GAP = 2.0  # s, a longer silence is propagated in one coarse step
@@ -33,6 +37,20 @@ _VX, _VY, _R, _K = States.V_X, States.V_Y, States.YAW_RATE, States.ACCEL_SCALE
 
 Matrix = npt.NDArray[np.float64]
 Jacobian = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+def process_noise(cfg: EstimatorConfig) -> tuple[Matrix, Matrix]:
+    """The diagonal process noise Q per second (unit² of each state per s), by state: without the
+    accelerometer, and with it as the process input (then the velocities carry its noise only).
+
+    v_x, v_y: ``estimator.process_accel``² (``estimator.accel_noise``² with the accelerometer);
+    r: ``process_yaw_accel``²; b_g, k, μ: their random walks (μ's 0 unless estimated).
+    """
+    walks = {"yaw_rate": cfg.q_yaw**2, "gyro_bias": cfg.q_bias**2, "accel_scale": cfg.q_scale**2,
+             "friction": cfg.q_mu**2 if cfg.estimate_mu else 0.0}
+    q = row(v_x=cfg.q_accel**2, v_y=cfg.q_accel**2, **walks)
+    q_acc = row(v_x=cfg.accel_noise**2, v_y=cfg.accel_noise**2, **walks)
+    return np.diag(q), np.diag(q_acc)
 
 
 def substeps(dt: float) -> tuple[int, float]:
