@@ -139,11 +139,14 @@ def run_live(out: Path, rate: float, domain: int | None, timeout: float) -> dict
         with BagInput(SAMPLE_BAG, params) as source:
             player = Player(node, source)
             collector = Collector(node, lambda: player.now_ns)
-            while not (collector.matched() and player.wait_for_subscribers(0.05)):
+            while True:
+                late = time.monotonic() > deadline  # read first: a match seen after this came too late
+                if not late and collector.matched() and player.wait_for_subscribers(0.05):
+                    break
                 if proc.poll() is not None:
                     tail = log_path.read_text(errors="replace").strip().splitlines()[-1:] or ["(no output)"]
                     raise LiveFailedError(f"the node exited with status {proc.returncode}: {tail[0]}")
-                if time.monotonic() > deadline:
+                if late:
                     raise LiveFailedError(f"the node did not connect within {timeout:g} s (see {log_path})")
                 time.sleep(0.05)
             report = player.play(rate)

@@ -21,7 +21,7 @@ def test_demo_gives_up_on_the_node_after_timeout_and_replays_offline(ros_domain,
     env.pop("ROS_LOCALHOST_ONLY", None)
     env.pop("AMENT_PREFIX_PATH", None)  # the node from this checkout (python -m skid_monitor.ros.node)
     # 0.1 s from the node's start: far less than a Python ROS node needs to start and be discovered
-    # (seconds), so the demo must stop waiting at its own timeout
+    # (seconds), so the demo must stop waiting at its own timeout (a match first seen past it is late)
     done = subprocess.run([sys.executable, "-m", "skid_monitor", "demo", "--out", str(tmp_path),
                            "--domain", str(ros_domain), "--timeout", "0.1"],
                           env=env, capture_output=True, text=True, timeout=180, cwd=tmp_path)
