@@ -19,7 +19,9 @@ as SteeringReport, a ``stamp`` field.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
 from collections import defaultdict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -35,6 +37,7 @@ from skid_monitor.core.samples import (
     WheelSpeeds,
     YawRate,
 )
+from skid_monitor.errors import UserError
 
 __all__ = [
     "DIAGNOSTICS_TOPIC",
@@ -60,6 +63,7 @@ __all__ = [
     "input_converter",
     "input_types",
     "message_stamp",
+    "optional_type",
     "road_friction",
     "stamp_seconds",
     "steering",
@@ -72,6 +76,7 @@ __all__ = [
     "vehicle_speed_from_twist_covariance",
     "wheel_speeds",
 ]
+
 
 # Input topics (relative names) and their types (README, "ROS 2").
 INPUT_TOPICS: dict[str, str] = {
@@ -104,6 +109,18 @@ OPTIONAL_TYPES: dict[str, tuple[str, str, str]] = {
     "autoware_vehicle_msgs/msg/VelocityReport": ("autoware_vehicle_msgs.msg", "VelocityReport",
                                                  "ros-<distro>-autoware-vehicle-msgs"),
 }
+
+
+def optional_type(typ: str) -> Any:
+    """The class of ``typ``, a message of an optional package (``OPTIONAL_TYPES``), imported by name;
+    UserError naming what to install when that package is not installed."""
+    module, attr, install = OPTIONAL_TYPES[typ]
+    try:
+        return getattr(importlib.import_module(module), attr)  # a module of the fixed table
+    except (ImportError, AttributeError):
+        apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
+        raise UserError(f"{typ} is not installed (no {module.split('.')[0]} package: install {apt} or "
+                        "source a workspace that has it)") from None
 
 # Output topics (relative names) and their types.
 OUTPUT_TOPICS: dict[str, str] = {

@@ -10,9 +10,7 @@ keeps rclpy's CPU small: docs/ARCHITECTURE.md, "The node at run time".
 
 from __future__ import annotations
 
-import importlib
 import math
-import os
 import re
 import sys
 import threading
@@ -222,14 +220,11 @@ class SkidMonitorNode(Node):
         cls = MSG_CLASSES.get(typ)
         if cls is not None:
             return cls
-        module, attr, install = messages.OPTIONAL_TYPES[typ]
         try:
-            return getattr(importlib.import_module(module), attr)  # a module of the fixed table
-        except (ImportError, AttributeError):
+            return messages.optional_type(typ)
+        except UserError as exc:
             param = messages.INPUT_TYPE_PARAMS.get(name, name)
-            apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
-            fault = (f"{param}: {typ} is not installed (no {module.split('.')[0]} package: install {apt} or "
-                     f"source a workspace that has it): {self.resolve_topic_name(name)} is not read")
+            fault = f"{param}: {exc}: {self.resolve_topic_name(name)} is not read"
             self._faults.append(fault)
             self.get_logger().error(fault)
             return None

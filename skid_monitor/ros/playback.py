@@ -9,9 +9,7 @@ ROS 2 messages are sent as recorded (serialized bytes); ROS 1 messages are conve
 
 from __future__ import annotations
 
-import importlib
 import math
-import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -64,13 +62,10 @@ def _ros_type(types: dict[str, Any], msgtype: str, topic: str) -> Any:
     cls = types.get(msgtype)
     if cls is not None:
         return cls
-    module, attr, install = ros_io.OPTIONAL_TYPES[msgtype]
     try:
-        return getattr(importlib.import_module(module), attr)  # a module of the fixed table
-    except (ImportError, AttributeError):
-        apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
-        raise UserError(f"--live: {topic} is {msgtype}, and the {module.split('.')[0]} package is not installed "
-                        f"(install {apt} or source a workspace that has it)") from None
+        return ros_io.optional_type(msgtype)
+    except UserError as exc:
+        raise UserError(f"--live: {topic}: {exc}") from None
 
 
 class Player:
