@@ -12,15 +12,15 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import node_peer
 import pytest
 
 from skid_monitor.bag.inputbag import as_read_back, write_input_bag
-from skid_monitor.core.monitor import Monitor, run_offline
+from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.io.events import events
 from skid_monitor.ros.playback import live_events
 
+EDGE_CYCLES = 2  # an event's start and end within this many cycles of the offline replay's
 REPO = Path(__file__).resolve().parents[2]
 T0 = 1_767_225_600.0
 
@@ -85,24 +85,15 @@ def test_live_replay_through_installed_node_matches_offline(start_node, dds_peer
     series = [(t, v["skid_risk"] == "1") for v, t in kv if v["valid"] == "1"]
     assert risk.wait_count(len(series), timeout=5)  # skid_risk on exactly those cycles
     assert [m.data for m in risk.msgs] == [f for _, f in series]
-    # the node cycles where /clock had got to when its timer fired: on a loaded machine a tick can be
-    # passed over (two /clock messages before one timer call). The monitor run at the node's own cycle
-    # times, on the samples each cycle had (the player sends every message before the tick after it),
-    # gives its flags exactly.
-    mon = Monitor(params)
-    read_back = sorted(((node_peer.stamp_ns(s.t), replace(s, t=node_peer.ros_seconds(s.t)))
-                        for s in as_read_back(samples)), key=lambda x: x[0])
-    expected, i = [], 0
-    for _v, t in kv:
-        t_ns = round(t * 1e9)
-        while i < len(read_back) and read_back[i][0] <= t_ns:
-            mon.push(read_back[i][1])
-            i += 1
-        expected.append(mon.cycle(t_ns * 1e-9))
-    assert [v["valid"] == "1" for v, _ in kv] == [r.valid for r in expected]
-    assert [f for _, f in series] == [r.skid_risk for r in expected if r.valid]
+    # A real-time player over DDS (not lock-step: test_node_dds.py is): the node cycles where /clock had got
+    # to when its timer fired, and an input published just before a tick can reach the node's reader after
+    # that tick (two topics, two writers), so single cycles may differ from the offline grid. What a user
+    # of `replay --live` gets is checked: the drive's events, each edge within EDGE_CYCLES of offline.
     live = live_events(series, [])
-    assert len(live) == len(offline), (live, offline)  # the drive's events, as offline on the full grid
+    tol = EDGE_CYCLES / float(params["rate_hz"]) + 1e-6
+    assert len(live) == len(offline), (live, offline)
+    for a, b in zip(live, offline, strict=True):
+        assert abs(a.start - b.start) <= tol and abs(a.end - b.end) <= tol, (a, b)
 
 
 @pytest.mark.dds
