@@ -44,8 +44,11 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path):
     """``scenarios`` (minutes of simulation) interrupted once it is running: status 130, one line on
     stderr naming the command, no traceback, and no table printed as if it had finished."""
     out = tmp_path / "scen"
+    # SIGINT at its default in the child, as under a terminal: a shell's background job (a CI runner's,
+    # say) starts with SIGINT ignored, Python then installs no KeyboardInterrupt, and it would finish
     proc = subprocess.Popen([sys.executable, "-m", "skid_monitor", "scenarios", "--out", str(out)], env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_for(out.is_dir, 120.0, proc, "scenarios creates its --out folder (it is running)")
         time.sleep(0.5)  # into the simulation
