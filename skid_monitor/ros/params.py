@@ -110,8 +110,8 @@ class NodeConfig:
                    rate_window=float(cast(float, p["diagnostics.rate_window"])))
 
 
-def params_files(argv: Sequence[str]) -> list[str]:
-    """The ``--params-file FILE`` arguments inside ``--ros-args`` sections of ``argv``."""
+def _ros_args_values(argv: Sequence[str], flags: tuple[str, ...]) -> list[str]:
+    """The values following any of ``flags`` inside ``--ros-args`` sections of ``argv``, in order."""
     out: list[str] = []
     in_ros = False
     args = list(argv)
@@ -120,27 +120,25 @@ def params_files(argv: Sequence[str]) -> list[str]:
             in_ros = True
         elif arg == "--":
             in_ros = False
-        elif in_ros and arg == "--params-file" and i + 1 < len(args):
+        elif in_ros and arg in flags and i + 1 < len(args):
             out.append(args[i + 1])
     return out
+
+
+def params_files(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file FILE`` arguments inside ``--ros-args`` sections of ``argv``."""
+    return _ros_args_values(argv, ("--params-file",))
 
 
 def param_args(argv: Sequence[str], node_name: str = NODE_NAME) -> set[str]:
     """The names that ``-p NAME:=VALUE`` / ``--param`` inside ``--ros-args`` set for ``node_name``
     (``-p node:NAME:=VALUE`` for that node, or without a node name for every node of the process)."""
     out: set[str] = set()
-    in_ros = False
-    args = list(argv)
-    for i, arg in enumerate(args):
-        if arg == "--ros-args":
-            in_ros = True
-        elif arg == "--":
-            in_ros = False
-        elif in_ros and arg in ("-p", "--param") and i + 1 < len(args):
-            name = args[i + 1].split(":=", 1)[0]
-            node, sep, rest = name.rpartition(":")
-            if not sep or node == node_name:
-                out.add(rest)
+    for value in _ros_args_values(argv, ("-p", "--param")):
+        name = value.split(":=", 1)[0]
+        node, sep, rest = name.rpartition(":")
+        if not sep or node == node_name:
+            out.add(rest)
     return out
 
 
