@@ -71,6 +71,24 @@ class SimClock:
                 self.publish(t_ns)
         self.ticks.append(t_ns)
 
+    def warm_up(self, before_ns: int, period_ns: int, recorders: Sequence[Any] = (),
+                ticks: int = 40) -> int:
+        """Blind cycles before the test's first tick, at ``before_ns − ticks·period_ns`` onward, one
+        more each ``REPEAT`` s until every node's ``skid_state`` holds the latest one and each of
+        ``recorders`` has a message; returns how many ticks it took (AssertionError after ``ticks``).
+
+        ``wait_matched`` proves only our side of discovery (we see the node's endpoints); the node
+        matches our readers on its own schedule, and a cycle published before that is lost for good —
+        a repeat of the same /clock cannot bring it back, since a /clock that does not advance runs
+        no cycle. A warm-up tick that went unanswered is therefore followed by a later one."""
+        for n in range(1, ticks + 1):
+            t_ns = before_ns - (ticks + 1 - n) * period_ns
+            self.publish(t_ns)
+            if all(state.wait_for(lambda msgs, t=t_ns: bool(msgs) and stamp_ns(msgs[-1]) >= t, timeout=REPEAT)
+                   for state in self.states) and all(r.wait_count(1, timeout=REPEAT) for r in recorders):
+                return n
+        raise AssertionError(f"no node answered {ticks} warm-up ticks of /clock, {REPEAT:g} s apart")
+
 
 def assert_one_state_per_tick(state: Any, ticks: Sequence[int]) -> None:
     """The node published exactly one ``skid_state`` per tick, stamped with it (the cycle's time)."""

@@ -293,18 +293,24 @@ def test_one_output_per_cycle_at_rate_hz_in_sim_time(executor, start_node, dds_p
     period = round(NS / rate_hz)
     step = 5_000_000
     t0 = K0 * TICK_NS
+    floats = [outs[name] for name in FLOATS]
+    warm = clock.warm_up(t0, period, [twist, *floats])  # blind cycles before t0: every writer matched
     due = [t for t in range(t0, t0 + NS, step) if t % period == 0]
     for t in range(t0, t0 + NS, step):
         if t in due:
-            clock.tick(t, timeout=5.0)
+            clock.tick(t)
         else:
             clock.publish(t)
-    assert_one_state_per_tick(outs["skid_state"], due)
+    states = [m for m in outs["skid_state"].msgs if stamp_ns(m) >= t0]
+    assert [stamp_ns(m) for m in states] == due, f"{len(states)} skid_state for {len(due)} cycles"
     assert len(due) == round(rate_hz)  # outputs per second of sim time
-    assert twist.wait_count(len(due)) and [stamp_ns(m) for m in twist.msgs] == due
-    for name in FLOATS:
-        assert outs[name].wait_count(len(due)), name
-        assert len(outs[name]) == len(due) and all(math.isnan(m.data) for m in outs[name].msgs), name
+    assert twist.wait_for(lambda msgs: bool(msgs) and stamp_ns(msgs[-1]) >= due[-1])
+    assert [stamp_ns(m) for m in twist.msgs if stamp_ns(m) >= t0] == due
+    for name, rec in zip(FLOATS, floats, strict=True):
+        # unstamped: one per cycle from t0, after the warm-up's (at most one per warm-up tick)
+        assert rec.wait_count(len(due) + 1), name
+        assert len(due) + 1 <= len(rec) <= len(due) + warm, (name, len(rec), len(due), warm)
+        assert all(math.isnan(m.data) for m in rec.msgs), name
     assert len(outs["skid_risk"]) == 0  # blind throughout
     assert {_values(m)["status"] for m in outs["skid_state"].msgs} == {"no_data"}
     assert node.stop() == 0
