@@ -51,6 +51,8 @@ class ObservationKind(Enum):
     ACCELERATION = "acceleration"  # z = (a_x, a_y), m/s² (process input and a_y pseudo-measurement)
     VEHICLE_SPEED = "vehicle_speed"  # z = (v,), m/s
 
+    __hash__ = object.__hash__  # members are singletons: the C hash, not Enum's (per-sample dispatch)
+
 
 class Observation(Enum):
     """The scalar measurements of the observation table."""
@@ -62,6 +64,8 @@ class Observation(Enum):
     STANDSTILL = "standstill"
     STEADY_CORNERING = "steady_cornering"
     VEHICLE_SPEED = "vehicle_speed"
+
+    __hash__ = object.__hash__  # members are singletons: the C hash, not Enum's (per-update dispatch)
 
 
 @dataclass(frozen=True, slots=True)
