@@ -1,5 +1,5 @@
 """Samples → the node's input messages, for the DDS tests and the node benchmark (the reverse of
-``skid_monitor.ros.messages``).
+``skid_monitor.io.messages``).
 
 Imports only message types (no rclpy). Times are seconds; a stamp is (sec, nanosec) rounded to 1 ns,
 and ``ros_seconds`` gives the float the node reads back from it, so an offline run can be fed

@@ -156,7 +156,7 @@ def write_input_bag(path: str | Path, samples: Sequence[Sample], fmt: str = "mca
     from rosbags.typesys import Stores, get_typestore
 
     from skid_monitor.bag.msgtypes import input_typestore
-    from skid_monitor.ros.messages import INPUT_TOPICS, accepted_types
+    from skid_monitor.io.messages import INPUT_TOPICS, accepted_types
 
     if fmt not in FORMATS:
         raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")

@@ -1,6 +1,6 @@
 """Read a bag's input topics as monitor samples (rosbag2 sqlite3/mcap and ROS 1, via rosbags).
 
-The conversions are those of the node (``skid_monitor.ros.messages``). A sample's time is the message's
+The conversions are those of the node (``skid_monitor.io.messages``). A sample's time is the message's
 header stamp, or the bag's record time when the stamp is zero or the message has no header: the
 node uses the receive time there, and a bag's record time is the recorder's receive time.
 """
@@ -18,8 +18,8 @@ from typing import Any
 from skid_monitor.core.params import Value
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import InputFileError, UserError
+from skid_monitor.io import messages as ros_io
 from skid_monitor.io.text_files import load_yaml
-from skid_monitor.ros import messages as ros_io
 
 REQUIRED_INPUTS: tuple[str, ...] = ("wheel_speeds", "imu", "steering_angle")
 """Inputs without which the monitor cannot judge (road_friction is optional)."""

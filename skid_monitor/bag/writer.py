@@ -27,10 +27,10 @@ from typing import Any
 
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import OutputError
+from skid_monitor.io import messages as ros_io
 from skid_monitor.io import outputs
 from skid_monitor.io.diagnostics import DiagnosticsSchedule
 from skid_monitor.io.outputs import BOOL_CDR, CDR_LE, float64_cdr
-from skid_monitor.ros import messages as ros_io
 
 __all__ = ["BOOL_CDR", "CDR_LE", "OutputBag", "diagnostic_array", "diagnostic_array_cdr", "float64_cdr",
            "typestore"]

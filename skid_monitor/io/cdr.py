@@ -1,7 +1,7 @@
 """Direct little-endian CDR decoding of the three input types, for the hot paths: the replay's
 reader and the node's polled JointState / Imu inputs (``skid_monitor.ros.polled``).
 
-Only the fields the conversions in ``skid_monitor.ros.messages`` read are decoded, into small view
+Only the fields the conversions in ``skid_monitor.io.messages`` read are decoded, into small view
 objects with the same attribute names, so the conversion rules stay in one place. Anything else
 (big-endian CDR, ROS 1, a message that does not parse) goes through rosbags' deserializer; the
 tests check that both give the same samples.

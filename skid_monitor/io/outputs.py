@@ -229,7 +229,7 @@ def cycle_messages(r: CycleResult, t_ns: int, state_name: str, message: str, har
 
 
 # ---- names --------------------------------------------------------------------------------------
-# Stamped outputs (relative names) beside the original six of ros.messages.OUTPUT_TOPICS.
+# Stamped outputs (relative names) beside the original six of io.messages.OUTPUT_TOPICS.
 STAMPED_TOPICS: dict[str, str] = {
     "skid_state": "diagnostic_msgs/msg/DiagnosticArray",
     "velocity_estimate": "geometry_msgs/msg/TwistStamped",

@@ -1,6 +1,7 @@
 """The ROS 2 room: the node ``skid_monitor`` around the core's ``Monitor``.
 
-- ``messages``: ROS message ↔ samples and results, duck-typed (no ROS import; bag/ uses it too).
+- ``msgtypes``: the rclpy classes of the optional input types (Autoware's), imported by name; the
+  conversions of every message are ``skid_monitor.io.messages`` (no ROS; bag/ uses them too).
 - ``params``: parameter descriptors, overrides and start-up checks; ``NodeConfig``.
 - ``polled``: input subscriptions read once per cycle.
 - ``executor``: the executor that spins the node, ``spin`` and ``StopSignals`` (SIGINT, SIGTERM).

@@ -42,9 +42,9 @@ from skid_monitor.core.params import NODE_NAME, Value, validate
 from skid_monitor.core.result import CycleResult, Level, Status
 from skid_monitor.core.samples import Sample
 from skid_monitor.errors import ParameterError, UserError
-from skid_monitor.io import cdr
+from skid_monitor.io import cdr, messages
 from skid_monitor.io.outputs import RISK_TASK, STATE_TASK, status_name
-from skid_monitor.ros import compat, messages
+from skid_monitor.ros import compat, msgtypes
 from skid_monitor.ros.diagnostics import DiagnosticsSchedule, FrequencyStatus, worst
 from skid_monitor.ros.executor import StopSignals, describe, executor_kind, make_executor, spin
 from skid_monitor.ros.outputs import CycleOutputs, overridable
@@ -82,7 +82,7 @@ MSG_CLASSES: dict[str, Any] = {
     "nav_msgs/msg/Odometry": Odometry,
     "geometry_msgs/msg/TwistWithCovarianceStamped": TwistWithCovarianceStamped,
 }
-# parameters whose change rebuilds the input conversions (ros.messages.input_converter)
+# parameters whose change rebuilds the input conversions (io.messages.input_converter)
 CONVERTER_PARAMS = ("joints.", "imu.", "steering.", "vehicle_speed.")
 
 
@@ -193,15 +193,15 @@ class SkidMonitorNode(Node):
                           history=HistoryPolicy.KEEP_LAST)
 
     def _make_converters(self) -> None:
-        """The conversion of each input topic, for its type (``ros.messages.input_converter``); the
+        """The conversion of each input topic, for its type (``io.messages.input_converter``); the
         handlers look them up per message, so a rebuild (parameters changed) applies at once."""
         types = messages.input_types(self._values)
         self._convert.update({name: messages.input_converter(name, typ, self._values) for name, typ in types.items()})
 
     def _subscribe(self) -> None:
-        """The input subscriptions, one per ``ros.messages.input_types`` entry (the type per the
+        """The input subscriptions, one per ``io.messages.input_types`` entry (the type per the
         ``*.msg_type`` parameters)."""
-        # Taken serialized and decoded by io.cdr where it has a decoder (the fields ros.messages
+        # Taken serialized and decoded by io.cdr where it has a decoder (the fields io.messages
         # reads), rclpy otherwise and as the fallback: bytes that neither can read are counted
         # (`undecodable`), not lost in a typed take.
         inputs = []
@@ -221,7 +221,7 @@ class SkidMonitorNode(Node):
         if cls is not None:
             return cls
         try:
-            return messages.optional_type(typ)
+            return msgtypes.optional_type(typ)
         except UserError as exc:
             param = messages.INPUT_TYPE_PARAMS.get(name, name)
             fault = f"{param}: {exc}: {self.resolve_topic_name(name)} is not read"

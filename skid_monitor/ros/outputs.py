@@ -17,8 +17,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_msgs.msg import Bool, Float64
 
 from skid_monitor.core.result import CycleResult
-from skid_monitor.io import outputs
-from skid_monitor.ros import messages
+from skid_monitor.io import messages, outputs
 from skid_monitor.ros.polled import no_pub_event_callbacks
 
 __all__ = ["OUTPUT_DEPTH", "CycleOutputs", "overridable"]

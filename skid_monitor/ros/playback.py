@@ -19,7 +19,8 @@ from typing import Any
 from skid_monitor.bag.reader import BagInput
 from skid_monitor.core.params import defaults
 from skid_monitor.errors import UserError
-from skid_monitor.ros import messages as ros_io
+from skid_monitor.io import messages as ros_io
+from skid_monitor.ros import msgtypes
 
 CLOCK_TOPIC = "/clock"
 
@@ -58,12 +59,12 @@ def _ros_types() -> dict[str, Any]:
 
 def _ros_type(types: dict[str, Any], msgtype: str, topic: str) -> Any:
     """The rclpy class to publish ``msgtype`` with; UserError naming the package to install when it
-    is an optional one (``ros.messages.OPTIONAL_TYPES``) that is not installed."""
+    is an optional one (``ros.msgtypes.OPTIONAL_TYPES``) that is not installed."""
     cls = types.get(msgtype)
     if cls is not None:
         return cls
     try:
-        return ros_io.optional_type(msgtype)
+        return msgtypes.optional_type(msgtype)
     except UserError as exc:
         raise UserError(f"--live: {topic}: {exc}") from None
 
@@ -246,8 +247,6 @@ class Collector:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import QoSProfile
         from std_msgs.msg import Bool, Float64
-
-        from skid_monitor.ros import messages as ros_io
 
         ns = namespace.strip("/")
         prefix = f"/{ns}/" if ns else "/"

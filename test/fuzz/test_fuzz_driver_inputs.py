@@ -1,5 +1,5 @@
 """Fuzz: the drivers' vehicle speed and steering messages (TwistWithCovarianceStamped, Odometry,
-Autoware's reports) through ``ros.messages`` and the monitor.
+Autoware's reports) through ``io.messages`` and the monitor.
 
 Properties: a conversion returns a sample whose variance is nan (not given) or a finite positive
 number, or the reason for refusing it (``invalid_covariance``, ``frame_id_mismatch``); it never
@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from skid_monitor.core.monitor import Monitor
 from skid_monitor.core.params import validate
 from skid_monitor.core.samples import Steering, VehicleSpeed, WheelSpeeds
-from skid_monitor.ros import messages as ros_io
+from skid_monitor.io import messages as ros_io
 
 settings.register_profile("skid_fuzz_driver", max_examples=150, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])

@@ -1,4 +1,4 @@
-"""Fuzz: ROS-like messages through the duck-typed conversions of ``skid_monitor.ros.messages``.
+"""Fuzz: ROS-like messages through the duck-typed conversions of ``skid_monitor.io.messages``.
 
 The message objects are plain namespaces with the fields of sensor_msgs/JointState, sensor_msgs/Imu
 and std_msgs/Float64: ros_io is duck-typed by design (rclpy and rosbags messages both go through it).
@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from skid_monitor.core.result import CycleResult, Level, Status
 from skid_monitor.core.samples import Acceleration, RoadFriction, Steering, WheelSpeeds, YawRate
-from skid_monitor.ros import messages as ros_io
+from skid_monitor.io import messages as ros_io
 
 settings.register_profile("skid_fuzz", max_examples=150, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])

@@ -19,10 +19,10 @@ from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import validate
 from skid_monitor.core.result import Level
 from skid_monitor.core.samples import Steering, WheelSpeeds
+from skid_monitor.io import messages as ros_io
 from skid_monitor.io import outputs
 from skid_monitor.io.events import events
 from skid_monitor.io.table import read_csv
-from skid_monitor.ros import messages as ros_io
 
 T0 = 1_767_225_600.0
 

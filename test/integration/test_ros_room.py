@@ -12,7 +12,7 @@ from skid_monitor.errors import UserError
 
 
 def test_importing_the_package_and_messages_imports_no_ros():
-    code = ("import sys, skid_monitor.ros, skid_monitor.ros.messages; "
+    code = ("import sys, skid_monitor.ros, skid_monitor.ros.msgtypes, skid_monitor.io.messages; "
             "print(sorted(m for m in ('rclpy', 'std_msgs', 'sensor_msgs') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

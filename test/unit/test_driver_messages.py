@@ -13,8 +13,8 @@ from skid_monitor.bag.msgtypes import EXTRA_TYPES, input_typestore, msg_text
 from skid_monitor.core.estimator import Estimator, EstimatorConfig
 from skid_monitor.core.params import validate
 from skid_monitor.core.samples import Steering, VehicleSpeed
+from skid_monitor.io import messages as ros_io
 from skid_monitor.io.outputs import status_name
-from skid_monitor.ros import messages as ros_io
 from skid_monitor.ros.diagnostics import MIN_INTERVAL, DiagnosticsSchedule
 
 TS = input_typestore()

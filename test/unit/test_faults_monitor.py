@@ -18,7 +18,7 @@ from skid_monitor.core.monitor import Monitor, run_offline
 from skid_monitor.core.result import Level, Status
 from skid_monitor.core.samples import CHANNEL_NAMES, Channel, RoadFriction
 from skid_monitor.errors import ParameterError
-from skid_monitor.ros import messages as ros_io
+from skid_monitor.io import messages as ros_io
 from skid_monitor.sim import simulator as sim
 
 

@@ -61,7 +61,7 @@ def test_each_input_topic_of_the_interface_has_a_remapping_argument():
 
 
 def test_the_code_s_input_topics_are_those_of_the_interface():
-    from skid_monitor.ros import messages
+    from skid_monitor.io import messages
     from skid_monitor.ros.node import CAN_TOPIC
 
     assert set(messages.INPUT_TOPICS) | {CAN_TOPIC} == set(interface_inputs())

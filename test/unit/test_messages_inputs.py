@@ -1,4 +1,4 @@
-"""The inputs beyond the original interface (``skid_monitor.ros.messages``): steering from a JointState,
+"""The inputs beyond the original interface (``skid_monitor.io.messages``): steering from a JointState,
 the vehicle speed from TwistStamped / Odometry, the IMU's mounting, lever arm and frame_id; their
 parameters; and what the monitor does with a vehicle speed (cross-check, stand-in for the wheels)."""
 
@@ -15,8 +15,8 @@ from skid_monitor.core.params import validate
 from skid_monitor.core.result import Status
 from skid_monitor.core.samples import Acceleration, Steering, VehicleSpeed, WheelSpeeds, YawRate
 from skid_monitor.errors import ParameterError
+from skid_monitor.io import messages as ros_io
 from skid_monitor.io.cdr import decode_imu, decode_joint_state
-from skid_monitor.ros import messages as ros_io
 
 TS = get_typestore(Stores.ROS2_KILTED)
 T = TS.types

@@ -14,14 +14,14 @@ replay call the same one). The conversions themselves: ``steering_from_joint_sta
 ``vehicle_speed_from_report(msg, t)`` (Autoware's VelocityReport) (a sample, or the reason string of a
 counted skip) and ``ImuReader`` (mounting rotation, lever arm and frame_id check from the ``imu.*``
 parameters: ``ImuReader.from_params``). ``message_stamp(msg)``: the stamp of a message with a header or,
-as SteeringReport, a ``stamp`` field.
+as SteeringReport, a ``stamp`` field. Topic names and types of the inputs and outputs, the
+/diagnostics status of a cycle (``diagnostic_values``, ``diagnostic_message``) and ``InputCounts`` (what
+never became a sample) are here too: the node (``ros/``) and the bags (``bag/``) share all of it.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
-import os
 from collections import defaultdict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -37,7 +37,6 @@ from skid_monitor.core.samples import (
     WheelSpeeds,
     YawRate,
 )
-from skid_monitor.errors import UserError
 
 __all__ = [
     "DIAGNOSTICS_TOPIC",
@@ -49,7 +48,6 @@ __all__ = [
     "INVALID_COVARIANCE",
     "LEVER_ARM_GAP",
     "LEVER_ARM_TAU",
-    "OPTIONAL_TYPES",
     "OUTPUT_TOPICS",
     "Converter",
     "ImuMounting",
@@ -63,7 +61,6 @@ __all__ = [
     "input_converter",
     "input_types",
     "message_stamp",
-    "optional_type",
     "road_friction",
     "stamp_seconds",
     "steering",
@@ -100,27 +97,7 @@ INPUT_TYPES: dict[str, tuple[str, ...]] = {
                       "geometry_msgs/msg/TwistWithCovarianceStamped", "autoware_vehicle_msgs/msg/VelocityReport"),
 }
 INVALID_COVARIANCE = "invalid_covariance"  # a twist.covariance[0] (v_x variance) < 0, nan or inf
-# Input types of packages a ROS machine may lack: the Python module and class to import when one is
-# selected, and the apt package (<distro>: $ROS_DISTRO; autoware_vehicle_msgs is released for Humble
-# to Rolling). Offline the bag reader has them from the shipped definitions (bag.msgtypes).
-OPTIONAL_TYPES: dict[str, tuple[str, str, str]] = {
-    "autoware_vehicle_msgs/msg/SteeringReport": ("autoware_vehicle_msgs.msg", "SteeringReport",
-                                                 "ros-<distro>-autoware-vehicle-msgs"),
-    "autoware_vehicle_msgs/msg/VelocityReport": ("autoware_vehicle_msgs.msg", "VelocityReport",
-                                                 "ros-<distro>-autoware-vehicle-msgs"),
-}
-
-
-def optional_type(typ: str) -> Any:
-    """The class of ``typ``, a message of an optional package (``OPTIONAL_TYPES``), imported by name;
-    UserError naming what to install when that package is not installed."""
-    module, attr, install = OPTIONAL_TYPES[typ]
-    try:
-        return getattr(importlib.import_module(module), attr)  # a module of the fixed table
-    except (ImportError, AttributeError):
-        apt = install.replace("<distro>", os.environ.get("ROS_DISTRO") or "<distro>")
-        raise UserError(f"{typ} is not installed (no {module.split('.')[0]} package: install {apt} or "
-                        "source a workspace that has it)") from None
+# (The rclpy classes of the Autoware types, from a package a ROS machine may lack: ros.msgtypes.)
 
 # Output topics (relative names) and their types.
 OUTPUT_TOPICS: dict[str, str] = {
