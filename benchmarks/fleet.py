@@ -361,7 +361,7 @@ def fleet_rows(tmp: Path, base: BaseDrive, n_drives: int, n_memory: int) -> list
         runs[workers] = run_fleet([glob, *common, "--workers", str(workers), "--out", str(out)], env)
         steady[workers] = steady_rate(out)
     # the same drives on a one-worker Dask cluster like the fleet's own (``--scheduler``): Dask's cost per drive
-    from skid_monitor.fleet.engine import dask_client
+    from skid_monitor.parallel import dask_client
 
     with dask_client(1) as one:
         out = tmp / "fleet_out_dask1"

@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
                     raise
                 failures.append(_failure(log, exc))
     else:
-        from skid_monitor.fleet.engine import Star, run_parallel  # Dask: one worker process per job
+        from skid_monitor.parallel import Star, run_parallel  # Dask: one worker process per job
 
         bar = None
         if tty:

@@ -118,7 +118,7 @@ def build_fleet(drives: Sequence[Drive], out: str, *, workers: int | None = None
     them in this process, else on Dask (``client``, the cluster at ``scheduler``, or an embedded
     LocalCluster of ``workers`` processes; one drive to run needs none). ``progress`` None: a bar on a
     terminal only."""
-    from skid_monitor.fleet.engine import dask_client, default_workers, has_dashboard, run_parallel
+    from skid_monitor.parallel import dask_client, default_workers, has_dashboard, run_parallel
 
     say = log or (lambda s: print(s, file=sys.stderr))
     jobs, run = plan(drives, out, retry_failed=retry_failed)

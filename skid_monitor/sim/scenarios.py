@@ -804,7 +804,7 @@ def evaluate(catalogue: Sequence[Scenario], params_overrides: Mapping[str, Any] 
             if progress:
                 progress(res)
         return Report(out)
-    from skid_monitor.fleet.engine import run_parallel  # Dask: one worker process per job
+    from skid_monitor.parallel import run_parallel  # Dask: one worker process per job
 
     done = run_parallel(_one, jobs_list, jobs, progress=progress)  # catches nothing: a failure is raised
     return Report([r for rs in done if isinstance(rs, list) for r in rs])

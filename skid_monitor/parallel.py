@@ -4,7 +4,8 @@
 on an embedded ``LocalCluster`` (one single-threaded worker process per job) or on an existing
 cluster (``scheduler``, e.g. ``tcp://host:8786``), and returns the results in the items' order.
 With one job and no scheduler it runs in this process and imports no Dask (fast start-up).
-This module imports nothing else of the package but ``errors``, so every room may use it.
+On the ground floor of the package (docs/ARCHITECTURE.md, "The rooms"): it imports nothing of the
+package but ``errors``, and Dask only inside the functions that run on it, so every room may use it.
 """
 
 from __future__ import annotations
