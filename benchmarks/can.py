@@ -28,8 +28,8 @@ TRAFFIC_HZ = 2500.0
 
 
 def _frames(duration: float):
-    from skid_monitor.can.encode import simulated_drive
     from skid_monitor.sim import simulator as sim
+    from skid_monitor.sim.can_drive import simulated_drive
 
     scenario = dataclasses.replace(sim.standard_steady_bend(), duration=duration)
     setup, _, frames = simulated_drive("toyota", seed=1, traffic_hz=TRAFFIC_HZ, scenario=scenario)

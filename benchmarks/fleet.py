@@ -88,8 +88,8 @@ class BaseDrive:
 
 def base_drive(duration: float = 60.0, traffic_hz: float = TRAFFIC_HZ) -> BaseDrive:
     """The simulated steady bend of ``benchmarks.can`` (Toyota frames + other traffic) as lines."""
-    from skid_monitor.can.encode import simulated_drive
     from skid_monitor.sim import simulator as sim
+    from skid_monitor.sim.can_drive import simulated_drive
 
     scenario = dataclasses.replace(sim.standard_steady_bend(), duration=duration)
     _setup, run, frames = simulated_drive("toyota", seed=1, traffic_hz=traffic_hz, scenario=scenario)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Write the fleet example of docs/RESULTS.md: 12 simulated CAN drives of three vans, the sample bag, a corrupt log.
 
-Each van drives four times the power oversteer of ``skid_monitor.can.encode.simulated_drive``
+Each van drives four times the power oversteer of ``skid_monitor.sim.can_drive.simulated_drive``
 (BMW E9x profile, candump ``.log``; seeds 1–4 van-01, 5–8 van-02, 9–12 van-03) on its own road
 (φ 0.3 / 0.5 / 0.9 in the manifest); the bundled sample bag is a fourth vehicle (car-07); 2000
 random bytes named ``logs/van-02/drive13.blf`` are the drive that fails. Deterministic except those
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import can
 
-from skid_monitor.can.encode import simulated_drive
+from skid_monitor.sim.can_drive import simulated_drive
 
 VANS = (("van-01", 0.3), ("van-02", 0.5), ("van-03", 0.9))  # vehicle, φ of its road
 DRIVES_PER_VAN = 4
@@ -121,7 +121,7 @@ def write_markdown(path: Path, out: Path, argv: list[str]) -> None:
     lines = ["## The fleet example", "", *header(cmd, versions(("skid_monitor", "dask", "distributed", "pyarrow",
                                                                 "duckdb")), how), "",
              f"{DRIVES_PER_VAN * len(VANS)} simulated CAN drives of {len(VANS)} vans (the power oversteer of "
-             "`skid_monitor.can.encode.simulated_drive`, one seed per drive, φ "
+             "`skid_monitor.sim.can_drive.simulated_drive`, one seed per drive, φ "
              + " / ".join(f"{phi:g}" for _, phi in VANS) + " per van), the bundled sample bag as a fourth "
              "vehicle (car-07) and 2000 random bytes named `drive13.blf` (the drive that fails); "
              "`tools/make_fleet_example.py` writes them and `fleet.csv`. The first run, then the unchanged "

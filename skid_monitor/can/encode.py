@@ -132,27 +132,6 @@ def merge_by_time(*streams: Iterable[Any]) -> list[Any]:
     return list(heapq.merge(*streams, key=lambda m: m.timestamp))
 
 
-def simulated_drive(profile: str, seed: int = 1, traffic_hz: float = 0.0, t0: float = 1_700_000_000.0,
-                    scenario: Any = None) -> tuple[Any, Any, list[Any]]:
-    """A simulated drive (default: sim.standard_power_oversteer) as CAN frames of a shipped profile.
-
-    Returns (setup, sim_run, frames): ``setup`` is the profile's CanSetup with the simulated car's
-    parameters laid over it; frames are time-ordered, stamped ``t0`` + sim time, with ``traffic_hz``
-    frames/s of unrelated traffic mixed in. For tests, benchmarks and virtual-bus demos.
-    """
-    from skid_monitor.can.config import resolve
-    from skid_monitor.sim import simulator as sim
-
-    run = sim.simulate(scenario or sim.standard_power_oversteer(), seed=seed)
-    setup = resolve(profile=profile, overrides=run.params())
-    frames = encode_samples(run.samples, setup.db, setup.smap, setup.params, t0=t0)
-    if traffic_hz > 0:
-        mapped = {k & 0x1FFFFFFF for k in setup.decoder().plans}
-        t_end = frames[-1].timestamp if frames else t0
-        frames = merge_by_time(frames, other_traffic(setup.db, mapped, t0, t_end, traffic_hz, seed=seed))
-    return setup, run, frames
-
-
 def feed_bus(frames: Iterable[Any], channel: str, interface: str = "virtual", realtime: bool = False,
              restamp: bool = True) -> int:
     """Send frames on a bus (e.g. python-can ``virtual`` channel, or vcan0); returns how many were sent.

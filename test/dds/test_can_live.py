@@ -13,11 +13,12 @@ import can
 import pytest
 
 from skid_monitor.can.config import profile_overlay
-from skid_monitor.can.encode import feed_bus, simulated_drive
+from skid_monitor.can.encode import feed_bus
 from skid_monitor.can.live import CanInput, ReadOnlyBus, SendRefusedError, open_bus
 from skid_monitor.core import params as sm_params
 from skid_monitor.core.result import Level
 from skid_monitor.errors import UserError
+from skid_monitor.sim.can_drive import simulated_drive
 
 
 def live_params(channel: str, profile: str = "toyota", **extra) -> dict:

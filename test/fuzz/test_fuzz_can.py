@@ -39,7 +39,7 @@ PROFILES = ("bmw_e9x", "toyota")
 @cache
 def drive(profile: str):
     """(setup, frames) of a short simulated drive encoded through a shipped profile."""
-    from skid_monitor.can.encode import simulated_drive
+    from skid_monitor.sim.can_drive import simulated_drive
 
     setup, _run, frames = simulated_drive(profile, seed=3, traffic_hz=200.0, t0=1000.0)
     return setup, tuple(frames[:1500])

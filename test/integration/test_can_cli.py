@@ -7,10 +7,10 @@ import json
 import can
 import pytest
 
-from skid_monitor.can.encode import simulated_drive
 from skid_monitor.can.profiles import opendbc_dir
 from skid_monitor.cli import main
 from skid_monitor.io.table import COLUMNS, read_csv
+from skid_monitor.sim.can_drive import simulated_drive
 
 INTERFACE_COLUMNS = ["t", "v_x", "omega_z", "slip_ratio", "front_slip_angle", "sideslip_angle", "phi",
                      "epsilon_z", "v_xstab", "skid_risk", "status"]

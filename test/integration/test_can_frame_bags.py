@@ -13,12 +13,12 @@ import can
 import pytest
 
 from skid_monitor.can.config import resolve
-from skid_monitor.can.encode import simulated_drive
 from skid_monitor.can.frames import FRAME_MSG, frame_time, frame_to_message, frame_typestore, write_frame_bag
 from skid_monitor.can.logs import FrameBagReader, RosbagsFrameReader, read_samples, reader_for
 from skid_monitor.can.offline import process_log
 from skid_monitor.cli import main
 from skid_monitor.io.table import read_csv
+from skid_monitor.sim.can_drive import simulated_drive
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real" / "toyota_rav4_2020_city_drive.log"
 

@@ -14,7 +14,7 @@ import can
 import pytest
 from can_reference import line_by_line
 
-from skid_monitor.can.encode import Encoder, simulated_drive
+from skid_monitor.can.encode import Encoder
 from skid_monitor.can.logs import READERS, SUFFIXES, read_samples, reader_for
 from skid_monitor.can.logs.asc import FastAscReader
 from skid_monitor.can.logs.candump import CandumpReader
@@ -24,6 +24,7 @@ from skid_monitor.can.offline import process_log
 from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.samples import Steering, WheelSpeeds, YawRate
 from skid_monitor.errors import UserError
+from skid_monitor.sim.can_drive import simulated_drive
 
 T0 = 1000.0
 FORMATS = ["asc", "blf", "log", "trc", "csv", "mf4"]

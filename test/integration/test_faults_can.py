@@ -29,9 +29,9 @@ from skid_monitor.sim import simulator as sim
 
 
 def test_can_bus_vanishes_and_returns():
-    from skid_monitor.can.encode import simulated_drive
     from skid_monitor.core.monitor import Monitor
     from skid_monitor.core.samples import CHANNEL_NAMES
+    from skid_monitor.sim.can_drive import simulated_drive
 
     setup, _run, frames = simulated_drive("bmw_e9x", seed=4, scenario=sim.standard_steady_bend())
     ch = f"skid_fault_{uuid.uuid4().hex}"

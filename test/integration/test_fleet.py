@@ -17,11 +17,11 @@ FLEET = "the optional extra 'fleet' is not installed (pip install '.[fleet]')"
 duckdb = pytest.importorskip("duckdb", reason=FLEET)
 distributed = pytest.importorskip("distributed", reason=FLEET)
 
-from skid_monitor.can.encode import simulated_drive  # noqa: E402
 from skid_monitor.cli import main  # noqa: E402
 from skid_monitor.fleet.build import build_fleet  # noqa: E402
 from skid_monitor.fleet.drive import Job, run_drive  # noqa: E402
 from skid_monitor.fleet.manifest import Drive, expand  # noqa: E402
+from skid_monitor.sim.can_drive import simulated_drive  # noqa: E402
 
 SAMPLE_BAG = Path(__file__).resolve().parents[2] / "skid_monitor" / "data" / "sample_drive.mcap"
 PHI = {"icy": 0.3, "wet": 0.5, "dry": 0.9}  # the road of each vehicle's drives

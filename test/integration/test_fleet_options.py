@@ -15,8 +15,8 @@ import duckdb
 import pytest
 from interface_doc import fleet_columns
 
-from skid_monitor.can.encode import simulated_drive
 from skid_monitor.cli import main
+from skid_monitor.sim.can_drive import simulated_drive
 
 
 def _write_log(path: Path, frames: list) -> Path:

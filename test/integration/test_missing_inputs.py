@@ -11,12 +11,12 @@ import can
 import pytest
 
 from skid_monitor.bag.inputbag import write_input_bag
-from skid_monitor.can.encode import simulated_drive
 from skid_monitor.can.frames import write_frame_bag
 from skid_monitor.cli import main
 from skid_monitor.core.monitor.status import never_arrived
 from skid_monitor.core.samples import Steering
 from skid_monitor.io.table import read_csv
+from skid_monitor.sim.can_drive import simulated_drive
 
 SAMPLE = Path(__file__).resolve().parents[2] / "skid_monitor" / "data" / "sample_drive.mcap"
 WHEELS, STEERING, SPEED_YAW = 0xCE, 0xC4, 0x1A0  # the bmw_e9x profile's ids (Speed carries the yaw rate)
