@@ -1,50 +1,86 @@
-"""The rooms of the package and what each may import (docs/ARCHITECTURE.md, "The rooms").
+"""The rooms of the package, their floors and what each may import (docs/ARCHITECTURE.md, "The rooms").
 
-Read from the source with ``ast``, imports inside functions included: a rule is about the room, not
-about when the import runs. The few exceptions the code has today are listed in ``KNOWN`` with the
-reason; a new one fails here, and so does an exception that has gone (remove it from the list).
+The table is read from docs/ARCHITECTURE.md itself, so the rule the document states is the rule
+checked here: no room may import sideways or up a floor, and every import of the package is one its
+room's row allows. Imports are read from the source with ``ast``, those inside functions included:
+a rule is about the room, not about when the import runs. There are no exceptions.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[2] / "skid_monitor"
-ROS = {"rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs", "rcl_interfaces", "rosgraph_msgs",
-       "builtin_interfaces", "geometry_msgs", "ament_index_python", "rosidl_runtime_py", "launch", "launch_ros"}
+REPO = Path(__file__).resolve().parents[2]
+PACKAGE = REPO / "skid_monitor"
+ARCHITECTURE = REPO / "docs" / "ARCHITECTURE.md"
+ROS = {"rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs", "rcl_interfaces", "rosgraph_msgs", "nav_msgs",
+       "std_srvs", "builtin_interfaces", "geometry_msgs", "autoware_vehicle_msgs", "ament_index_python",
+       "rosidl_runtime_py", "launch", "launch_ros"}
 STDLIB = set(sys.stdlib_module_names) | {"__future__"}
 
-# room → (rooms of skid_monitor it may import, third-party packages it may import (None: any but ROS),
-#         ROS allowed)
-RULES: dict[str, tuple[set[str] | None, set[str] | None, bool]] = {
-    "core": ({"core", "errors"}, {"numpy", "filterpy"}, False),
-    "io": ({"core", "errors", "io"}, None, False),
-    "ros": ({"core", "errors", "io", "ros", "bag", "can"}, None, True),  # adapters: the node's CAN input, bag playback
-    "bag": ({"core", "errors", "io", "bag", "ros.messages"}, None, False),
-    "can": ({"core", "errors", "io", "can"}, None, False),
-    "sim": ({"core", "errors", "sim", "fleet.engine"}, None, False),  # fleet.engine: scenarios --jobs on Dask
-    # fleet: canlog's and replay's code (can, bag) on many drives; its records carry the package's version
-    "fleet": ({"core", "errors", "io", "can", "bag", "fleet", "__version__"}, None, False),
-    "cli": (None, None, True),
-    "errors": (set(), set(), False),
-    "model": ({"core"}, set(), False),
-    "__init__": (set(), set(), False),
-    "__main__": ({"cli"}, set(), False),
-}
-# What cli/ may import at module level; every other room only inside the function that needs it.
-CLI_EAGER = {"core", "errors", "io", "cli"}
-
-# Exceptions the code has today: (file, what it imports) → why. Each is an open point.
-KNOWN: dict[tuple[str, str], str] = {
-    ("can/encode.py", "skid_monitor.sim"): "simulated_drive, a CAN drive for tests and benchmarks (lazy)",
+# Files of the package's root that belong to a room of a package (the rest are rooms of their own).
+FILE_ROOMS = {"__main__": "cli", "model": "core"}
+# Beyond the rooms they may import, what a room may import otherwise: third-party packages (None:
+# any but ROS) and whether ROS. The docs' last column says it in words.
+THIRD_PARTY: dict[str, tuple[set[str] | None, bool]] = {
+    "cli": (None, True),
+    "ros": (None, True),
+    "fleet": (None, False),
+    "sim": (None, False),
+    "bag": (None, False),
+    "can": (None, False),
+    "io": (None, False),
+    "parallel": ({"dask", "distributed"}, False),
+    "core": ({"numpy", "filterpy"}, False),
+    "errors": (set(), False),
+    "__init__": (set(), False),
 }
 
 
-def _room(path: Path) -> str:
-    rel = path.relative_to(PACKAGE)
-    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+def _room_name(cell: str) -> str:
+    """``core/`` → core, ``errors.py`` → errors."""
+    return cell.removesuffix("/").removesuffix(".py")
+
+
+def read_table(text: str) -> tuple[dict[str, int], dict[str, set[str]], set[str]]:
+    """The table of "## The rooms": (room → floor, room → the rooms it may import besides itself, the
+    rooms cli/ may import at import time besides itself)."""
+    section = text.split("\n## The rooms\n", 1)[1].split("\n## ", 1)[0]
+    floors: dict[str, int] = {}
+    cells: dict[str, str] = {}
+    for line in section.splitlines():
+        cols = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cols) != 5 or not cols[0].isdigit():
+            continue
+        names = [_room_name(n) for n in re.findall(r"`([^`]+)`", cols[1])]
+        room = names[0]
+        assert all(FILE_ROOMS.get(n) == room for n in names[1:]), f"{cols[1]}: not files of the room {room}"
+        floors[room] = int(cols[0])
+        cells[room] = cols[3]
+    allowed: dict[str, set[str]] = {}
+    eager: set[str] = set()
+    for room, cell in cells.items():
+        if cell.startswith("everything below"):
+            allowed[room] = {r for r, f in floors.items() if f < floors[room]}
+            beyond = re.search(r"beyond (.*?) only inside", cell)  # "beyond `core`, `io`, `errors` only inside …"
+            eager = set(re.findall(r"`([^`]+)`", beyond.group(1))) if beyond else set()
+        elif cell == "nothing":
+            allowed[room] = set()
+        else:
+            allowed[room] = set(re.findall(r"`([^`]+)`", cell))
+            assert re.fullmatch(r"`[^`]+`(, `[^`]+`)*", cell), f"{room}: list the rooms only, in backticks: {cell!r}"
+    return floors, allowed, eager
+
+
+FLOORS, ALLOWED, CLI_EAGER = read_table(ARCHITECTURE.read_text(encoding="utf-8"))
+
+
+def _room(path: Path, package: Path = PACKAGE) -> str:
+    rel = path.relative_to(package)
+    return rel.parts[0] if len(rel.parts) > 1 else FILE_ROOMS.get(rel.stem, rel.stem)
 
 
 def _is_type_checking(node: ast.stmt) -> bool:
@@ -76,27 +112,35 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
     return out
 
 
-def _allowed_room(module: str, rooms: set[str]) -> bool:
-    """``skid_monitor.<room>…`` is in ``rooms`` (a room, or a module such as ``ros.messages``)."""
-    rest = module.split(".")[1:]
-    return any(".".join(rest[:n]) in rooms for n in range(1, len(rest) + 1))
+def _target(module: str) -> str:
+    """The room ``skid_monitor.<x>…`` lies in: a subpackage, a root module, or ``__init__`` for a name
+    of the package itself (``from skid_monitor import __version__``)."""
+    name = module.split(".")[1] if "." in module else "__init__"
+    if name in FLOORS or name in FILE_ROOMS:
+        return FILE_ROOMS.get(name, name)
+    if (PACKAGE / name).is_dir() or (PACKAGE / f"{name}.py").is_file():
+        return name  # a room the table does not know: test_every_package_file_belongs_to_a_room says so
+    return "__init__"
 
 
-def _violations() -> dict[tuple[str, str], str]:
+def violations(package: Path = PACKAGE) -> dict[tuple[str, str], str]:
     """(file, imported module) → the rule it breaks."""
     found: dict[tuple[str, str], str] = {}
-    for path in sorted(PACKAGE.rglob("*.py")):
-        room = _room(path)
-        rel = str(path.relative_to(PACKAGE))
-        rooms, third, ros_ok = RULES[room]
+    for path in sorted(package.rglob("*.py")):
+        room = _room(path, package)
+        rel = str(path.relative_to(package))
+        rooms = ALLOWED.get(room, set()) | {room}
+        third, ros_ok = THIRD_PARTY.get(room, (set(), False))
         for module, now in _imports(path):
             top = module.split(".")[0]
             if module.startswith("."):
                 found[(rel, module)] = "relative import (the package uses absolute imports)"
             elif top == "skid_monitor":
-                if rooms is not None and not _allowed_room(module, rooms):
-                    found[(rel, module)] = f"{room}/ may not import {module}"
-                elif room == "cli" and now and not _allowed_room(module, CLI_EAGER):
+                target = _target(module)
+                if target not in rooms:
+                    found[(rel, module)] = (f"{room}/ (floor {FLOORS.get(room)}) may not import {module} "
+                                            f"({target}, floor {FLOORS.get(target)})")
+                elif room == "cli" and now and target not in CLI_EAGER | {"cli"}:
                     found[(rel, module)] = f"cli/ imports {module} at import time (import it in the command)"
             elif top in ROS:
                 if not ros_ok:
@@ -106,28 +150,33 @@ def _violations() -> dict[tuple[str, str], str]:
     return found
 
 
-def _known(key: tuple[str, str]) -> tuple[str, str] | None:
-    """The KNOWN entry covering (file, module): the same module or a package above it."""
-    rel, module = key
-    parts = module.split(".")
-    for n in range(len(parts), 0, -1):
-        if (rel, ".".join(parts[:n])) in KNOWN:
-            return rel, ".".join(parts[:n])
-    return None
+def test_the_table_lets_no_room_import_sideways_or_up_a_floor() -> None:
+    up = {room: sorted(r for r in rooms if FLOORS.get(r, -1) >= FLOORS[room] or r not in FLOORS)
+          for room, rooms in ALLOWED.items()}
+    bad = {room: rooms for room, rooms in up.items() if rooms}
+    assert not bad, f"rooms allowed on the same floor or above (or unknown): {bad}"
+    assert set(FLOORS) == set(THIRD_PARTY), "a room of the docs' table without its third-party rule here, or back"
+    assert CLI_EAGER and CLI_EAGER.issubset(ALLOWED["cli"]), "cli/'s row names its import-time rooms"
 
 
 def test_every_room_imports_only_what_its_rule_allows() -> None:
-    new = {k: v for k, v in _violations().items() if _known(k) is None}
-    assert not new, "import rules broken:\n" + "\n".join(f"skid_monitor/{f}: {why}" for (f, _), why in new.items())
+    found = violations()
+    assert not found, "import rules broken:\n" + "\n".join(f"skid_monitor/{f}: {why}" for (f, _), why in found.items())
 
 
-def test_known_exceptions_still_exist() -> None:
-    """An exception that has been removed from the code is removed from KNOWN (and the docs)."""
-    seen = {_known(k) for k in _violations()}
-    gone = [k for k in KNOWN if k not in seen]
-    assert not gone, f"no longer imported, drop from KNOWN and docs/ARCHITECTURE.md: {gone}"
+def test_an_import_up_a_floor_or_sideways_is_found(tmp_path: Path) -> None:
+    """The check itself: a copy of two rooms with an import added up a floor, and one sideways."""
+    for room, text in {"io": "from skid_monitor.bag.reader import BagInput\n",
+                       "can": "def f():\n    from skid_monitor.bag import writer\n",
+                       "sim": "import skid_monitor.fleet.build\n", "core": "import dask\n"}.items():
+        (tmp_path / room).mkdir()
+        (tmp_path / room / "x.py").write_text(text, encoding="utf-8")
+    assert set(violations(tmp_path)) == {("io/x.py", "skid_monitor.bag.reader.BagInput"),
+                                         ("can/x.py", "skid_monitor.bag.writer"),
+                                         ("sim/x.py", "skid_monitor.fleet.build"), ("core/x.py", "dask")}
 
 
 def test_every_package_file_belongs_to_a_room() -> None:
     rooms = {_room(p) for p in PACKAGE.rglob("*.py")}
-    assert rooms <= set(RULES), f"modules outside the known rooms: {sorted(rooms - set(RULES))}"
+    assert rooms == set(FLOORS), f"modules outside the table's rooms: {sorted(rooms - set(FLOORS))}; " \
+                                 f"rooms without modules: {sorted(set(FLOORS) - rooms)}"
