@@ -88,8 +88,8 @@ class BaseDrive:
 
 def base_drive(duration: float = 60.0, traffic_hz: float = TRAFFIC_HZ) -> BaseDrive:
     """The simulated steady bend of ``benchmarks.can`` (Toyota frames + other traffic) as lines."""
-    from skid_monitor.can.encode import simulated_drive
     from skid_monitor.sim import simulator as sim
+    from skid_monitor.sim.can_drive import simulated_drive
 
     scenario = dataclasses.replace(sim.standard_steady_bend(), duration=duration)
     _setup, run, frames = simulated_drive("toyota", seed=1, traffic_hz=traffic_hz, scenario=scenario)
@@ -361,7 +361,7 @@ def fleet_rows(tmp: Path, base: BaseDrive, n_drives: int, n_memory: int) -> list
         runs[workers] = run_fleet([glob, *common, "--workers", str(workers), "--out", str(out)], env)
         steady[workers] = steady_rate(out)
     # the same drives on a one-worker Dask cluster like the fleet's own (``--scheduler``): Dask's cost per drive
-    from skid_monitor.fleet.engine import dask_client
+    from skid_monitor.parallel import dask_client
 
     with dask_client(1) as one:
         out = tmp / "fleet_out_dask1"
