@@ -60,3 +60,13 @@ class CycleResult:
     sideslip_angle_std: float = float("nan")
     extras: dict[str, float] = field(default_factory=dict)  # further key values for diagnostics
     reason: str = ""  # the rule that raised or holds the flag, or that keeps it down (MODEL.md, "The gate")
+    phi_std: float = float("nan")  # σ of ``phi`` (0: told by road_friction and taken as exact; nan: unknown)
+    phi_source: str = "prior"  # where ``phi`` comes from: PhiSource.TOLD, LEARNED or PRIOR
+
+
+class PhiSource:
+    """Where the φ in use comes from (the ``phi_source`` output)."""
+
+    TOLD = "told"  # the road_friction input, fresh
+    LEARNED = "learned"  # estimated from the drive
+    PRIOR = "prior"  # the parameter phi, nothing learned

@@ -187,6 +187,14 @@ class Estimator:
         mu = self.x.item(_MU)
         return MU_MIN if mu < MU_MIN else (MU_MAX if mu > MU_MAX else mu)
 
+    @property
+    def mu_std(self) -> float:
+        """σ of ``mu`` (nan when μ is not estimated)."""
+        if not self._mu_live:
+            return math.nan
+        var = self.P.item(_MU, _MU)
+        return math.sqrt(var) if var > 0.0 else 0.0
+
     def _set_mu_source(self) -> None:
         """The tyre model's μ: the live estimate, or φ held in the process inputs."""
         self._mu_live = self.cfg.estimate_mu and not self.phi_informed

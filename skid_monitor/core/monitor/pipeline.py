@@ -25,7 +25,7 @@ from skid_monitor.core.monitor.status import (
     understeer_status,
 )
 from skid_monitor.core.params import Value, validate
-from skid_monitor.core.result import CycleResult, Level, Status
+from skid_monitor.core.result import CycleResult, Level, PhiSource, Status
 from skid_monitor.core.samples import CHANNEL_NAMES, Channel, Sample
 
 _isfinite = math.isfinite
@@ -92,6 +92,7 @@ class Monitor:
         self._flag = FLAG_DOWN
         self._gate = Gate(self.cfg, self.est)  # the rear-sliding gate and the rates it looks ahead along
         self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
+        self._phi_source, self._phi_std = PhiSource.PRIOR, _NAN  # of the φ last decided (_decide_phi)
         self._t_used: float | None = None  # s
         self._yaw_acc = RateFilter(RATE_TAU)  # ṙ, rad/s² (the friction in use's I_z·ṙ)
         self._t_cycle: float | None = None  # s, last cycle time
@@ -196,7 +197,9 @@ class Monitor:
                     self._t_reset = s.t
         if est.take_reset():
             self._t_reset = t
-        return self._evaluate(t)
+        res = self._evaluate(t)
+        res.phi_source, res.phi_std = self._phi_source, self._phi_std
+        return res
 
     def _decide_phi(self, t: float, angle: float, rate: float = 0.0, braked: bool = False,
                     acc: tuple[float, float] | None = None) -> float:
@@ -213,15 +216,24 @@ class Monitor:
         est, cfg, inputs = self.est, self.cfg, self._inputs
         informed = t - inputs.t_friction <= cfg.friction_timeout  # the road_friction topic is fresh
         phi = inputs.friction if informed else cfg.phi
+        if informed:
+            self._phi_source, self._phi_std = PhiSource.TOLD, 0.0
+        else:
+            self._phi_source, self._phi_std = PhiSource.PRIOR, cfg.estimator.mu0_std * phi
         estimating = self._estimating
         if estimating:  # the filter's tyre model starts its μ from the road's φ
             if phi != est.phi or informed != est.phi_informed:
                 est.set_phi(phi, informed)
             phi = est.mu
+            if not informed:
+                self._phi_source, self._phi_std = PhiSource.LEARNED, est.mu_std
         if cfg.phi_from_sliding and angle == angle:
+            told = phi
             phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used,
                                        self._t_used, t, cfg, self._yaw_acc.rate, est.steering_angle, rate, braked)
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
+            if phi != told:  # the sliding rear axle's friction in use: no σ of its own
+                self._phi_source, self._phi_std = PhiSource.LEARNED, _NAN
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
         return phi
