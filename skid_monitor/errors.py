@@ -7,6 +7,9 @@
   - :class:`ParameterError`: a parameter value that is refused (also a ``ValueError``).
   - :class:`InputFileError`: a file that cannot be read as what it claims to be (bag, CAN log, DBC,
     signal map, parameter file).
+
+    - :class:`NoInputTopicsError`: a bag without any of the monitor's input topics; it carries the
+      bag's topics and types, so a caller can read the bag's raw CAN instead (``fleet.sources``).
   - :class:`OutputError`: an output that cannot be written (directory, file, full disk).
   - :class:`SourceError`: a live input source that cannot be opened (CAN interface, channel).
 """
@@ -17,6 +20,7 @@ from pathlib import Path
 
 __all__ = [
     "InputFileError",
+    "NoInputTopicsError",
     "OutputError",
     "ParameterError",
     "SkidMonitorError",
@@ -40,6 +44,21 @@ class ParameterError(UserError, ValueError):
 
 class InputFileError(UserError):
     """A file that cannot be read as what it is given for (bag, CAN log, DBC, signal map, parameters)."""
+
+
+class NoInputTopicsError(InputFileError):
+    """A bag with none of the monitor's input topics (with their types); :attr:`topics` is what it has."""
+
+    FRAME_TYPE = "can_msgs/msg/Frame"
+
+    def __init__(self, message: str, topics: dict[str, str]) -> None:
+        super().__init__(message)
+        self.topics = topics  # topic → message type, of the whole bag
+
+    @property
+    def frame_topics(self) -> list[str]:
+        """The bag's topics of raw CAN frames (``can_msgs/msg/Frame``), sorted."""
+        return sorted(t for t, ty in self.topics.items() if ty == self.FRAME_TYPE)
 
 
 class OutputError(UserError):

@@ -17,7 +17,7 @@ from typing import Any
 
 from skid_monitor.core.params import Value
 from skid_monitor.core.samples import Sample
-from skid_monitor.errors import InputFileError, UserError
+from skid_monitor.errors import InputFileError, NoInputTopicsError, UserError
 from skid_monitor.io.text_files import load_yaml
 from skid_monitor.ros import messages as ros_io
 
@@ -112,7 +112,8 @@ class BagInput:
 
     # -- opening -----------------------------------------------------------------------------
     def __enter__(self) -> BagInput:
-        self.open()
+        if self.reader is None:  # opened already: by ``fleet.sources.open_source``
+            self.open()
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -210,9 +211,10 @@ class BagInput:
             can = sorted(t for t in names if topics[t].msgtype == "can_msgs/msg/Frame")  # raw CAN (ros2_socketcan)
             hint = (f"; {', '.join(can)} is raw CAN: decode it with --profile NAME or --dbc FILE --signals MAP"
                     if can else "")
-            raise InputFileError(f"bag {self.path} has none of the input topics "
-                            f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
-                            f"map them with --topic NAME=/bag/topic{hint}")
+            raise NoInputTopicsError(f"bag {self.path} has none of the input topics "
+                                     f"({', '.join(ros_io.INPUT_TOPICS)} with their types); it has {have}{more}; "
+                                     f"map them with --topic NAME=/bag/topic{hint}",
+                                     {t: topics[t].msgtype or "(mixed types)" for t in names})
         from skid_monitor.io.cdr import DECODERS
 
         self._conns = {}
@@ -285,6 +287,23 @@ class BagInput:
             else:
                 c.converted += 1
                 yield out
+
+    # -- io.drive.Source ----------------------------------------------------------------------
+    kind = "bag"  # a bag of input topics (io.drive.Source)
+
+    @property
+    def start_time(self) -> float:
+        """s, the bag's start (record time of its first message)."""
+        return self.start_ns * 1e-9
+
+    @property
+    def end_time(self) -> float:
+        """s, the record time of the bag's last message."""
+        return self.end_ns * 1e-9
+
+    def accounting(self) -> dict[str, int]:
+        """The input counts flat, ``<topic>.<count>`` (e.g. ``/imu.read``), for the fleet's drives table."""
+        return {f"{topic}.{k}": int(v) for topic, c in sorted(self.counts().as_dict().items()) for k, v in c.items()}
 
     # -- report ------------------------------------------------------------------------------
     def counts(self) -> ros_io.InputCounts:

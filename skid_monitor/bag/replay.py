@@ -1,21 +1,21 @@
-"""Offline replay of a bag through the node's pipeline: CSV, output bag, timeline, events, report."""
+"""Offline replay of a bag through the node's pipeline (``io.drive.run_drive``): CSV, output bag, timeline,
+events, report; the output bag's sink."""
 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from skid_monitor.bag.reader import BagInput
 from skid_monitor.core.params import Value, validate
 from skid_monitor.core.result import CycleResult
 from skid_monitor.errors import make_output_dir
-from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
-from skid_monitor.io.events import Episode, Event, EventTracker, format_events
-from skid_monitor.io.table import TableWriter
+from skid_monitor.io.drive import EventSink, ResultsSink, Sink, TableSink, TimelineSink, run_drive
+from skid_monitor.io.events import Episode, Event, format_events
 
 
 @dataclass(slots=True)
@@ -57,100 +57,87 @@ class ReplayReport:
         return out
 
 
-def _plot(results: list[CycleResult], path: Path, title: str) -> str | None:
-    """Draw the timeline PNG; the reason when it could not be drawn."""
-    try:
-        from skid_monitor.io.timeline import plot_timeline
-    except ImportError as exc:
-        return f"timeline not drawn: {exc}"
-    try:
-        plot_timeline(results, path, title)
-    except Exception as exc:  # a plotting failure must not lose the replay
-        return f"timeline not drawn: {type(exc).__name__}: {exc}"
-    return None
+class OutputBagSink:
+    """The output bag (``bag.writer.OutputBag``, mcap) of the cycles, closed, valid, however the drive
+    ends; ``lazy``: opened at the first cycle (a drive without cycles writes none)."""
+
+    def __init__(self, path: str | Path, params: Mapping[str, Value], *, lazy: bool = False) -> None:
+        self.path = Path(path)
+        self.params = validate(params)
+        self._bag: Any = None
+        self.files: dict[str, Path] = {}
+        self.notes: list[str] = []
+        if not lazy:
+            self._open()
+
+    def _open(self) -> None:
+        from skid_monitor.bag.writer import OutputBag
+
+        self._bag = OutputBag.from_params(self.path, self.params)
+
+    def write(self, r: CycleResult) -> None:
+        if self._bag is None:
+            self._open()
+        self._bag.write(r)
+
+    def close(self, interrupted: bool) -> None:
+        if self._bag is not None:
+            self._bag.close()
+            self.files["output bag"] = self._bag.path
 
 
 def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value],
                topic_map: Mapping[str, str] | None = None, *, write_bag: bool = True, plot: bool = True,
                progress: bool | None = None, keep_results: bool = False,
                on_result: Callable[[CycleResult], None] | None = None) -> ReplayReport:
-    """Run ``bag`` through ``run_offline`` with ``params``; write result.csv, output bag, timeline.png.
+    """Run ``bag`` through ``run_offline`` with ``params``; write result.csv, output bag, timeline.png
+    (``io.drive.run_drive`` of a ``BagInput`` into the sinks of those files).
 
     Ctrl-C stops the replay; what was written stays valid (CSV flushed, bag closed) and the report
     says ``interrupted``. ``progress`` None: a bar on a terminal only.
     """
-    from skid_monitor.bag.writer import OutputBag
-    from skid_monitor.core.monitor import Monitor, run_offline
-
     bag = Path(bag)
     out_dir = Path(out_dir)
-    report = ReplayReport(bag)
-    if progress is None:
-        progress = sys.stderr.isatty()
     started = time.perf_counter()
     with BagInput(bag, params, topic_map) as source:
         make_output_dir(out_dir)
-        report.t0 = source.start_ns * 1e-9
-        monitor = Monitor(params)
-        tracker = EventTracker()
-        keep = plot or keep_results
-        results = report.results
-        csv_path = out_dir / "result.csv"
-        bag_out = OutputBag.from_params(out_dir / "output_bag", validate(params)) if write_bag else None
-        bar = None
-        n = 0
-        if progress:
-            from tqdm import tqdm
+        return report_of(source, out_dir, write_bag=write_bag, plot=plot, progress=progress,
+                         keep_results=keep_results, on_result=on_result, started=started)
 
-            bar = tqdm(total=round((source.end_ns - source.start_ns) * 1e-9, 1), unit="s", desc="replay",
-                       file=sys.stderr, leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s bag time")
-        try:
-            with open(csv_path, "w", newline="", encoding="utf-8") as f:
-                csv_w = TableWriter(f)
-                cycles = run_offline(read_ahead(source.samples(), READ_BATCH), params, monitor=monitor)
-                for batch in batched(cycles, WRITE_BATCH):
-                    for r in batch:
-                        csv_w.write(r)
-                        if bag_out is not None:
-                            bag_out.write(r)
-                        tracker.add(r)
-                        if keep:
-                            results.append(r)
-                        if n == 0:
-                            report.t_first = r.t
-                        report.t_last = r.t
-                        n += 1
-                        if on_result is not None:
-                            on_result(r)
-                        if bar is not None and n % 200 == 0:
-                            bar.n = round(r.t - report.t0, 1)
-                            bar.refresh()
-                report.cycles = n
-        except KeyboardInterrupt:
-            report.interrupted = True
-            report.cycles = n
-        finally:
-            if bar is not None:
-                bar.close()
-            if bag_out is not None:
-                bag_out.close()
-        report.files["result table"] = csv_path
+
+def report_of(source: BagInput, out_dir: Path, *, write_bag: bool = True, plot: bool = True,
+              progress: bool | None = None, keep_results: bool = False,
+              on_result: Callable[[CycleResult], None] | None = None, started: float | None = None) -> ReplayReport:
+    """Replay the opened ``source`` into ``out_dir`` (an existing folder): ``replay_bag``'s files and report."""
+    started = time.perf_counter() if started is None else started
+    report = ReplayReport(source.path, t0=source.start_time)
+    events = EventSink()
+    bag_out = OutputBagSink(out_dir / "output_bag", source.params) if write_bag else None
+    try:
+        sinks: list[Sink] = [TableSink(out_dir / "result.csv")]
+    except BaseException:
         if bag_out is not None:
-            report.files["output bag"] = bag_out.path
-        report.events = tracker.events
-        report.understeer = tracker.understeer
-        report.input_lines = source.report_lines()
-        report.monitor_counts = monitor.counts()
-    if plot and report.interrupted:
-        report.notes.append("timeline not drawn: interrupted (the CSV and the output bag hold the cycles so far)")
-    elif plot and results:
-        png = out_dir / "timeline.png"
-        why = _plot(results, png, f"skid_monitor replay: {bag.name}")
-        if why:
-            report.notes.append(why)
-        else:
-            report.files["timeline"] = png
-    if not keep_results:
-        report.results = []
+            bag_out.close(True)
+        raise
+    if bag_out is not None:
+        sinks.append(bag_out)
+    sinks.append(events)
+    kept = ResultsSink() if keep_results else None
+    if plot:
+        note = "timeline not drawn: interrupted (the CSV and the output bag hold the cycles so far)"
+        sinks.append(timeline := TimelineSink(out_dir / "timeline.png", f"skid_monitor replay: {source.path.name}",
+                                              interrupted_note=note))
+        kept = timeline if keep_results else None
+    elif kept is not None:
+        sinks.append(kept)
+    drive = run_drive(source, sinks, progress=progress, on_result=on_result)
+    report.cycles = drive.cycles
+    report.t_first, report.t_last = drive.t_first, drive.t_last
+    report.interrupted = drive.interrupted
+    report.events, report.understeer = events.events, events.understeer
+    report.input_lines = drive.input_lines
+    report.monitor_counts = drive.monitor_counts
+    report.files, report.notes = drive.files, drive.notes
+    report.results = kept.results if kept is not None else []
     report.wall_s = time.perf_counter() - started
     return report

@@ -6,7 +6,7 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -14,11 +14,11 @@ from typing import Any
 
 from skid_monitor.can.config import CanSetup
 from skid_monitor.can.decoder import Accounting
-from skid_monitor.can.logs import Progress, read_samples
+from skid_monitor.can.logs import Progress
+from skid_monitor.can.source import CanLogSource
 from skid_monitor.core.result import CycleResult, Status
-from skid_monitor.core.samples import Sample
 from skid_monitor.errors import make_output_dir
-from skid_monitor.io.batches import read_ahead
+from skid_monitor.io.drive import DriveReport, ResultsSink, Sink, run_drive
 from skid_monitor.io.events import Event, events, format_events, understeer_episodes
 from skid_monitor.io.table import write_csv
 
@@ -83,29 +83,28 @@ class LogRun:
 
 
 def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
-                progress: Progress | None = None, can_topic: str | None = None) -> LogRun:
+                progress: Progress | None = None, can_topic: str | None = None,
+                sinks: Sequence[Sink] = ()) -> LogRun:
     """Run one log (or a bag's ``can_msgs/msg/Frame`` topic ``can_topic``, see ``read_samples``) through
-    a fresh Monitor with ``setup.params`` (same code as the node)."""
-    from skid_monitor.core.monitor import Monitor, run_offline
-
+    a fresh Monitor with ``setup.params`` (same code as the node): ``io.drive.run_drive`` of a
+    :class:`~skid_monitor.can.source.CanLogSource`, every cycle also to ``sinks``. Ctrl-C closes the
+    sinks and raises KeyboardInterrupt."""
     t0 = time.perf_counter()
-    dec = setup.decoder()
-    monitor = Monitor(setup.params)
-    n = 0
+    source = CanLogSource(path, setup, fast=fast, progress=progress, can_topic=can_topic)
+    return log_run(source, run_drive(source, [kept := ResultsSink(), *sinks]), kept.results,
+                   time.perf_counter() - t0)
 
-    def counted() -> Iterator[Sample]:
-        nonlocal n
-        for s in read_samples(path, dec, fast=fast, progress=progress, can_topic=can_topic):
-            n += 1
-            yield s
 
-    results = list(run_offline(read_ahead(counted()), monitor=monitor))  # batches: see skid_monitor.io.batches
+def log_run(source: CanLogSource, report: DriveReport, results: list[CycleResult], seconds: float) -> LogRun:
+    """The :class:`LogRun` of a drive of ``source`` (KeyboardInterrupt when it was interrupted)."""
+    if report.interrupted:
+        raise KeyboardInterrupt
     statuses: dict[str, int] = {}
     for r in results:
         statuses[r.status] = statuses.get(r.status, 0) + 1
     span = results[-1].t - results[0].t if len(results) > 1 else 0.0
-    return LogRun(Path(path), results, events(results), dec.acc, monitor.counts(), n, span,
-                  time.perf_counter() - t0, statuses)
+    return LogRun(source.path, results, events(results), source.acc, report.monitor_counts, report.samples, span,
+                  seconds, statuses)
 
 
 def write_outputs(run: LogRun, out_dir: str | Path, stem: str, setup: CanSetup | None = None,

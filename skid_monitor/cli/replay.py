@@ -149,18 +149,18 @@ def _replay_can(args: argparse.Namespace, topic_map: Mapping[str, str]) -> int:
                     {"phi": args.phi} if args.phi is not None else {})
     for w in setup.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    run = process_log(bag, setup, can_topic=args.can_topic)
     out = args.out or "out/replay"
+    sinks = []
+    if not args.no_bag:  # written as the cycles come; none when no cycle came (the files say why)
+        from skid_monitor.bag.replay import OutputBagSink
+        from skid_monitor.errors import make_output_dir
+
+        make_output_dir(out)
+        sinks.append(OutputBagSink(Path(out) / "output_bag", setup.params, lazy=True))
+    run = process_log(bag, setup, can_topic=args.can_topic, sinks=sinks)
     files = [str(f) for f in write_outputs(run, out, bag.stem if bag.is_file() else bag.name, setup,
                                              plot=args.plot)]
-    if not args.no_bag and run.results:
-        from skid_monitor.bag.writer import OutputBag
-        from skid_monitor.core import params as P  # noqa: N812
-
-        with OutputBag.from_params(Path(out) / "output_bag", P.validate(setup.params)) as bag_out:
-            for r in run.results:
-                bag_out.write(r)
-        files.append(str(bag_out.path))
+    files.extend(str(f) for s in sinks for f in s.files.values())
     print("\n".join(run.summary_lines(setup)))
     print("  wrote: " + ", ".join(files))
     if not run.results:

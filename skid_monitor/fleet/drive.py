@@ -1,4 +1,5 @@
-"""One drive on a worker: read it (canlog's or replay's pipeline), write its cycles, events and record.
+"""One drive on a worker: read it (``io.drive.run_drive`` of ``fleet.sources.open_source``), write its cycles,
+events and record.
 
 :func:`run_drive` is the task the fleet schedules. It never raises for a drive's own fault: a drive
 that cannot be read is recorded as ``failed`` with its one-line reason. The record is written
@@ -23,7 +24,7 @@ from datetime import datetime, timezone
 from typing import Any
 
 from skid_monitor.core.result import CycleResult
-from skid_monitor.errors import InputFileError, UserError
+from skid_monitor.errors import UserError
 from skid_monitor.fleet.dataset import Dataset, cycles_schema, drives_schema, events_schema
 from skid_monitor.fleet.manifest import Drive, drive_kind
 from skid_monitor.io.events import Event
@@ -139,46 +140,28 @@ def _can_setup(d: Drive) -> Any:
     return _SETUPS[key]
 
 
-def _run_can(d: Drive, path: str) -> tuple[list[CycleResult], list[Event], dict[str, int], int]:
-    from skid_monitor.can.offline import process_log
-
-    run = process_log(path, _can_setup(d))
-    acc = run.accounting.as_dict()
-    counts = {k: int(v) for k, v in acc.items() if isinstance(v, int)}
-    counts.update({f"samples.{k}": int(v) for k, v in acc["samples"].items()})
-    counts.update({f"rejected.{k}": int(v) for k, v in acc["rejected"].items()})
-    counts.update(_monitor_counts(run.monitor_counts))
-    return run.results, run.events, counts, run.n_samples
-
-
-def _run_bag(d: Drive, path: str) -> tuple[list[CycleResult], list[Event], dict[str, int], int]:
-    from skid_monitor.bag.replay import replay_bag
+def _run(d: Drive, path: str, kind: str) -> tuple[list[CycleResult], list[Event], dict[str, int], int]:
+    """The drive through ``io.drive.run_drive`` from ``fleet.sources.open_source``: a CAN log, a bag of
+    input topics, or (with a CAN setup) a bag of CAN frames; (results, events, accounting, samples)."""
     from skid_monitor.core.params import defaults, validate
+    from skid_monitor.fleet.sources import open_source
+    from skid_monitor.io.drive import EventSink, ResultsSink, run_drive
     from skid_monitor.io.param_files import load_params_file
 
-    params = defaults()
-    if d.params:
-        params = load_params_file(d.params, base=params)
-    if d.phi is not None:
-        params = validate({"phi": d.phi}, params)
-    tmp = tempfile.mkdtemp(prefix="skid-fleet-bag-")
-    try:
-        report = replay_bag(path, tmp, params, None, write_bag=False, plot=False, progress=False, keep_results=True)
-    except InputFileError as exc:
-        if "none of the input topics" in str(exc) and (d.profile or d.dbc):
-            return _run_can(d, path)  # a bag of CAN frames (can_msgs/Frame), read as canlog reads it
-        raise
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    params = None
+    if kind == "bag":
+        params = defaults()
+        if d.params:
+            params = load_params_file(d.params, base=params)
+        if d.phi is not None:
+            params = validate({"phi": d.phi}, params)
+    with_can = kind == "can" or bool(d.profile or d.dbc)  # a bag of CAN frames is read as canlog reads it
+    with open_source(path, params, (lambda: _can_setup(d)) if with_can else None) as source:
+        kept, evts = ResultsSink(), EventSink()
+        report = run_drive(source, [kept, evts], progress=False)
     if report.interrupted:
         raise KeyboardInterrupt
-    counts = _monitor_counts(report.monitor_counts)
-    samples = sum(v for k, v in counts.items() if k.endswith(".used"))
-    return report.results, report.events, counts, samples
-
-
-def _monitor_counts(mc: dict[str, dict[str, int]]) -> dict[str, int]:
-    return {f"monitor.{ch}.{k}": int(v) for ch, c in mc.items() for k, v in c.items()}
+    return kept.results, evts.events, report.accounting, report.samples
 
 
 def _distance_km(results: Sequence[CycleResult]) -> float:
@@ -259,7 +242,7 @@ def run_drive(job: Job) -> dict[str, Any]:
         with _local_copy(d.path) as (path, is_dir):
             names.append(path)
             kind = record["kind"] = drive_kind(d.path, is_dir)
-            results, evts, counts, n_samples = (_run_bag if kind == "bag" else _run_can)(d, path)
+            results, evts, counts, n_samples = _run(d, path, kind)
         if not results:
             raise UserError("no monitor cycles: no input of it gave a monitor sample")
         day = _day(results[0].t)
