@@ -5,6 +5,7 @@
 - ``decoder``: frames → samples, with exact frame accounting (:class:`Decoder`, :class:`Accounting`);
 - ``dbc_cache``: the parsed DBC as the decoder reads it, cached on disk (no cantools import);
 - ``logs``: one reader class per log format behind one registry (:func:`read_samples`);
+- ``source``: a log (or a bag's Frame topic) as an ``io.drive.Source`` (:class:`CanLogSource`);
 - ``offline``: one log through the monitor (``canlog``: :func:`process_log`, :func:`write_outputs`);
 - ``live``: the node's receive-only bus reader (:class:`CanInput`); ``encode``: samples → frames (tests).
 

@@ -3,7 +3,8 @@
 - :mod:`~skid_monitor.fleet.engine`: ``run_parallel``, the package's one way to run in parallel
   (also ``canlog --jobs`` and ``scenarios --jobs``).
 - :mod:`~skid_monitor.fleet.manifest`: drives from paths, globs and manifests.
-- :mod:`~skid_monitor.fleet.drive`: one drive on a worker (canlog's or replay's pipeline).
+- :mod:`~skid_monitor.fleet.sources`: ``open_source``, how a drive is read (topic bag, CAN-frame bag, CAN log).
+- :mod:`~skid_monitor.fleet.drive`: one drive on a worker (``io.drive.run_drive`` of ``open_source``).
 - :mod:`~skid_monitor.fleet.dataset`: the dataset's layout and tables.
 - :mod:`~skid_monitor.fleet.build`: plan, schedule, sum up (``skid-monitor fleet``).
 - :mod:`~skid_monitor.fleet.report`: the Markdown report with its PNGs.

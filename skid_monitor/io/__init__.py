@@ -1,6 +1,6 @@
 """File formats, no ROS: the result table (``table``), skid-risk events and understeer episodes (``events``), direct CDR
 decoding (``cdr``), ROS 2 parameter files (``param_files``), the PNG timeline (``timeline``) and
-read-ahead batches (``batches``)."""
+read-ahead batches (``batches``), and the one drive pipeline: sources → monitor → sinks (``drive``)."""
 
 from skid_monitor.io.events import Episode, Event, EventTracker, events, format_events, understeer_episodes
 from skid_monitor.io.table import COLUMNS, TableWriter, read_csv, write_csv
