@@ -106,7 +106,8 @@ def test_raw_can_reads_the_frame_topic_and_a_log_without_a_setup_is_one_line(rav
 
 def test_the_fleet_reads_a_bag_of_can_frames_with_its_profile_and_fails_it_without(rav4, tmp_path):
     """fleet/drive.py's fallback: the same frames give the same cycles from a bag as from the log."""
-    from skid_monitor.fleet.drive import Job, run_drive as fleet_drive
+    from skid_monitor.fleet.drive import Job
+    from skid_monitor.fleet.drive import run_drive as fleet_drive
     from skid_monitor.fleet.manifest import Drive
 
     log, bag, _ = rav4
