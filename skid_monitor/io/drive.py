@@ -236,12 +236,8 @@ class TimelineSink(ResultsSink):
     """The PNG timeline (``io.timeline``, matplotlib imported only here) drawn on close, of a whole drive;
     a drive stopped early or without cycles draws none (the reason in :attr:`notes`)."""
 
-    def __init__(self, path: str | Path, title: str, results: list[CycleResult] | None = None,
-                 interrupted_note: str = "timeline not drawn: interrupted") -> None:
+    def __init__(self, path: str | Path, title: str, interrupted_note: str = "timeline not drawn: interrupted") -> None:
         super().__init__()
-        if results is not None:  # share another sink's list rather than keep a second one
-            self.results = results
-            self.write = lambda r: None
         self.path = Path(path)
         self.title = title
         self._interrupted_note = interrupted_note
