@@ -101,11 +101,11 @@ def replay_bag(bag: str | Path, out_dir: str | Path, params: Mapping[str, Value]
     started = time.perf_counter()
     with BagInput(bag, params, topic_map) as source:
         make_output_dir(out_dir)
-        return report_of(source, out_dir, write_bag=write_bag, plot=plot, progress=progress,
-                         keep_results=keep_results, on_result=on_result, started=started)
+        return replay_source(source, out_dir, write_bag=write_bag, plot=plot, progress=progress,
+                             keep_results=keep_results, on_result=on_result, started=started)
 
 
-def report_of(source: BagInput, out_dir: Path, *, write_bag: bool = True, plot: bool = True,
+def replay_source(source: BagInput, out_dir: Path, *, write_bag: bool = True, plot: bool = True,
               progress: bool | None = None, keep_results: bool = False,
               on_result: Callable[[CycleResult], None] | None = None, started: float | None = None) -> ReplayReport:
     """Replay the opened ``source`` into ``out_dir`` (an existing folder): ``replay_bag``'s files and report."""

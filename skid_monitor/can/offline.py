@@ -91,11 +91,11 @@ def process_log(path: str | Path, setup: CanSetup, *, fast: bool = True,
     sinks and raises KeyboardInterrupt."""
     t0 = time.perf_counter()
     source = CanLogSource(path, setup, fast=fast, progress=progress, can_topic=can_topic)
-    return log_run(source, run_drive(source, [kept := ResultsSink(), *sinks]), kept.results,
+    return _log_run(source, run_drive(source, [kept := ResultsSink(), *sinks]), kept.results,
                    time.perf_counter() - t0)
 
 
-def log_run(source: CanLogSource, report: DriveReport, results: list[CycleResult], seconds: float) -> LogRun:
+def _log_run(source: CanLogSource, report: DriveReport, results: list[CycleResult], seconds: float) -> LogRun:
     """The :class:`LogRun` of a drive of ``source`` (KeyboardInterrupt when it was interrupted)."""
     if report.interrupted:
         raise KeyboardInterrupt

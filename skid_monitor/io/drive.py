@@ -115,11 +115,10 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
 
     started = time.perf_counter()
     report = DriveReport(source.path)
-    monitor = Monitor(source.params if params is None else params)
     if progress is None:
         progress = sys.stderr.isatty()
-    bar = _bar(source, desc) if progress else None
     t0 = source.start_time
+    bar = None
     n = 0
     n_samples = 0
 
@@ -132,6 +131,8 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
     writes = [s.write for s in sinks]
     done = False
     try:
+        monitor = Monitor(source.params if params is None else params)
+        bar = _bar(source, desc) if progress else None
         for batch in batched(run_offline(read_ahead(counted(), READ_BATCH), monitor=monitor), WRITE_BATCH):
             for r in batch:
                 for w in writes:

@@ -120,3 +120,34 @@ def test_the_fleet_reads_a_bag_of_can_frames_with_its_profile_and_fails_it_witho
     assert rows["bag"]["cycles"] == rows["log"]["cycles"] > 0
     assert rows["bag"]["accounting"] == rows["log"]["accounting"]
     assert rows["bare"]["status"] == "failed" and "none of the input topics" in rows["bare"]["reason"]
+
+
+def test_ctrl_c_in_the_can_path_leaves_a_valid_output_bag_and_is_raised(rav4, tmp_path):
+    """``replay BAG --profile``'s sinks through the one loop: Ctrl-C at the 100th cycle closes the output
+    bag with those 100 cycles (a valid mcap), then interrupts the command (exit 130)."""
+    from rosbags.highlevel import AnyReader
+
+    from skid_monitor.bag.replay import OutputBagSink
+    from skid_monitor.can.offline import process_log
+
+    _, bag, _ = rav4
+
+    class Stop:
+        def __init__(self):
+            self.files, self.notes, self.n, self.closed = {}, [], 0, None
+
+        def write(self, r):
+            self.n += 1
+            if self.n == 100:
+                raise KeyboardInterrupt
+
+        def close(self, interrupted):
+            self.closed = interrupted
+
+    setup = _toyota()
+    out, stop = OutputBagSink(tmp_path / "output_bag", setup.params, lazy=True), Stop()
+    with pytest.raises(KeyboardInterrupt):
+        process_log(bag, setup, sinks=[out, stop])
+    assert stop.closed is True and out.files == {"output bag": tmp_path / "output_bag"}
+    with AnyReader([tmp_path / "output_bag"]) as reader:  # skid_state: one per cycle (bag/writer.py)
+        assert reader.topics["/skid_state"].msgcount == 100
