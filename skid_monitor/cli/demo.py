@@ -191,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"the bundled sample drive is missing: {SAMPLE_BAG} (tools/make_sample_drive.py makes it)")
     if not args.rate > 0:
         raise UserError(f"--rate must be > 0, got {args.rate:g}")
+    if not args.timeout > 0:
+        raise UserError(f"--timeout must be > 0, got {args.timeout:g}")
     if args.domain is not None:
         from skid_monitor.ros.params import check_domain_id
 

@@ -34,6 +34,16 @@ def test_demo_offline(tmp_path, capsys):
         assert f"{tmp_path / name}" in out
 
 
+@pytest.mark.parametrize(("option", "value"), [("--rate", "0"), ("--rate", "-2"), ("--timeout", "0"),
+                                             ("--timeout", "-1"), ("--timeout", "nan")])
+def test_demo_refuses_a_rate_or_timeout_not_above_0_in_one_line(option, value, tmp_path, capsys):
+    """Exit 2 and one line naming the option, before anything is started or written."""
+    assert main(["demo", option, value, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{option} must be > 0" in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.dds
 def test_demo_live_through_installed_node(colcon_install, ros_domain, tmp_path):
     # the installed package (PYTHONPATH from install/setup.sh), as after `source install/setup.sh`
