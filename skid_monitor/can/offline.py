@@ -71,7 +71,8 @@ class LogRun:
             "processing_s": self.seconds, "status_counts": self.statuses,
             "events": [{"start": e.start, "end": e.end, "duration": e.duration,
                         "peak_epsilon_z": num(e.peak_epsilon_z), "min_margin": num(e.min_margin),
-                        "reason": e.reason}
+                        "reason": e.reason, "phi": num(e.phi), "phi_std": num(e.phi_std),
+                        "phi_source": e.phi_source}
                        for e in self.events],
             "accounting": self.accounting.as_dict(), "monitor_counts": self.monitor_counts,
         }

@@ -42,7 +42,7 @@ def safe_name(text: str) -> str:
 
 
 CYCLE_FLAGS = frozenset({"skid_risk", "raw_risk"})  # result-table columns stored as booleans
-CYCLE_TEXTS = frozenset({"status", "level", "message", "reason"})  # ... as strings; every other one is a float
+CYCLE_TEXTS = frozenset({"status", "level", "message", "reason", "phi_source"})  # ... as strings; others: floats
 
 
 def cycles_schema() -> pa.Schema:
@@ -54,12 +54,14 @@ def cycles_schema() -> pa.Schema:
 
 
 def events_schema() -> pa.Schema:
-    """The events table: one row per skid-risk event (io.events), with the φ and status it had."""
+    """The events table: one row per skid-risk event (io.events), with the lowest φ in use (its σ and
+    source), the commonest status and the gate's reason (new columns are appended)."""
     f64 = pa.float64()
     return pa.schema([
         ("vehicle", pa.string()), ("day", pa.string()), ("drive", pa.string()),
         ("start", f64), ("end", f64), ("start_time", pa.timestamp("ms", tz="UTC")), ("duration", f64),
         ("peak_epsilon_z", f64), ("min_margin", f64), ("phi", f64), ("status", pa.string()),
+        ("phi_std", f64), ("phi_source", pa.string()), ("reason", pa.string()),
     ])
 
 

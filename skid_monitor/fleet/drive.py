@@ -33,7 +33,7 @@ from skid_monitor.io.table import COLUMNS
 __all__ = ["CHUNK", "FORMAT", "Job", "drive_id", "hash_input", "params_hash", "run_drive"]
 
 CHUNK = 1 << 20  # bytes per read when hashing
-FORMAT = "1"  # the dataset's layout: a change reruns every drive
+FORMAT = "2"  # the dataset's layout: a change reruns every drive (2: phi_std, phi_source; events' reason)
 MAX_DT = 1.0  # s: a gap between cycles longer than this adds no distance
 
 
@@ -185,8 +185,9 @@ def _time(t: float) -> datetime | None:
 
 def _event_rows(results: Sequence[CycleResult], evts: Sequence[Event], vehicle: str, day: str,
                 drive: str) -> list[dict[str, Any]]:
-    """One row per event, with the lowest φ and the commonest status of its cycles (the k-th run of
-    flagged cycles is the k-th event, as io.events builds them)."""
+    """One row per event, with the lowest φ of its cycles (σ and source of the first cycle that had it),
+    the commonest status and the gate's reason (the k-th run of flagged cycles is the k-th event, as
+    io.events builds them)."""
     runs: list[list[CycleResult]] = []
     prev = False
     for r in results:
@@ -197,11 +198,13 @@ def _event_rows(results: Sequence[CycleResult], evts: Sequence[Event], vehicle: 
         prev = r.skid_risk
     rows = []
     for e, cyc in zip(evts, runs, strict=True):
+        low = min(cyc, key=lambda r: r.phi)
         rows.append({
             "vehicle": vehicle, "day": day, "drive": drive, "start": e.start, "end": e.end,
             "start_time": _time(e.start), "duration": e.duration, "peak_epsilon_z": e.peak_epsilon_z,
-            "min_margin": e.min_margin, "phi": min(r.phi for r in cyc),
+            "min_margin": e.min_margin, "phi": low.phi,
             "status": Counter(r.status for r in cyc).most_common(1)[0][0],
+            "phi_std": low.phi_std, "phi_source": low.phi_source, "reason": e.reason,
         })
     return rows
 

@@ -1,6 +1,7 @@
 """Skid-risk events and understeer episodes: spans of cycles, shared by replay, canlog and scenarios.
 
-A skid-risk event is a span of cycles with the published flag true; an understeer episode a span
+A skid-risk event is a span of cycles with the published flag true (with the gate's reason and the φ
+in use, its σ and source, of its first cycle); an understeer episode a span
 with status ``understeer`` (the front axle sliding, the rear gripping: never skid risk). The peaks
 are taken over the finite values only; a peak with no finite value in its span is ``nan`` (printed
 ``n/a``), never ±inf.
@@ -29,6 +30,9 @@ class Event:
     peak_epsilon_z: float  # rad/s², largest finite ε_z while flagged (nan: none finite)
     min_margin: float  # m/s, smallest finite V − V_Xstab while flagged (negative inside the hysteresis; nan: none)
     reason: str = ""  # the gate's rule that raised the flag (the ``reason`` of the event's first cycle)
+    phi: float = _NAN  # the φ in use at the event's first cycle (1)
+    phi_std: float = _NAN  # its σ (1; 0: told by road_friction, taken as exact; nan: unknown)
+    phi_source: str = ""  # where it came from: told, learned or prior (core.result.PhiSource)
 
     @property
     def duration(self) -> float:
@@ -71,7 +75,7 @@ class EventTracker:
         if r.skid_risk:
             margin = r.v_x - r.v_xstab
             if self._open is None:
-                self._open = Event(r.t, r.t, _NAN, _NAN, r.reason)
+                self._open = Event(r.t, r.t, _NAN, _NAN, r.reason, r.phi, r.phi_std, r.phi_source)
                 self.events.append(self._open)
             ev = self._open
             ev.end = r.t
@@ -111,9 +115,19 @@ def _num(x: float, fmt: str, unit: str) -> str:
     return f"{x:{fmt}} {unit}" if _isfinite(x) else "n/a"
 
 
+def _phi_text(e: Event) -> str:
+    """', φ = 0.45 (told)', ', φ = 0.90 ± 0.45 (prior)': the φ at the event's start, its σ when above 0."""
+    if not e.phi_source:
+        return ""
+    phi = f"{e.phi:.2f}" if _isfinite(e.phi) else "n/a"
+    sigma = f" ± {e.phi_std:.2f}" if _isfinite(e.phi_std) and e.phi_std > 0.0 else ""
+    return f", φ = {phi}{sigma} ({e.phi_source})"
+
+
 def format_events(evts: list[Event], understeer: list[Episode] | None = None) -> Iterator[str]:
     """Human-readable lines, one per event (then one per understeer episode when given). A peak
-    without a finite value in its span prints as ``n/a``."""
+    without a finite value in its span prints as ``n/a``; the φ is the one in use at the event's start,
+    with its σ (when above 0) and source."""
     if not evts:
         yield "no skid-risk events"
     else:
@@ -122,7 +136,7 @@ def format_events(evts: list[Event], understeer: list[Episode] | None = None) ->
             yield (f"  {i}: t = {e.start:.2f} … {e.end:.2f} s ({e.duration:.2f} s), "
                    f"peak ε_z = {_num(e.peak_epsilon_z, '.3f', 'rad/s²')}, "
                    f"min V − V_Xstab = {_num(e.min_margin, '.2f', 'm/s')}"
-                   + (f", raised by {e.reason}" if e.reason else ""))
+                   + (f", raised by {e.reason}" if e.reason else "") + _phi_text(e))
     if understeer:
         yield f"{len(understeer)} understeer episode(s) (front axle sliding, not skid risk):"
         for i, u in enumerate(understeer, 1):

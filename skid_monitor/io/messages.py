@@ -497,6 +497,8 @@ def diagnostic_values(r: CycleResult) -> list[tuple[str, str]]:
         ("beta [rad]", _fmt(r.sideslip_angle)),
         ("phi", _fmt(r.phi)),
         ("stale inputs", ",".join(r.stale)),
+        ("phi_std", _fmt(r.phi_std)),
+        ("phi_source", r.phi_source),
     ]
     kv.extend((k, _fmt(v)) for k, v in r.extras.items())
     return kv

@@ -43,9 +43,10 @@ __all__ = [
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: CDR, little endian
 BOOL_CDR = (CDR_LE + b"\x00", CDR_LE + b"\x01")
 FLOAT_OUTPUTS = ("epsilon_z", "v_xstab", "slip_ratio", "front_slip_angle", "sideslip_angle")
-# skid_state's key values, in this order (the CSV's column names where there is one)
+# skid_state's key values, in this order (the CSV's column names where there is one); new ones are appended
 STATE_KEYS = ("valid", "status", "skid_risk", "raw_risk", "v_x", "v_xstab", "epsilon_z", "slip_ratio",
-              "front_slip_angle", "sideslip_angle", "rear_slip_angle", "omega_z", "v_y", "phi", "stale", "reason")
+              "front_slip_angle", "sideslip_angle", "rear_slip_angle", "omega_z", "v_y", "phi", "stale", "reason",
+              "phi_std", "phi_source")
 _pack_double = struct.Struct("<d").pack
 _pack_u32 = struct.Struct("<I").pack
 _pack_stamp = struct.Struct("<iI").pack
@@ -97,6 +98,8 @@ def state_values(r: CycleResult) -> list[tuple[str, str]]:
         ("phi", _num(r.phi)),
         ("stale", ",".join(r.stale)),
         ("reason", r.reason),  # the gate's rule that raised or holds the flag, or what keeps it down
+        ("phi_std", _num(r.phi_std)),  # σ of phi: 0 told by road_friction (exact), nan unknown
+        ("phi_source", r.phi_source),  # told, learned or prior
     ]
 
 

@@ -15,11 +15,12 @@ from skid_monitor.core.result import CycleResult
 
 __all__ = ["COLUMNS", "TableWriter", "read_csv", "row", "write_csv"]
 
-# INTERFACE.md columns first (a contract), then extras users asked for.
+# INTERFACE.md columns first (a contract), then extras users asked for, each appended at the end so
+# that a reader taking columns by position keeps its columns (phi_std, phi_source: the φ's σ and source).
 COLUMNS: tuple[str, ...] = (
     "t", "v_x", "omega_z", "slip_ratio", "front_slip_angle", "sideslip_angle", "phi",
     "epsilon_z", "v_xstab", "skid_risk", "status",
-    "raw_risk", "rear_slip_angle", "level", "message", "reason",
+    "raw_risk", "rear_slip_angle", "level", "message", "reason", "phi_std", "phi_source",
 )
 
 
@@ -30,6 +31,7 @@ def row(r: CycleResult) -> list[float | str]:
         float(r.sideslip_angle), float(r.phi), float(r.epsilon_z), float(r.v_xstab),
         "1" if r.skid_risk else "0", r.status,
         "1" if r.raw_risk else "0", float(r.rear_slip_angle), r.level.name, r.message, r.reason,
+        float(r.phi_std), r.phi_source,
     ]
 
 

@@ -611,12 +611,16 @@ def _seconds(v: Value) -> float:
 
 
 def _failed_result(t: float, error: str, last: CycleResult | None) -> CycleResult:
-    """The outputs of a cycle whose ``Monitor.cycle`` raised: blind (ERROR), nothing computed."""
+    """The outputs of a cycle whose ``Monitor.cycle`` raised: blind (ERROR), nothing computed; the φ in
+    use (value, σ, source) is the last cycle's."""
     nan = math.nan
-    return CycleResult(t=t, v_x=nan, omega_z=nan, slip_ratio=nan, front_slip_angle=nan, rear_slip_angle=nan,
-                       sideslip_angle=nan, phi=last.phi if last is not None else nan, epsilon_z=nan, v_xstab=nan,
-                       raw_risk=False, skid_risk=False, status=Status.INVALID, level=Level.ERROR, message=error,
-                       valid=False)
+    res = CycleResult(t=t, v_x=nan, omega_z=nan, slip_ratio=nan, front_slip_angle=nan, rear_slip_angle=nan,
+                      sideslip_angle=nan, phi=last.phi if last is not None else nan, epsilon_z=nan, v_xstab=nan,
+                      raw_risk=False, skid_risk=False, status=Status.INVALID, level=Level.ERROR, message=error,
+                      valid=False)
+    if last is not None:
+        res.phi_std, res.phi_source = last.phi_std, last.phi_source
+    return res
 
 
 def main(args: Sequence[str] | None = None, node_class: type[SkidMonitorNode] | None = None) -> int:
