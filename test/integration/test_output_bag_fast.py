@@ -70,7 +70,8 @@ def _old_row(r: CycleResult) -> list[str]:
     return [_old_num(r.t), _old_num(r.v_x), _old_num(r.omega_z), _old_num(r.slip_ratio),
             _old_num(r.front_slip_angle), _old_num(r.sideslip_angle), _old_num(r.phi), _old_num(r.epsilon_z),
             _old_num(r.v_xstab), "1" if r.skid_risk else "0", r.status, "1" if r.raw_risk else "0",
-            _old_num(r.rear_slip_angle), r.level.name, r.message, r.reason]
+            _old_num(r.rear_slip_angle), r.level.name, r.message, r.reason,
+            _old_num(r.phi_std), r.phi_source]  # the φ's σ and source, appended since
 
 
 def test_csv_is_what_csv_writer_writes_for_the_rows():
@@ -82,7 +83,8 @@ def test_csv_is_what_csv_writer_writes_for_the_rows():
     res = _results(200, True)
     odd = ["a,b", 'say "x"', "line\nbreak", "cr\r", " lead", "", "ü ω_z", "tab\tx", "'"]
     res = [replace(r, message=odd[i % len(odd)], status=odd[(i + 3) % len(odd)] if i % 5 == 0 else r.status,
-                   t=-0.0 if i == 7 else (-math.inf if i == 8 else r.t), phi=1 if i == 9 else r.phi)
+                   t=-0.0 if i == 7 else (-math.inf if i == 8 else r.t), phi=1 if i == 9 else r.phi,
+                   phi_std=(math.nan, 0.0, 0.45, 1)[i % 4], phi_source=("told", "learned", "prior")[i % 3])
            for i, r in enumerate(res)]
     got, ref = io.StringIO(), io.StringIO()
     w = TableWriter(got)

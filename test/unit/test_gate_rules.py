@@ -187,7 +187,7 @@ def test_a_simulated_skid_says_which_rule_raised_the_flag_in_the_csv_the_state_a
     rows = read_csv(path)
     assert [row["reason"] for row in rows] == [r.reason for r in res]
     state = dict(state_values(rises[0]))
-    assert STATE_KEYS[-1] == "reason" and state["reason"] == rises[0].reason
+    assert "reason" in STATE_KEYS and state["reason"] == rises[0].reason
     tracker = EventTracker()
     for r in res:
         tracker.add(r)
