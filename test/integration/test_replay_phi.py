@@ -63,7 +63,7 @@ def _same(text: str, x: float) -> bool:
 
 
 def test_without_road_friction_the_csv_has_the_prior_and_what_the_sliding_axle_learned(prior):
-    params, rep, rows, _ = prior
+    params, _, rows, _ = prior
     phi, share = float(params["phi"]), float(params["estimator.friction_prior_std"])
     assert rows and list(rows[0])[-2:] == ["phi_std", "phi_source"]  # appended: positions of the others kept
     assert {r["phi_source"] for r in rows} == {"prior", "learned"}
