@@ -3,6 +3,7 @@ nothing, a killed worker that loses nothing, DuckDB over the output."""
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import signal
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import can
 import pytest
+from interface_doc import param_table
 
 FLEET = "the optional extra 'fleet' is not installed (pip install '.[fleet]')"
 duckdb = pytest.importorskip("duckdb", reason=FLEET)
@@ -100,6 +102,36 @@ def test_duckdb_finds_the_vehicles_with_events_on_roads_below_mu_0_4(dataset):
     assert dict(rows) == {"icy": 2, "bagcar": 1}
     rows = _sql(f"SELECT DISTINCT vehicle FROM '{dataset}/events/*.parquet' WHERE phi < 0.6 ORDER BY 1")
     assert [r[0] for r in rows] == ["bagcar", "icy", "wet"]
+
+
+def test_cycles_and_events_carry_the_phi_in_use_its_sigma_and_source_and_the_events_reason(dataset):
+    """Every cycle's φ, σ and source (INTERFACE.md, the result table): on the CAN drives (no road_friction)
+    the manifest's φ with σ = estimator.friction_prior_std·φ (``prior``) unless learned from the sliding
+    axle; on the bag told by its road_friction topic (σ 0). An event row has the σ and source of its
+    lowest φ (the first cycle with it) and the reason of its first cycle."""
+    share = float(param_table()["estimator.friction_prior_std"].default)
+    cycles = f"read_parquet('{dataset}/cycles/**/*.parquet', hive_partitioning = true)"
+    rows = _sql(f"SELECT vehicle, drive, t, phi, phi_std, phi_source, reason, skid_risk FROM {cycles} "
+                "ORDER BY drive, t")
+    sources: dict[str, set[str]] = {}
+    for vehicle, _, _, phi, std, source, _, _ in rows:
+        sources.setdefault(vehicle, set()).add(source)
+        if source == "prior":
+            assert vehicle in PHI and (phi, std) == (PHI[vehicle], share * PHI[vehicle]), (vehicle, phi, std)
+        elif source == "told":
+            assert std == 0.0 and vehicle == "bagcar", (vehicle, phi, std)
+        else:
+            assert source == "learned" and (math.isnan(std) or std > 0.0), (vehicle, phi, std, source)
+    assert all("prior" in sources[v] and "told" not in sources[v] for v in PHI), sources
+    assert "told" in sources["bagcar"] and "prior" not in sources["bagcar"], sources
+    events = _sql(f"SELECT drive, start, \"end\", phi, phi_std, phi_source, reason FROM '{dataset}/events/*.parquet'")
+    assert len(events) >= 6
+    for drive, start, end, phi, std, source, reason in events:
+        flagged = [r for r in rows if r[1] == drive and start <= r[2] <= end]
+        assert flagged and all(r[7] for r in flagged) and flagged[0][2] == start
+        low = min(flagged, key=lambda r: r[3])
+        assert (phi, source) == (low[3], low[5]) and (std == low[4] or (math.isnan(std) and math.isnan(low[4])))
+        assert reason == flagged[0][6] and reason, (drive, reason)
 
 
 def _listing(root: Path) -> dict[str, tuple[int, int]]:
