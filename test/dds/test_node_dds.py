@@ -24,6 +24,7 @@ import node_peer
 import numpy as np
 import pytest
 import yaml
+from interface_doc import param_table
 from lockstep import LEAD, NS, STAMPED_STEERING, SimClock, StraightDrive, assert_one_state_per_tick, stamp_ns
 
 from skid_monitor.core.monitor import run_offline
@@ -195,7 +196,8 @@ def test_documented_key_lists_are_read():
     """The two lists the node is held to below, as read from INTERFACE.md (a reworded doc must fail here,
     not silently empty them)."""
     state = documented_keys(*STATE_KEYS_DOC)
-    assert state[:2] == ["valid", "status"] and state[-3:] == ["phi", "stale", "reason"] and len(state) == 16, state
+    assert state[:2] == ["valid", "status"] and state[-5:] == ["phi", "stale", "reason", "phi_std", "phi_source"]
+    assert len(state) == 18, state
     diag = documented_keys(*DIAG_KEYS_DOC)
     assert diag[0] == "status" and "stale inputs" in diag and diag[-1] == "front_tyre_slip", diag
 
@@ -336,7 +338,9 @@ def test_road_friction_overrides_phi_until_friction_timeout_and_is_refused_outsi
                                                                                         ros_domain, tmp_path):
     """Sim time: a road_friction φ replaces the parameter phi from the cycle that reads it (it has no
     stamp: that cycle's time) for friction_timeout, then phi is back; φ ≤ 0 or > 2 is refused and
-    counted (rejected_implausible), never used; 2 itself is accepted."""
+    counted (rejected_implausible), never used; 2 itself is accepted. skid_state says where each
+    cycle's φ came from: ``told`` with σ 0 while the topic's, else ``prior`` with σ =
+    estimator.friction_prior_std·phi (INTERFACE.md's default, 0.5)."""
     from std_msgs.msg import Float64
 
     node = sim_node(start_node, ros_domain, tmp_path, friction_timeout=FRICTION_TIMEOUT, phi=0.8)
@@ -357,10 +361,16 @@ def test_road_friction_overrides_phi_until_friction_timeout_and_is_refused_outsi
         raise AssertionError(f"not within {n_max} cycles: {_values(outs['skid_state'].msgs[-1])}")
 
     tick_until(lambda v: v["valid"] == "1", 20)
+    prior = (repr(0.8), repr(float(param_table()["estimator.friction_prior_std"].default) * 0.8), "prior")
+    n = len(outs["skid_state"])
     friction.publish(node_peer.float64(0.35))
     t_read = tick_until(lambda v: v["phi"] == "0.35", 50)
+    n_told = len(outs["skid_state"]) - 1
     t_back = tick_until(lambda v: v["phi"] != "0.35", 100)
     assert _values(outs["skid_state"].msgs[-1])["phi"] == "0.8"
+    phis = [(v["phi"], v["phi_std"], v["phi_source"]) for v in map(_values, outs["skid_state"].msgs[n:])]
+    told = ("0.35", "0.0", "told")
+    assert phis == [prior] * (n_told - n) + [told] * (len(phis) - 1 - n_told + n) + [prior], phis
     expected = t_read + (round(FRICTION_TIMEOUT * NS) // TICK_NS + 1) * TICK_NS
     assert t_back == expected, f"phi back {(t_back - t_read) / NS} s after the φ was read, not {FRICTION_TIMEOUT}+"
 
