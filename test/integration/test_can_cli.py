@@ -46,6 +46,11 @@ def test_canlog_writes_csv_png_and_summaries_for_each_log(logs, tmp_path, capsys
         assert acc["frames_read"] == acc["decoded"] + acc["ignored"] + acc["rejected_total"] + \
             acc["error_frames"] + acc["remote_frames"]
         assert summary["events"] and "0x0CE" in acc["per_id"]
+        by_t = {float(r["t"]): r for r in rows}
+        for e in summary["events"]:  # the φ in use at the event's first cycle, its σ and source (a number or "nan")
+            r = by_t[e["start"]]
+            assert (e["phi"], e["phi_source"], str(e["phi_std"])) == (float(r["phi"]), r["phi_source"],
+                                                                      r["phi_std"]), (e, r)
         assert "skid-risk event" in (out / f"{stem}.summary.txt").read_text()
 
 
