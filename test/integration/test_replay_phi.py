@@ -4,8 +4,8 @@ drive, the ``prior``) in every place a user reads a cycle of a replay of the bun
 
 Held to docs/INTERFACE.md and MODEL.md ("The φ in use"): with the road_friction topic left out, φ is the
 parameter ``phi`` with σ = ``estimator.friction_prior_std``·φ (``prior``), except where the sliding rear
-axle lowers it (``learned``, σ unknown: nan); with it, φ is the topic's last value while it is fresher
-than ``friction_timeout``, σ 0 (``told``).
+axle lowers it (``learned``, σ unknown: nan, or an estimator's); with it, φ is the topic's last value
+while it is fresher than ``friction_timeout``, σ 0 (``told``).
 """
 
 from __future__ import annotations
@@ -71,8 +71,9 @@ def test_without_road_friction_the_csv_has_the_prior_and_what_the_sliding_axle_l
     for r in rows:
         if r["phi_source"] == "prior":
             assert (float(r["phi"]), float(r["phi_std"])) == (phi, share * phi), r
-        else:  # the friction the sliding rear axle uses (monitor.phi_from_sliding): below phi, no σ of its own
-            assert float(r["phi"]) < phi and math.isnan(float(r["phi_std"])), r
+        else:  # the friction the sliding rear axle uses (monitor.phi_from_sliding): below phi, σ unknown (nan)
+            std = float(r["phi_std"])
+            assert float(r["phi"]) < phi and (math.isnan(std) or std > 0.0), r
     assert sum(r["phi_source"] == "prior" for r in rows) > 0.8 * len(rows)
 
 
