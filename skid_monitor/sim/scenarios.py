@@ -249,6 +249,93 @@ def bumps(name: str, mu: float, v: float, spikes: tuple[tuple[float, int, float,
                                + (f", R={radius:g} m" if radius else ""))
 
 
+
+# --- issue 24: the road changes under the car, and high-grip roads (racing tyres); φ never told in the pass
+# that scores the friction estimate. Both models give every tyre the same μ (one tyre parameter set), so a
+# μ change is in time: a patch edge is crossed in the wheelbase's transit time L / v (front and rear axle
+# on different μ for that moment is the one thing not modelled), and there is no split μ (left ≠ right).
+
+
+def _edge(v: float) -> float:
+    """s, the time a patch edge takes to pass under the car: the wheelbase at speed ``v`` (at least 50 ms)."""
+    return max(0.05, L_WB / v)
+
+
+def _mu_path(v: float, segments: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+    """μ knots from (t_start, μ) segments: each change ramps over the edge time ``_edge(v)``."""
+    knots: list[tuple[float, float]] = [(0.0, segments[0][1])]
+    for t, mu in segments[1:]:
+        knots += [(t, knots[-1][1]), (t + _edge(v), mu)]
+    return tuple(knots)
+
+
+def _mu_text(segments: Sequence[tuple[float, float]]) -> str:
+    return "μ " + " → ".join(f"{mu:g}" + (f" at {t:g} s" if t > 0 else "") for t, mu in segments)
+
+
+def road_change_straight(segments: Sequence[tuple[float, float]], wobble_deg: float = 0.3, v: float = 10.0,
+                         name: str | None = None) -> Scenario:
+    """A straight whose μ changes under the car (``segments``: (t_start s, μ), e.g. dry → wet → ice), with
+    the driver's small steering corrections (``wobble_deg`` road-wheel, 0.5 Hz): hard acceleration on the
+    dry stretch (5 m/s² from 1 s to 2.5 s), coasting, then 3.2 m/s² from 3.5 s on (within the wet road's
+    grip) kept as the road turns to ice: the rear wheels spin up. ``t_event``: the last change (the ice;
+    the hard acceleration on the dry stretch slips the rear tyres too, which is no sign of this slide)."""
+    A = math.radians(wobble_deg)
+    steer = tuple((t, A * math.sin(2 * math.pi * 0.5 * t)) for t in np.arange(0.0, 8.01, 0.05)) if A else ((0.0, 0.0),)
+    accel = ((1.0, 0.0), (1.2, 5.0), (2.5, 5.0), (2.7, 0.0), (3.5, 0.0), (3.7, 3.2))
+    mu = _mu_path(v, segments)
+    return Scenario(name=name or "road_change_straight_" + "_".join(f"{m:g}" for _, m in segments),
+                    kind="road_change", duration=7.0, v0=v, steer=steer, mu=mu, accel=accel, hold_until=1.0,
+                    t_event=segments[-1][0], description=f"straight from {v / KMH:.0f} km/h, throttle 5 then 3.2 m/s², "
+                    + _mu_text(segments) + (f", ±{wobble_deg:g}° steering" if A else ""))
+
+
+def road_change_bend(segments: Sequence[tuple[float, float]], ay: float, v: float = 15.0, duration: float = 7.0,
+                     kind: str = "road_change", name: str | None = None) -> Scenario:
+    """A bend at lateral acceleration ``ay`` m/s² (speed held) whose μ changes under the car (``segments``:
+    (t_start s, μ); each edge ramps over the wheelbase's transit time): dry → wet → ice, or an ice patch
+    (μ drops for a stretch and comes back)."""
+    radius = v * v / ay
+    d = _bend_delta(radius)
+    mu = _mu_path(v, segments)
+    tag = "_".join(f"{m:g}" for _, m in segments)
+    return Scenario(name=name or f"{kind}_bend_{tag}", kind=kind, duration=duration, v0=v,
+                    steer=((0.0, 0.0), (0.5, 0.0), (1.5, d)), mu=mu, t_event=segments[1][0],
+                    description=f"{v / KMH:.0f} km/h, R={radius:.0f} m, a_y={ay / G:.2f} g, " + _mu_text(segments))
+
+
+def road_changes() -> list[Scenario]:
+    """Issue 24's roads that change under the car: dry → wet → ice on a straight with throttle and in a
+    bend, dry → wet in a bend, ice patches in a bend (a short one the car rides out, a long one)."""
+    return [
+        road_change_straight(((0.0, 1.0), (3.0, 0.6), (5.0, 0.15))),
+        road_change_bend(((0.0, 1.0), (3.0, 0.7), (5.0, 0.3)), ay=0.52 * G),
+        road_change_bend(((0.0, 1.0), (3.5, 0.7)), ay=0.52 * G),
+        road_change_bend(((0.0, 0.9), (3.0, 0.35), (3.4, 0.9)), ay=0.45 * G, kind="ice_patch",
+                         name="ice_patch_bend_short"),
+        road_change_bend(((0.0, 0.9), (3.0, 0.35), (4.5, 0.9)), ay=0.45 * G, kind="ice_patch",
+                         name="ice_patch_bend_long"),
+    ]
+
+
+def high_grip() -> list[Scenario]:
+    """Issue 24's high-grip roads (racing tyres, μ 1.2–1.8): limit cornering and a racing line without a
+    rear slide (the multi-body car's rear lets go above ~0.7·μg on such tyres, from its lateral load
+    transfer, the single-track car's near μg: so the bends are at 0.55–0.7·μg, 0.8–1.0 g), and rear slides
+    there: power-on oversteer at 8 m/s, a sine with dwell, a lift-off at the multi-body car's limit (the
+    single-track car's rear lets go, the multi-body car's tucks in: no skid there)."""
+    return [
+        _bend("high_grip_limit_mu1.2", "high_grip_limit", 1.2, 20.0, 0.7, duration=7.0),
+        _bend("high_grip_limit_mu1.5", "high_grip_limit", 1.5, 20.0, 0.6, duration=7.0),
+        _bend("high_grip_limit_mu1.8", "high_grip_limit", 1.8, 20.0, 0.55, duration=7.0),
+        replace(racing_line(1.5, 0.55, v=20.0), kind="high_grip_limit"),
+        replace(power_oversteer(1.2, v=8.0, ay_share=0.7, name="high_grip_power_oversteer_mu1.2"),
+                kind="high_grip_slide"),
+        replace(sine_with_dwell(6.0, mu=1.5), name="high_grip_sine_dwell_mu1.5_6deg", kind="high_grip_slide"),
+        lift_off(1.5, 0.7, 5.0, v=20.0, kind="high_grip_slide", name="high_grip_lift_off_mu1.5"),
+    ]
+
+
 SENSOR_MODELS: dict[str, SensorSpec] = {
     "realistic": SensorSpec(),
     "no-roll": SensorSpec(roll_gradient=0.0, pitch_gradient=0.0),
@@ -285,6 +372,8 @@ def catalogue() -> list[Scenario]:
     out.append(mu_drop(0.6, 0.2, v=12.0))
     out += everyday_driving()
     out += rear_skids()
+    out += road_changes()
+    out += high_grip()
     return out
 
 
@@ -382,6 +471,7 @@ class RunResult:
     phi: str = "known"  # "known": phi = the road's μ; "unknown": phi left at its default
     share_understeer: float = 0.0  # cycles with status understeer / cycles (informational)
     t_evidence: float | None = None  # truth: the slide's first sign after t_event (slide_evidence)
+    friction: FrictionScore = field(default_factory=lambda: FrictionScore())  # φ against the truth μ
 
     def lead(self, detector: str) -> float | None:
         """t_skid − first flag (s); None when not a skid or never flagged."""
@@ -400,6 +490,101 @@ class RunResult:
         if not self.skid or self.t_skid is None or self.t_evidence is None:
             return None
         return self.t_skid - self.t_evidence
+
+    def lead_share(self) -> float | None:
+        """The monitor's lead as a share of the reference lead (1 = as early as the truth's first sign of
+        the slide); -inf when the skid was not flagged; a reference lead ≤ 0 (no sign before t_skid)
+        counts 1 when flagged in time, else 0. None when not a skid."""
+        ref = self.reference_lead()
+        if ref is None:
+            return None
+        lead = self.lead("monitor")
+        if lead is None:
+            return -math.inf
+        return lead / ref if ref > 0 else (1.0 if lead > 0 else 0.0)
+
+
+# --- the friction estimate against the truth μ (issue 24)
+EXCITE_SHARE = 0.5  # the drive excites the tyres where the true |a| ≥ this · μ·g ...
+EXCITE_HOLD = 0.5  # s, ... held this long (within the RMSE scope: v_x > RMSE_V_MIN, |β| ≤ RMSE_BETA_MAX)
+PHI_ERR_AT = 1.0  # s after an excitation starts, the error |φ − μ| is taken
+PHI_ERR_TARGET = 0.1  # that error's target, and the band a μ step's estimate must reach
+PHI_COVER_TARGET = 0.9  # share of excited cycles with the truth within φ ± 2σ
+PHI_FOLLOW_TARGET = 1.5  # s from the next excitation after a μ step to |φ − μ| ≤ PHI_ERR_TARGET
+MU_STEP_MIN = 0.1  # a change of the true μ by at least this is a μ step
+LEAD_SHARE_TARGETS = (0.9, 0.5)  # the lead / the reference lead: median over the skids, and every skid
+LEAD_DROP_MAX = 0.03  # s, the φ-unknown median lead at most this far below the φ-told one
+
+
+@dataclass(frozen=True)
+class FrictionScore:
+    """One run's friction estimate against the truth μ. ``err_1s``: |φ − μ| ``PHI_ERR_AT`` s into each
+    excitation; ``excited``/``covered``: cycles inside the excitations, and those with |φ − μ| ≤ 2·σ
+    (σ = ``phi_std``; NaN counts as not covered); ``follow``: per scored μ step, s from its next
+    excitation until |φ − μ| ≤ ``PHI_ERR_TARGET`` (inf: not within the new μ's stretch)."""
+
+    err_1s: tuple[float, ...] = ()
+    excited: int = 0
+    covered: int = 0
+    follow: tuple[float, ...] = ()
+
+
+def excitations(t: np.ndarray, a: np.ndarray, mu: np.ndarray, scope: np.ndarray | None = None
+                ) -> list[tuple[float, float]]:
+    """(start, end) s of each stretch where |a| ≥ EXCITE_SHARE·μ·g (and ``scope``) holds for at least
+    EXCITE_HOLD s, on a uniform time grid ``t`` (a: the acceleration's magnitude, m/s²)."""
+    on = np.asarray(a) >= EXCITE_SHARE * np.asarray(mu) * G
+    if scope is not None:
+        on &= scope
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    out = []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(np.int8), [0]])))
+    for i0, i1 in zip(edges[::2], edges[1::2], strict=True):
+        if float(t[i1 - 1] - t[i0]) + dt >= EXCITE_HOLD - 1e-9:
+            out.append((float(t[i0]), float(t[i1 - 1])))
+    return out
+
+
+def mu_steps(t: np.ndarray, mu: np.ndarray) -> list[tuple[float, float]]:
+    """(start, end) s of each change of ``mu`` by at least MU_STEP_MIN (a ramp between two flat stretches)."""
+    ch = np.abs(np.diff(mu)) > 1e-12
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ch.astype(np.int8), [0]])))
+    return [(float(t[i0]), float(t[i1])) for i0, i1 in zip(edges[::2], edges[1::2], strict=True)
+            if abs(float(mu[i1]) - float(mu[i0])) >= MU_STEP_MIN]
+
+
+def friction_score(tc: np.ndarray, phi: np.ndarray, phi_std: np.ndarray, t: np.ndarray, a: np.ndarray,
+                   mu: np.ndarray, scope: np.ndarray | None = None) -> FrictionScore:
+    """Score the per-cycle φ (cycle times ``tc``, σ ``phi_std``) against the truth μ on the grid ``t``
+    with the true acceleration magnitude ``a`` (``FrictionScore``)."""
+    if tc.size == 0 or t.size == 0:
+        return FrictionScore()
+    exc = excitations(t, a, mu, scope)
+    err = np.abs(phi - np.interp(tc, t, mu))
+    err_1s = []
+    inside = np.zeros(tc.size, dtype=bool)
+    for s, e in exc:
+        k = int(np.searchsorted(tc, s + PHI_ERR_AT - 1e-9))
+        if k < tc.size:
+            err_1s.append(float(err[k]))
+        inside |= (tc >= s) & (tc <= e)
+    with np.errstate(invalid="ignore"):
+        covered = inside & (err <= 2.0 * phi_std)
+    follow = []
+    steps = mu_steps(t, mu)
+    for j, (_s0, s1) in enumerate(steps):
+        w_end = steps[j + 1][0] if j + 1 < len(steps) else float(t[-1])
+        nxt = [max(s, s1) for s, e in exc if e > s1]
+        if not nxt or nxt[0] >= w_end:
+            continue  # no excitation on the new μ: nothing to follow
+        tx = nxt[0]
+        m = (tc >= tx - 1e-9) & (tc <= w_end) & (err <= PHI_ERR_TARGET)
+        if m.any():
+            follow.append(float(tc[m][0] - tx))
+        elif w_end - tx >= PHI_FOLLOW_TARGET:
+            follow.append(math.inf)
+    return FrictionScore(err_1s=tuple(err_1s), excited=int(inside.sum()), covered=int(covered.sum()),
+                         follow=tuple(follow))
 
 
 EVIDENCE_SLIP = 0.05  # the true rear slip |S_x| beyond this …
@@ -437,6 +622,21 @@ class DetectorSummary:
     false_alarms: int
     flagged_share: float
     median_reference: float = math.nan  # median of the skids' RunResult.reference_lead (the same for every detector)
+
+
+@dataclass
+class FrictionSummary:
+    """``Report.friction``: the friction estimate against the truth μ, pooled (NaN: nothing scored)."""
+
+    n_excitations: int  # excitations scored PHI_ERR_AT s in
+    err_max: float  # the largest |φ − μ| PHI_ERR_AT s into an excitation
+    err_median: float
+    err_ok: int  # excitations with that error ≤ PHI_ERR_TARGET
+    excited: int  # cycles inside excitations
+    cover: float  # share of them with |φ − μ| ≤ 2σ
+    n_steps: int  # μ steps scored
+    follow_max: float  # s, the slowest follow (inf: one never followed)
+    follow_ok: int  # steps followed within PHI_FOLLOW_TARGET
 
 
 # The issue's targets: (minimum median lead, s) per pass; every skid in time and no non-skid flagged in both.
@@ -488,6 +688,32 @@ class Report:
         n = sum(r.sq_err.get(name, (0.0, 0))[1] for r in self.runs)
         return math.sqrt(s / n) if n else math.nan
 
+    def lead_shares(self) -> list[float]:
+        """The skids' monitor lead / reference lead (``RunResult.lead_share``; -inf: missed)."""
+        return [x for x in (r.lead_share() for r in self.runs) if x is not None]
+
+    def lead_drop(self) -> float:
+        """s, the φ-told median lead minus the φ-unknown one, per simulator, the largest (NaN without both)."""
+        drops = []
+        for sim in SIMULATORS:
+            known, unknown = self.select(sim, "known"), self.select(sim, "unknown")
+            if known.runs and unknown.runs:
+                drops.append(known.summary("monitor").median_lead - unknown.summary("monitor").median_lead)
+        return max(drops) if drops else math.nan
+
+    def friction(self) -> FrictionSummary:
+        """The friction estimate's quality pooled over the runs (``FrictionScore``)."""
+        err = [x for r in self.runs for x in r.friction.err_1s]
+        fol = [x for r in self.runs for x in r.friction.follow]
+        exc = sum(r.friction.excited for r in self.runs)
+        cov = sum(r.friction.covered for r in self.runs)
+        return FrictionSummary(
+            n_excitations=len(err), err_max=max(err) if err else math.nan,
+            err_median=statistics.median(err) if err else math.nan,
+            err_ok=sum(x <= PHI_ERR_TARGET for x in err), excited=exc, cover=cov / exc if exc else math.nan,
+            n_steps=len(fol), follow_max=max(fol) if fol else math.nan,
+            follow_ok=sum(x <= PHI_FOLLOW_TARGET for x in fol))
+
     def targets(self) -> list[tuple[str, str, bool]]:
         """The issue's targets for the monitor on these runs: (target, measured, met). The median-lead
         target is that of the φ pass of the runs (300 ms told μ, 250 ms with φ unknown)."""
@@ -504,6 +730,26 @@ class Report:
             ("RMSE β ≤ 0.5°", f"{math.degrees(beta):.3f}°", math.degrees(beta) <= 0.5),
             ("RMSE δ1 ≤ 0.5°", f"{math.degrees(d1):.3f}°", math.degrees(d1) <= 0.5),
             ("RMSE S_x ≤ 0.02 (truth |S_x| < 0.5)", f"{sx:.4f}", sx <= 0.02),
+            *self.friction_targets(),
+        ]
+
+    def friction_targets(self) -> list[tuple[str, str, bool]]:
+        """Issue 24's targets: the lead against the reference lead and the friction estimate (nothing to
+        score, e.g. no excitation: '–' and met)."""
+        sh = self.lead_shares()
+        med, lo = (statistics.median(sh), min(sh)) if sh else (math.nan, math.nan)
+        f = self.friction()
+        t_med, t_min = LEAD_SHARE_TARGETS
+        return [
+            (f"lead ≥ {100 * t_med:.0f} % of the reference lead, median", _pct(med), not sh or med >= t_med),
+            (f"lead ≥ {100 * t_min:.0f} % of the reference lead, every skid", _pct(lo), not sh or lo >= t_min),
+            (f"φ error ≤ {PHI_ERR_TARGET:g} {PHI_ERR_AT:g} s into an excitation, every one",
+             f"max {_num(f.err_max, '.3f')} ({f.err_ok}/{f.n_excitations})",
+             not f.n_excitations or f.err_ok == f.n_excitations),
+            (f"truth within φ ± 2σ, ≥ {100 * PHI_COVER_TARGET:.0f} % of excited cycles",
+             f"{_pct(f.cover)} of {f.excited}", not f.excited or f.cover >= PHI_COVER_TARGET),
+            (f"after a μ step, |φ − μ| ≤ {PHI_ERR_TARGET:g} within {PHI_FOLLOW_TARGET:g} s of the next excitation",
+             f"max {_secs(f.follow_max)} ({f.follow_ok}/{f.n_steps})", not f.n_steps or f.follow_ok == f.n_steps),
         ]
 
     @property
@@ -543,6 +789,42 @@ class Report:
         row("lead, minimum", lambda r, s, d: _ms(s.min_lead) + (_miss(s.min_lead > 0) if d == "monitor" else ""),
             "> 0")
         row("skids flagged already before the manoeuvre", lambda r, s, d: f"{s.pre_event}/{s.n_skid}", "")
+
+        def share(r: Report, s: DetectorSummary, d: str) -> str:
+            sh = r.lead_shares()
+            if d != "monitor" or not sh:
+                return ""
+            med, lo = statistics.median(sh), min(sh)
+            return (f"{_pct(med)}{_miss(med >= LEAD_SHARE_TARGETS[0])} / "
+                    f"{_pct(lo)}{_miss(lo >= LEAD_SHARE_TARGETS[1])}")
+        row("lead / reference lead: median / every skid (min)", share,
+            f"≥ {100 * LEAD_SHARE_TARGETS[0]:.0f} % / ≥ {100 * LEAD_SHARE_TARGETS[1]:.0f} %")
+
+        def drop(r: Report, s: DetectorSummary, d: str) -> str:
+            if d != "monitor" or r.runs[0].phi != "unknown":
+                return ""
+            x = self.select(r.runs[0].sim).lead_drop()
+            return "" if math.isnan(x) else _ms(x) + _miss(x <= LEAD_DROP_MAX)
+        row("median lead below the φ-told one", drop, f"≤ {1e3 * LEAD_DROP_MAX:.0f} ms")
+
+        def fr(kind: str) -> Callable[[Report, DetectorSummary, str], str]:
+            def cell(r: Report, s: DetectorSummary, d: str) -> str:
+                if d != "monitor":
+                    return ""
+                f = r.friction()
+                if kind == "err":
+                    return "" if not f.n_excitations else (
+                        f"{f.err_max:.3f} ({f.err_ok}/{f.n_excitations})" + _miss(f.err_ok == f.n_excitations))
+                if kind == "cover":
+                    return "" if not f.excited else _pct(f.cover) + _miss(f.cover >= PHI_COVER_TARGET)
+                return "" if not f.n_steps else (
+                    f"{_secs(f.follow_max)} ({f.follow_ok}/{f.n_steps})" + _miss(f.follow_ok == f.n_steps))
+            return cell
+        row(f"φ error {PHI_ERR_AT:g} s into an excitation: max (within {PHI_ERR_TARGET:g})", fr("err"),
+            f"≤ {PHI_ERR_TARGET:g}")
+        row("truth μ within φ ± 2σ, excited cycles", fr("cover"), f"≥ {100 * PHI_COVER_TARGET:.0f} %")
+        row(f"μ step: next excitation to \\|φ − μ\\| ≤ {PHI_ERR_TARGET:g}, max (within {PHI_FOLLOW_TARGET:g} s)",
+            fr("follow"), f"≤ {PHI_FOLLOW_TARGET:g} s")
         row("non-skid runs flagged", lambda r, s, d: f"{s.false_alarms}/{s.n_stable}" + (
             _miss(s.false_alarms == 0) if d == "monitor" else ""), "0")
         for name, label, fmt in (("beta", "RMSE β", "deg"), ("delta1", "RMSE δ1", "deg"), ("s_x", "RMSE S_x", "")):
@@ -622,11 +904,13 @@ class Report:
                 "share_monitor", "pre_event_monitor", "flag_baseline", "lead_baseline", "share_baseline",
                 "pre_event_baseline", "rmse_beta_deg", "rmse_delta1_deg", "rmse_s_x", "sim_cpu_s",
                 "monitor_cpu_s", "monitor_error", "t_skid", "max_alpha_r_deg", "sim", "seed", "phi",
-                "share_understeer", "t_evidence"]
+                "share_understeer", "t_evidence", "lead_share", "phi_err_1s_max", "phi_excitations",
+                "phi_excited_cycles", "phi_within_2sigma", "phi_step_follow_max_s", "phi_steps"]
         with open(path, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(cols)
             for r in self.runs:
+                fs = r.friction
                 w.writerow([r.name, r.kind, "skid" if r.skid else "stable", r.t_event, _opt(r.t_beta5),
                             math.degrees(r.max_beta), _opt(r.flag_monitor), _opt(r.lead("monitor")),
                             r.share_monitor, int(r.pre_event_monitor), _opt(r.flag_baseline),
@@ -634,7 +918,9 @@ class Report:
                             math.degrees(r.rmse("beta")), math.degrees(r.rmse("delta1")), r.rmse("s_x"),
                             round(r.sim_cpu, 4), round(r.monitor_cpu, 4), r.monitor_error, _opt(r.t_skid),
                             math.degrees(r.max_alpha_r), r.sim, r.seed, r.phi, r.share_understeer,
-                            _opt(r.t_evidence)])
+                            _opt(r.t_evidence), _opt(r.lead_share()), _opt(max(fs.err_1s, default=None)),
+                            len(fs.err_1s), fs.excited, _opt(fs.covered / fs.excited if fs.excited else None),
+                            _opt(max(fs.follow, default=None)), len(fs.follow)])
 
 
 def _opt(x: float | None) -> str:
@@ -643,6 +929,22 @@ def _opt(x: float | None) -> str:
 
 def _ms(x: float) -> str:
     return "-" if math.isnan(x) else f"{1e3 * x:.0f} ms"
+
+
+def _pct(x: float) -> str:
+    if math.isnan(x):
+        return "–"
+    return "missed" if x == -math.inf else f"{100 * x:.0f} %"
+
+
+def _secs(x: float) -> str:
+    if math.isnan(x):
+        return "–"
+    return "never" if math.isinf(x) else f"{x:.2f} s"
+
+
+def _num(x: float, fmt: str) -> str:
+    return "–" if math.isnan(x) else f"{x:{fmt}}"
 
 
 def _miss(ok: bool) -> str:
@@ -721,6 +1023,12 @@ def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
                 m &= np.nan_to_num(extra, nan=False).astype(bool)
             d = est[m] - tru[m]
             sq[name] = (float(np.sum(d * d)), int(m.sum()))
+        phi = np.array([r.phi for r in results], dtype=float)
+        phi_std = np.array([getattr(r, "phi_std", math.nan) for r in results], dtype=float)
+        scope = (T.v_x > RMSE_V_MIN) & (np.abs(T.beta) <= RMSE_BETA_MAX)
+        friction = friction_score(t, phi, phi_std, T.t, np.hypot(T.a_x, T.a_y), T.mu, scope)
+    else:
+        friction = FrictionScore()
     return RunResult(
         name=sc.name, kind=sc.kind, skid=run.skid, t_event=sc.t_event, t_beta5=run.t_beta5, max_beta=run.max_beta,
         flag_monitor=flag_m, flag_baseline=flag_b,
@@ -731,7 +1039,7 @@ def evaluate_run(run: SimRun, params_overrides: Mapping[str, Any] | None = None,
         sq_err=sq, monitor_error=err, sim_cpu=run.cpu_seconds, monitor_cpu=monitor_cpu,
         t_skid=run.t_skid, max_alpha_r=run.max_alpha_r, sim=run.sim, seed=run.seed,
         phi="known" if phi_known else "unknown", share_understeer=float(usteer.mean()) if usteer.size else 0.0,
-        t_evidence=slide_evidence(run))
+        t_evidence=slide_evidence(run), friction=friction)
 
 
 def simulate_with(sim: str, sc: Scenario, seed: int = 0, sensors: SensorSpec | None = None) -> SimRun:

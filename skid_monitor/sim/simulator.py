@@ -70,6 +70,7 @@ G = 9.81  # m/s², the model's gravity
 STEP = 1e-3  # s, integration step
 TRUTH_DT = 0.01  # s, truth arrays at 100 Hz
 MU_NOMINAL = 1.0489  # lateral peak friction of the dry CommonRoad tyre (p_dy1)
+MU_MIN, MU_MAX = 0.05, 2.0  # the road's μ a scenario may have (above 1.05: racing tyres, a high-grip road)
 STEER_RATE_MAX = 1.5  # rad/s road-wheel, raised from the stock 0.4 rad/s
 P_MAX = 110e3  # W, drive power limit at the rear wheels (BMW 320i)
 ALPHA_SKID = math.radians(5.0)  # truth label: |α_r| above this is a skid (the rear axle slides)
@@ -553,8 +554,8 @@ def check_scenario(sc: Scenario) -> None:
             raise UserError(f"scenario {sc.name!r}: {label} knots must be in time order")
         if not all(math.isfinite(k[0]) and math.isfinite(k[1]) for k in knots):
             raise UserError(f"scenario {sc.name!r}: {label} profile has a non-finite value")
-    if any(not (0.05 <= m <= 1.5) for _, m in sc.mu):
-        raise UserError(f"scenario {sc.name!r}: μ must be in [0.05, 1.5]")
+    if any(not (MU_MIN <= m <= MU_MAX) for _, m in sc.mu):
+        raise UserError(f"scenario {sc.name!r}: μ must be in [{MU_MIN:g}, {MU_MAX:g}]")
     if sc.motion == "kinematic" and any(abs(v) > 8.0 for _, v in sc.speed):
         raise UserError(f"scenario {sc.name!r}: a kinematic run's |speed| must be ≤ 8 m/s (no tyre slip modelled)")
     if sc.motion == "standing" and (any(v < 0.0 for _, v in sc.rear_spin) or not (0.0 <= sc.spin_split <= 1.0)):
