@@ -21,7 +21,11 @@ and the sprung body's accelerations; the accelerometer's gravity leakage comes f
 and pitch angles (not from ``SensorSpec.roll_gradient``/``pitch_gradient``). Truth: v_x, v_y, r of the
 sprung mass at its centre (the model's reference point), ω_r the mean of the rear wheels.
 
-Limits: the driver recovery (``Scenario.recovery``) is not modelled here; the model's tyres are the
+Limits: the model has no wheel lift: above ~0.9 g lateral its inner wheels unload until the tyre model
+spins them up unphysically (an undriven front wheel at many times the road speed);
+``SimRun.notes["t_front_overspeed"]`` is the first moment a front wheel turns ``OVERSPEED`` times faster
+than the car moves (NaN if never), so a scenario can be checked to stay inside the model. The driver
+recovery (``Scenario.recovery``) is not modelled here; the model's tyres are the
 single-track model's (the same cornering stiffness per load), so the car is near neutral-steer here too,
 with the understeer its lateral load transfer adds.
 
@@ -61,6 +65,7 @@ ATOL = 1e-6
 MAX_STEP = 0.01  # s, so the piecewise-linear references' corners are not stepped over
 AFTER_SKID = 1.5  # s the run goes on after its skid starts
 HUB_MIN = 0.5  # m/s: a run ends when a wheel hub's speed falls to this (the model divides by it)
+OVERSPEED = 1.5  # an undriven front wheel turning this much faster than the car moves: an unloaded wheel spun up
 K_STEER, KP, KI, I_MAX = 25.0, 1.5, 0.5, 3.0  # the driver: as in sim.simulator
 
 # indices into the mb state vector (vehiclemodels.vehicle_dynamics_mb)
@@ -226,9 +231,10 @@ def _trajectory(sc: Scenario) -> tuple[Trace, object, dict[str, float]]:
     trace = Trace(t=tt, delta=delta, v_x=v_x, v_y=v_y, r=r, omega_r=om_r, a_x=a_x, a_y=a_y, mu=mu_t,
                   wheels=wheels, leak=leak)
     p.T_sb = drv.T_sb
+    over = np.flatnonzero(np.max(wheels[:, :2], axis=1) > OVERSPEED * np.maximum(np.abs(v_x), 1.0))
     notes = {"nfev": float(sum(s.nfev for s in pieces)), "max_roll_deg": float(np.degrees(np.max(np.abs(roll)))),
              "max_pitch_deg": float(np.degrees(np.max(np.abs(pitch)))), "t_end": float(tt[-1]),
-             "hub_stop": float(hub_stop)}
+             "hub_stop": float(hub_stop), "t_front_overspeed": float(tt[over[0]]) if over.size else math.nan}
     return trace, p, notes
 
 

@@ -320,19 +320,20 @@ def road_changes() -> list[Scenario]:
 
 def high_grip() -> list[Scenario]:
     """Issue 24's high-grip roads (racing tyres, μ 1.2–1.8): limit cornering and a racing line without a
-    rear slide (the multi-body car's rear lets go above ~0.7·μg on such tyres, from its lateral load
-    transfer, the single-track car's near μg: so the bends are at 0.55–0.7·μg, 0.8–1.0 g), and rear slides
-    there: power-on oversteer at 8 m/s, a sine with dwell, a lift-off at the multi-body car's limit (the
-    single-track car's rear lets go, the multi-body car's tucks in: no skid there)."""
+    rear slide, and rear slides there: power-on oversteer out of a tight bend at 8 m/s, a sine with dwell,
+    a lift-off (engine braking 5 m/s²: the single-track car's rear lets go, the multi-body car's does not).
+    All stay at ≤ 0.9 g before their slide: the multi-body model has no wheel lift, and above ~0.9 g its
+    inner wheels unload until they spin up unphysically (``multibody`` notes ``t_front_overspeed``); its
+    rear also lets go from ~0.7·μg on such tyres (lateral load transfer), the single-track car's near μg."""
     return [
         _bend("high_grip_limit_mu1.2", "high_grip_limit", 1.2, 20.0, 0.7, duration=7.0),
         _bend("high_grip_limit_mu1.5", "high_grip_limit", 1.5, 20.0, 0.6, duration=7.0),
-        _bend("high_grip_limit_mu1.8", "high_grip_limit", 1.8, 20.0, 0.55, duration=7.0),
+        _bend("high_grip_limit_mu1.8", "high_grip_limit", 1.8, 20.0, 0.5, duration=7.0),
         replace(racing_line(1.5, 0.55, v=20.0), kind="high_grip_limit"),
         replace(power_oversteer(1.2, v=8.0, ay_share=0.7, name="high_grip_power_oversteer_mu1.2"),
                 kind="high_grip_slide"),
-        replace(sine_with_dwell(6.0, mu=1.5), name="high_grip_sine_dwell_mu1.5_6deg", kind="high_grip_slide"),
-        lift_off(1.5, 0.7, 5.0, v=20.0, kind="high_grip_slide", name="high_grip_lift_off_mu1.5"),
+        replace(sine_with_dwell(4.0, mu=1.2), name="high_grip_sine_dwell_mu1.2_4deg", kind="high_grip_slide"),
+        lift_off(1.5, 0.55, 5.0, v=20.0, kind="high_grip_slide", name="high_grip_lift_off_mu1.5"),
     ]
 
 
