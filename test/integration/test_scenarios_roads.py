@@ -115,18 +115,18 @@ def test_excitations_and_mu_steps_on_a_constructed_drive() -> None:
 
 def test_friction_score_on_known_phi_series() -> None:
     """φ: 0.8 (the prior) until 1.6 s, then 0.95; after the step 0.95 until 7.2 s, then 0.55.
-    σ: 0.09. So 1 s into the first excitation the error is 0.05, into the second 0.45; the step is
-    followed 1.2 s after its next excitation (6.0 s) starts; within 2σ: the excited cycles from 1.6 to
-    3 s and from 7.2 to 9 s."""
+    σ: 0.12. So 1 s into the first excitation the error is 0.05, into the second 0.45; the step is
+    followed 1.2 s after its next excitation (6.0 s) starts; within 2σ: the first excitation's cycles
+    (errors 0.2, then 0.05) and the second's from 7.2 s on (0.45 before)."""
     tc = np.round(np.arange(0.0, 10.0 + 1e-9, 0.02), 6)  # the monitor's 50 Hz cycles
     phi = np.where(tc < 1.6, 0.8, 0.95)
     phi = np.where(tc >= 7.2, 0.55, phi)
-    sd = np.full(tc.size, 0.09)
+    sd = np.full(tc.size, 0.12)
     f = friction_score(tc, phi, sd, T_GRID, A, MU)
     assert f.err_1s == pytest.approx((0.05, 0.45))
     assert f.follow == pytest.approx((1.2,))
     inside = ((tc >= 1.0) & (tc <= 2.99)) | ((tc >= 6.0) & (tc <= 8.99))
-    good = ((tc >= 1.6) & (tc <= 2.99)) | ((tc >= 7.2) & (tc <= 8.99))
+    good = ((tc >= 1.0) & (tc <= 2.99)) | ((tc >= 7.2) & (tc <= 8.99))
     assert (f.excited, f.covered) == (int(inside.sum()), int(good.sum()))
     # no σ reported: nothing is covered; a φ that never comes within 0.1 of the new μ: never followed
     never = friction_score(tc, np.where(tc < 1.6, 0.8, 0.95), np.full(tc.size, np.nan), T_GRID, A, MU)
