@@ -143,28 +143,39 @@ PACKAGES = ("skid_monitor", "numpy", "scipy", "filterpy", "commonroad-vehicle-mo
 
 ABOUT = """\
 Each scenario is simulated on two `commonroad-vehicle-models` simulators of the same car (vehicle 2,
-BMW 320i, rear drive; the road's μ scales the Pacejka peak factors `p_dx1` and `p_dy1`):
-`vehicle_dynamics_std` (single-track drift model, fixed-step RK4) and `vehicle_dynamics_mb`
-(multi-body: roll, pitch, load transfer, four wheels each with its own slip; `solve_ivp`, each run
-stopped shortly after its skid starts). **A run is a skid when its rear axle slides**: the true
-|α_r| exceeds {alpha:g}° (`skid_monitor.sim.simulator.ALPHA_SKID`); leads are measured to that
-moment. The catalogue (`skid-monitor scenarios --list`) holds skids — power-on oversteer in a bend
-on several μ, straight-line full throttle, step steer, sine with dwell, μ drops mid-bend, lift-off
-oversteer, power oversteer out of a tight turn — and everyday driving that is no skid: U-turns,
-full-lock circles, parking, roundabouts, limit understeer, braking in a bend, racing lines, lift-offs
-that recover, reversing, a car standing with its rear wheels spinning, bumps and potholes. Each
-scenario is simulated once per simulator and its sensors drawn for each seed (wheel speeds, gyro
-with bias, steering and accelerometer with roll and pitch leakage, each at its own rate and
-quantisation: `skid_monitor.sim.simulator`). The monitor gets the car's profile as an installer
-sets it for a real car (`SimRun.vehicle`: mass, geometry, its tyre model fitted to the simulated
-tyre, the accelerometer's roll leakage as `estimator.accel_scale_prior`), and in the first pass the
-road's μ as `phi`; with `--phi-unknown` a second pass leaves `phi` at its default and drops
-`road_friction`. The ESC-style baseline (|r − r_ss| above a threshold, r_ss the steady-state
-bicycle yaw rate; `skid_monitor.sim.baseline`) runs on the same samples and does not use φ.
+BMW 320i, rear drive; the road's μ scales the Pacejka peak factors `p_dx1` and `p_dy1`, above the dry
+tyre's 1.05 a racing tyre on a high-grip road): `vehicle_dynamics_std` (single-track drift model,
+fixed-step RK4) and `vehicle_dynamics_mb` (multi-body: roll, pitch, load transfer, four wheels each
+with its own slip; `solve_ivp`, each run stopped shortly after its skid starts). **A run is a skid
+when its rear axle slides**: the true |α_r| exceeds {alpha:g}° (`skid_monitor.sim.simulator.ALPHA_SKID`);
+leads are measured to that moment. The catalogue (`skid-monitor scenarios --list`) holds skids —
+power-on oversteer in a bend on several μ, straight-line full throttle, step steer, sine with dwell,
+μ drops mid-bend, lift-off oversteer, power oversteer out of a tight turn — and everyday driving that
+is no skid: U-turns, full-lock circles, parking, roundabouts, limit understeer, braking in a bend,
+racing lines, lift-offs that recover, reversing, a car standing with its rear wheels spinning, bumps
+and potholes. Roads that change under the car (`road change`, `ice patch`): dry → wet → ice on a
+straight under throttle and in a bend, dry → wet in a bend, and an ice patch in a bend, short (ridden
+out) and long (the rear lets go); each edge passes under the car in the wheelbase's transit time.
+High-grip roads (μ 1.2–1.8, `high grip limit`, `high grip slide`): limit cornering and a racing line
+without a rear slide, and rear slides there (power-on oversteer out of a tight bend, a sine with
+dwell, a lift-off, which slides the single-track car's rear but not the multi-body car's). Every label
+is the truth's on each simulator. Each scenario is simulated once per simulator and its sensors drawn
+for each seed (wheel speeds, gyro with bias, steering and accelerometer with roll and pitch leakage,
+each at its own rate and quantisation: `skid_monitor.sim.simulator`). The monitor gets the car's
+profile as an installer sets it for a real car (`SimRun.vehicle`: mass, geometry, its tyre model
+fitted to the simulated tyre, the accelerometer's roll leakage as `estimator.accel_scale_prior`), and
+in the first pass the road's μ at the start as `phi`; with `--phi-unknown` a second pass leaves `phi`
+at its default and drops `road_friction`, so φ is never told. The ESC-style baseline (|r − r_ss| above
+a threshold, r_ss the steady-state bicycle yaw rate; `skid_monitor.sim.baseline`) runs on the same
+samples and does not use φ.
 
 Limits of this benchmark: both cars have the same tyres, whose cornering stiffness is proportional
-to load; the monitor is told that tyre and the roll leakage exactly (a real installation fits them
-to its car, docs/ESTIMATOR.md); both axles always see the same μ; engine braking is modelled as brake
+to load (so a high-grip tyre needs larger slip angles at its limit than a real racing tyre); the
+monitor is told that tyre and the roll leakage exactly (a real installation fits them to its car,
+docs/ESTIMATOR.md); both models give all four tyres one μ, so a μ change is in time: there is no
+split μ (left ≠ right) and no moment with the front and rear axle on different μ at a patch edge;
+the multi-body model has no wheel lift, so the high-grip runs stay at ≤ 0.9 g before their slide
+(beyond it its inner wheels unload and spin up unphysically); engine braking is modelled as brake
 torque on the rear wheels; the driver never catches a slide. Reversing and standing are kinematic
 runs on both simulators (neither model reverses or spins its wheels at standstill)."""
 
@@ -172,8 +183,15 @@ LEGEND = """\
 A run is one scenario with one seed. MISS marks a target the run misses. "reference" is the median
 lead of a detector that knew the true state and flagged the moment the slide first shows there (the
 true rear slip beyond {slip:g}, or the true |α_r| {angle:g}° above its value when the manoeuvre
-starts: `skid_monitor.sim.scenarios.slide_evidence`): a yardstick, not a bound. RMSE over the cycles
-with a true v_x above {vmin:g} m/s and |β| up to {bmax:g}°, S_x where the true |S_x| is below {sxmax:g}."""
+starts: `skid_monitor.sim.scenarios.slide_evidence`): a yardstick, not a bound; "lead / reference
+lead" is each skid's lead as a share of its own reference lead (a missed skid counts as missed). RMSE
+over the cycles with a true v_x above {vmin:g} m/s and |β| up to {bmax:g}°, S_x where the true |S_x| is
+below {sxmax:g}. The friction estimate (the monitor's φ, `phi_std`, per cycle) is scored against the
+road's true μ where the drive excites the tyres: the true |a| at least {share:g}·μ·g for {hold:g} s or
+longer (inside the RMSE's scope): its error |φ − μ| {at:g} s into each such excitation, the share of
+excited cycles with μ within φ ± 2σ (no σ reported counts as outside), and after each μ step the time
+from its next excitation until |φ − μ| ≤ {err:g} ("never": not while the new μ lasted, {follow:g} s or
+more; a step whose new μ lasts less is not scored)."""
 
 
 def command_line(args: argparse.Namespace) -> str:
@@ -222,14 +240,18 @@ def _median(xs: list[float]) -> float | None:
 
 def family_rows(report: Report) -> tuple[list[str], list[list[str]]]:
     """Per scenario family (kind) and simulator: runs, the skids' median leads (reference, monitor per φ
-    pass, baseline) in ms and the non-skid runs each detector flagged."""
-    from skid_monitor.sim.scenarios import PASSES, SIMULATORS
+    pass, baseline) in ms, the monitor's lead as a share of the reference lead (median and minimum over
+    the skids), the non-skid runs each detector flagged, and the friction estimate per φ pass."""
+    from skid_monitor.sim.scenarios import PASSES, SIMULATORS, Report
 
     phis = [p for p in PASSES if any(r.phi == p for r in report.runs)]
+    tag = {p: ", φ unknown" if p == "unknown" else "" for p in phis}
     head = (["family", "sim", "skid / non-skid runs", "reference lead, median (ms)"]
-            + [f"monitor lead, median (ms){', φ unknown' if p == 'unknown' else ''}" for p in phis]
+            + [f"monitor lead, median (ms){tag[p]}" for p in phis]
+            + [f"lead / reference lead, median / min{tag[p]}" for p in phis]
             + ["baseline lead, median (ms)", "non-skid runs flagged: monitor"
-               + (" (φ told / unknown)" if len(phis) > 1 else "") + " / baseline"])
+               + (" (φ told / unknown)" if len(phis) > 1 else "") + " / baseline"]
+            + [f"φ error 1 s into an excitation, max / within 2σ / μ step followed, max{tag[p]}" for p in phis])
     rows = []
     kinds = list(dict.fromkeys(r.kind for r in report.runs))
     for kind in kinds:
@@ -240,16 +262,40 @@ def family_rows(report: Report) -> tuple[list[str], list[list[str]]]:
             first = [r for r in rs if r.phi == rs[0].phi]
             skids = [r for r in first if r.skid]
             ref = _median([x for x in (r.reference_lead() for r in skids) if x is not None])
-            mon, flagged = [], []
+            mon, share, flagged, phi = [], [], [], []
             for p in phis:
-                leads = [r.lead("monitor") for r in rs if r.phi == p and r.skid]
+                sub = Report([r for r in rs if r.phi == p])
+                leads = [r.lead("monitor") for r in sub.runs if r.skid]
                 mon.append(_ms(_median([x for x in leads if x is not None])))
-                flagged.append(str(sum(r.flag_monitor is not None for r in rs if r.phi == p and not r.skid)))
+                sh = sub.lead_shares()
+                share.append(f"{_pct(_median(sh))} / {_pct(min(sh))}" if sh else "")
+                flagged.append(str(sum(r.flag_monitor is not None for r in sub.runs if not r.skid)))
+                phi.append(_friction_cell(sub))
             base = _median([x for x in (r.lead("baseline") for r in skids) if x is not None])
             flagged.append(str(sum(r.flag_baseline is not None for r in first if not r.skid)))
             rows.append([kind.replace("_", " "), sim, f"{len(skids)} / {len(first) - len(skids)}", _ms(ref),
-                         *mon, _ms(base), " / ".join(flagged) if len(skids) < len(first) else ""])
+                         *mon, *share, _ms(base), " / ".join(flagged) if len(skids) < len(first) else "", *phi])
     return head, rows
+
+
+def _pct(x: float | None) -> str:
+    """A share in % ('missed' for -inf: a skid not flagged)."""
+    import math
+
+    if x is None or math.isnan(x):
+        return ""
+    return "missed" if x == -math.inf else f"{100 * x:.0f} %"
+
+
+def _friction_cell(sub: Report) -> str:
+    """'max error / within 2σ / slowest μ-step follow' of the friction estimate ('–' where nothing is scored)."""
+    import math
+
+    f = sub.friction()
+    err = f"{f.err_max:.2f}" if f.n_excitations else "–"
+    cover = _pct(f.cover) if f.excited else "–"
+    follow = ("–" if not f.n_steps else "never" if math.isinf(f.follow_max) else f"{f.follow_max:.1f} s")
+    return f"{err} / {cover} / {follow}"
 
 
 def _num(x: float, fmt: str, unit: str) -> str:
@@ -279,7 +325,8 @@ def scenario_rows(report: Report) -> tuple[list[str], list[list[str]]]:
     phis = [p for p in PASSES if any(r.phi == p for r in report.runs)]
     head = (["scenario", "sim", "truth", "t_skid (s)", "max |α_r|", "max |β|"]
             + [f"monitor{', φ unknown' if p == 'unknown' else ''}" for p in phis]
-            + ["baseline", "RMSE β", "RMSE δ1", "RMSE S_x"])
+            + ["baseline", "RMSE β", "RMSE δ1", "RMSE S_x"]
+            + [f"φ error 1 s into an excitation, max{', φ unknown' if p == 'unknown' else ''}" for p in phis])
     rows = []
     for sim in SIMULATORS:
         for name in dict.fromkeys(r.name for r in report.runs if r.sim == sim):
@@ -293,7 +340,8 @@ def scenario_rows(report: Report) -> tuple[list[str], list[list[str]]]:
                          *[_worst([r for r in rs if r.phi == p], "monitor") for p in phis],
                          _worst(first, "baseline"),
                          *(_num(math.degrees(rmse[k]), ".2f", "°") for k in ("beta", "delta1")),
-                         _num(rmse["s_x"], ".4f", "")])
+                         _num(rmse["s_x"], ".4f", ""),
+                         *(_num(Report([r for r in rs if r.phi == p]).friction().err_max, ".2f", "") for p in phis)])
     return head, rows
 
 
@@ -327,7 +375,9 @@ def results_markdown(report: Report, args: argparse.Namespace) -> str:
     rows = [[re.sub(r"(?<!\w)-(?=\d)", "−", c.replace("\\|", "|")) for c in r] for r in rows]
     lines += ["### Summary", "", *md_table(head, rows), ""]
     lines += [LEGEND.format(slip=sc.EVIDENCE_SLIP, angle=math.degrees(sc.EVIDENCE_ANGLE), vmin=sc.RMSE_V_MIN,
-                            bmax=math.degrees(sc.RMSE_BETA_MAX), sxmax=sc.RMSE_SX_MAX), ""]
+                            bmax=math.degrees(sc.RMSE_BETA_MAX), sxmax=sc.RMSE_SX_MAX, share=sc.EXCITE_SHARE,
+                            hold=sc.EXCITE_HOLD, at=sc.PHI_ERR_AT, err=sc.PHI_ERR_TARGET,
+                            follow=sc.PHI_FOLLOW_TARGET), ""]
     lines += ["### Targets", ""]
     for sim, phi in report.groups():
         sub = report.select(sim, phi)

@@ -9,7 +9,10 @@ large its body sideslip (a slow full-lock turn reaches β ≈ 16° by geometry) 
 bends, step steer, sine with dwell, μ drops), issue 13's everyday driving that is no skid (slow tight
 turns, limit understeer, braking in a bend, racing lines, lift-offs that recover, reversing, standing with
 spinning drive wheels, bumps and potholes) and its new skids (lift-off oversteer, power oversteer out of a
-slow tight turn). Each scenario is simulated once per simulator; its sensors are drawn for every noise seed;
+slow tight turn), and issue 24's roads that change under the car (dry → wet → ice on a straight and in a
+bend, ice patches in a bend: ``road_changes``) and high-grip roads (μ 1.2–1.8, limit cornering and a racing
+line that are no skid, and rear slides there: ``high_grip``). Each scenario is simulated once per simulator;
+its sensors are drawn for every noise seed;
 each seed is scored with φ told (the road's μ at t = 0, ``known``) and, on request, with φ left at its
 default (``unknown``; road_friction samples dropped). Metrics:
 
@@ -20,7 +23,12 @@ default (``unknown``; road_friction samples dropped). Metrics:
 - RMSE of the estimates against truth interpolated at the cycle times, over cycles with truth v_x > 2 m/s
   and |β| ≤ 20° (the spin after a skid is outside every estimator's scope): β, δ1 (both compared
   un-oriented, i.e. in REP-103 sign, so that the sign convention at ω_z ≈ 0 does not count as an error)
-  and S_x where truth |S_x| < 0.5 (outside full wheel spin and locked wheels).
+  and S_x where truth |S_x| < 0.5 (outside full wheel spin and locked wheels);
+- lead share: each skid's lead / its reference lead (``RunResult.lead_share``), median and minimum;
+- the friction estimate (the cycles' ``phi``, ``phi_std``) against the truth μ (``Truth.mu``) where the
+  drive excites the tyres, the true |a| ≥ 0.5·μ·g for ≥ 0.5 s (``excitations``): |φ − μ| 1 s into each
+  excitation, the share of excited cycles with μ within φ ± 2σ, and after each μ step (``mu_steps``) the
+  time from its next excitation to |φ − μ| ≤ 0.1 (``friction_score``, ``Report.friction``).
 """
 
 from __future__ import annotations
@@ -879,7 +887,7 @@ class Report:
         phis = [p for p in PASSES if any(g[1] == p for g in groups)]
         head = (f"{'scenario':38s} {'sim':3s} {'truth':8s} {'t_skid':>6s} {'max α_r':>8s} {'max β':>6s} "
                 + " ".join(f"{('mon ' + p)[:11]:>11s}" for p in phis) + f" {'baseline':>9s} {'β rmse':>7s} "
-                f"{'δ1 rmse':>7s} {'Sx rmse':>7s} {'usteer':>6s}")
+                f"{'δ1 rmse':>7s} {'Sx rmse':>7s} {'usteer':>6s} {'φ err':>5s}")
         lines = [head]
         for sim in dict.fromkeys(s for s, _ in groups):
             for name in dict.fromkeys(r.name for r in self.runs if r.sim == sim):
@@ -893,10 +901,12 @@ class Report:
                     f"{'-' if r0.t_skid is None else f'{r0.t_skid:.2f}':>6s} {math.degrees(r0.max_alpha_r):7.1f}° "
                     f"{math.degrees(r0.max_beta):5.1f}° " + " ".join(f"{c:>11s}" for c in cells) + f" {base:>9s} "
                     f"{math.degrees(sub.rmse('beta')):6.2f}° {math.degrees(sub.rmse('delta1')):6.2f}° "
-                    f"{sub.rmse('s_x'):7.4f} {100 * max(r.share_understeer for r in rs):5.0f}%")
+                    f"{sub.rmse('s_x'):7.4f} {100 * max(r.share_understeer for r in rs):5.0f}% "
+                    f"{_num(Report([r for r in rs if r.phi == phis[-1]]).friction().err_max, '5.2f'):>5s}")
         lines.append("  (mon/baseline: skid → smallest lead over the seeds, t_skid − first flag in ms, '-' = missed "
                      "in a seed; non-skid → largest flagged share, '-' = never flagged; usteer: largest share of "
-                     "cycles with status understeer)")
+                     "cycles with status understeer; φ err: the largest |φ − μ| 1 s into an excitation, "
+                     f"φ {phis[-1]})")
         return "\n".join(lines)
 
     def write_csv(self, path: str | Path) -> None:
