@@ -4,7 +4,8 @@ Vehicle: CommonRoad vehicle 2 (BMW 320i, rear-wheel drive: ``T_se = 0``), model
 ``vehicle_dynamics_std`` (Pacejka tyres with combined slip, front and rear wheel-spin states),
 integrated with a fixed-step RK4 at ``STEP`` (1 kHz). Low-μ roads scale the tyres' peak friction
 ``p_dx1`` and ``p_dy1`` by μ / ``MU_NOMINAL`` (``MU_NOMINAL`` = p_dy1 of the dry tyre, 1.0489, so μ is the
-lateral peak friction coefficient; the longitudinal peak is 1.119·μ, as in the dry tyre).
+lateral peak friction coefficient; the longitudinal peak is 1.119·μ, as in the dry tyre); μ above it (up to
+``MU_MAX``) stands for racing tyres on a high-grip road (the same cornering stiffness: only the peak grows).
 
 Signs: the CommonRoad model uses a right-handed ground frame with yaw counter-clockwise positive and
 a positive steering angle turning left, the same as REP-103 / ISO 8855 (a positive road-wheel angle
@@ -329,7 +330,9 @@ class Truth:
     ``s_x``: rear-axle drive slip, MODEL.md eq. (3), 1 − v_x / (R_w·ω_rear). ``delta1``: front-axle drift
     angle, −s·atan((v_y + a·r)/v_x) with s = sign(r); ``alpha_r``: the rear axle's, −s·atan((v_y − b·r)/v_x)
     (both NaN where |v_x| ≤ ``V_TRUTH_MIN``; the skid label is |alpha_r| > 5°). ``delta``: road-wheel angle;
-    ``a_x``, ``a_y``: body accelerations; ``mu``: road friction.
+    ``a_x``, ``a_y``: body accelerations; ``mu``: the road's μ under the car at each sample (both axles and
+    all four tyres: the models have one μ; a patch edge passes in the scenario's ramp), the truth the
+    monitor's friction estimate is scored against.
     """
 
     t: np.ndarray
