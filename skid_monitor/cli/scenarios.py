@@ -190,8 +190,8 @@ below {sxmax:g}. The friction estimate (the monitor's φ, `phi_std`, per cycle) 
 road's true μ where the drive excites the tyres: the true |a| at least {share:g}·μ·g for {hold:g} s or
 longer (inside the RMSE's scope): its error |φ − μ| {at:g} s into each such excitation, the share of
 excited cycles with μ within φ ± 2σ (no σ reported counts as outside), and after each μ step the time
-from its next excitation until |φ − μ| ≤ {err:g} ("never": not while the new μ lasted, {follow:g} s or
-more; a step whose new μ lasts less is not scored)."""
+from its next excitation until |φ − μ| ≤ {err:g}, scored where the new μ lasts {follow:g} s or more
+from that excitation on ("never": not while it lasted)."""
 
 
 def command_line(args: argparse.Namespace) -> str:

@@ -530,7 +530,8 @@ class FrictionScore:
     """One run's friction estimate against the truth μ. ``err_1s``: |φ − μ| ``PHI_ERR_AT`` s into each
     excitation; ``excited``/``covered``: cycles inside the excitations, and those with |φ − μ| ≤ 2·σ
     (σ = ``phi_std``; NaN counts as not covered); ``follow``: per scored μ step, s from its next
-    excitation until |φ − μ| ≤ ``PHI_ERR_TARGET`` (inf: not within the new μ's stretch)."""
+    excitation until |φ − μ| ≤ ``PHI_ERR_TARGET`` (inf: not while the new μ lasted; a step is scored
+    when its new μ lasts at least ``PHI_FOLLOW_TARGET`` s from that excitation on)."""
 
     err_1s: tuple[float, ...] = ()
     excited: int = 0
@@ -587,11 +588,10 @@ def friction_score(tc: np.ndarray, phi: np.ndarray, phi_std: np.ndarray, t: np.n
         if not nxt or nxt[0] >= w_end:
             continue  # no excitation on the new μ: nothing to follow
         tx = nxt[0]
+        if w_end - tx < PHI_FOLLOW_TARGET:
+            continue  # the new μ does not last long enough after its excitation to tell
         m = (tc >= tx - 1e-9) & (tc <= w_end) & (err <= PHI_ERR_TARGET)
-        if m.any():
-            follow.append(float(tc[m][0] - tx))
-        elif w_end - tx >= PHI_FOLLOW_TARGET:
-            follow.append(math.inf)
+        follow.append(float(tc[m][0] - tx) if m.any() else math.inf)
     return FrictionScore(err_1s=tuple(err_1s), excited=int(inside.sum()), covered=int(covered.sum()),
                          follow=tuple(follow))
 

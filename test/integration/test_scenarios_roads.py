@@ -131,6 +131,14 @@ def test_friction_score_on_known_phi_series() -> None:
     # no σ reported: nothing is covered; a φ that never comes within 0.1 of the new μ: never followed
     never = friction_score(tc, np.where(tc < 1.6, 0.8, 0.95), np.full(tc.size, np.nan), T_GRID, A, MU)
     assert never.covered == 0 and never.follow == (math.inf,)
+    # a patch of 0.9 s (μ 0.5 from 5.1 to 6.0 s), the tyres excited all along: the step onto the patch
+    # is not scored (its μ lasts < 1.5 s), for any φ; the step off it is, followed or not
+    patch = np.interp(T_GRID, [0.0, 5.0, 5.1, 6.0, 6.1, 10.0], [1.0, 1.0, 0.5, 0.5, 1.0, 1.0])
+    busy = np.full(T_GRID.size, 6.0)
+    assert len(mu_steps(T_GRID, patch)) == 2
+    exact = friction_score(tc, np.interp(tc, T_GRID, patch), sd, T_GRID, busy, patch)
+    stuck = friction_score(tc, np.full(tc.size, 0.8), sd, T_GRID, busy, patch)
+    assert (exact.follow, stuck.follow) == ((0.0,), (math.inf,))
 
 
 def _cycle(t: float, phi: float, phi_std: float) -> CycleResult:
