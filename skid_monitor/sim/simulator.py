@@ -4,7 +4,8 @@ Vehicle: CommonRoad vehicle 2 (BMW 320i, rear-wheel drive: ``T_se = 0``), model
 ``vehicle_dynamics_std`` (Pacejka tyres with combined slip, front and rear wheel-spin states),
 integrated with a fixed-step RK4 at ``STEP`` (1 kHz). Low-μ roads scale the tyres' peak friction
 ``p_dx1`` and ``p_dy1`` by μ / ``MU_NOMINAL`` (``MU_NOMINAL`` = p_dy1 of the dry tyre, 1.0489, so μ is the
-lateral peak friction coefficient; the longitudinal peak is 1.119·μ, as in the dry tyre).
+lateral peak friction coefficient; the longitudinal peak is 1.119·μ, as in the dry tyre); μ above it (up to
+``MU_MAX``) stands for racing tyres on a high-grip road (the same cornering stiffness: only the peak grows).
 
 Signs: the CommonRoad model uses a right-handed ground frame with yaw counter-clockwise positive and
 a positive steering angle turning left, the same as REP-103 / ISO 8855 (a positive road-wheel angle
@@ -70,6 +71,7 @@ G = 9.81  # m/s², the model's gravity
 STEP = 1e-3  # s, integration step
 TRUTH_DT = 0.01  # s, truth arrays at 100 Hz
 MU_NOMINAL = 1.0489  # lateral peak friction of the dry CommonRoad tyre (p_dy1)
+MU_MIN, MU_MAX = 0.05, 2.0  # the road's μ a scenario may have (above 1.05: racing tyres, a high-grip road)
 STEER_RATE_MAX = 1.5  # rad/s road-wheel, raised from the stock 0.4 rad/s
 P_MAX = 110e3  # W, drive power limit at the rear wheels (BMW 320i)
 ALPHA_SKID = math.radians(5.0)  # truth label: |α_r| above this is a skid (the rear axle slides)
@@ -328,7 +330,9 @@ class Truth:
     ``s_x``: rear-axle drive slip, MODEL.md eq. (3), 1 − v_x / (R_w·ω_rear). ``delta1``: front-axle drift
     angle, −s·atan((v_y + a·r)/v_x) with s = sign(r); ``alpha_r``: the rear axle's, −s·atan((v_y − b·r)/v_x)
     (both NaN where |v_x| ≤ ``V_TRUTH_MIN``; the skid label is |alpha_r| > 5°). ``delta``: road-wheel angle;
-    ``a_x``, ``a_y``: body accelerations; ``mu``: road friction.
+    ``a_x``, ``a_y``: body accelerations; ``mu``: the road's μ under the car at each sample (both axles and
+    all four tyres: the models have one μ; a patch edge passes in the scenario's ramp), the truth the
+    monitor's friction estimate is scored against.
     """
 
     t: np.ndarray
@@ -553,8 +557,8 @@ def check_scenario(sc: Scenario) -> None:
             raise UserError(f"scenario {sc.name!r}: {label} knots must be in time order")
         if not all(math.isfinite(k[0]) and math.isfinite(k[1]) for k in knots):
             raise UserError(f"scenario {sc.name!r}: {label} profile has a non-finite value")
-    if any(not (0.05 <= m <= 1.5) for _, m in sc.mu):
-        raise UserError(f"scenario {sc.name!r}: μ must be in [0.05, 1.5]")
+    if any(not (MU_MIN <= m <= MU_MAX) for _, m in sc.mu):
+        raise UserError(f"scenario {sc.name!r}: μ must be in [{MU_MIN:g}, {MU_MAX:g}]")
     if sc.motion == "kinematic" and any(abs(v) > 8.0 for _, v in sc.speed):
         raise UserError(f"scenario {sc.name!r}: a kinematic run's |speed| must be ≤ 8 m/s (no tyre slip modelled)")
     if sc.motion == "standing" and (any(v < 0.0 for _, v in sc.rear_spin) or not (0.0 <= sc.spin_split <= 1.0)):
