@@ -127,3 +127,18 @@ def test_the_forecast_adds_what_the_accelerometer_says_beyond_the_models_forces(
             rear_angle_ahead(TYRES, CFG.mass, I_Z, state, delta, mu, 1.0, loads, 0.3, 1.0, extra), abs=1e-9)
     assert forecast(0.5) < forecast(0.0) < forecast(-0.5)
     assert forecast(0.0) - rear_angle(state) > math.radians(0.5)
+
+
+@pytest.mark.parametrize("drive", ["rear", "front", "all"])
+def test_the_forecasts_lateral_forces_are_the_tyre_models_own_to_the_last_bit(drive):
+    """``TyreModel.lateral`` (the forecast's step, peaks held) gives exactly ``forces``' F_yf, F_yr
+    over states from standstill to 40 m/s, both turn senses, μ 0.1–2 and the drive's capacity."""
+    import random
+
+    tyres = TyreModel(CFG.mass, CFG.a, CFG.wheelbase, CFG.gravity, CFG.c_norm, CFG.shape, drive)
+    rng = random.Random(7)
+    for _ in range(20_000):
+        vx, vy, r = rng.uniform(-2.0, 40.0), rng.uniform(-6.0, 6.0), rng.uniform(-1.5, 1.5)
+        delta, mu, cap = rng.uniform(-0.6, 0.6), rng.uniform(0.1, 2.0), rng.uniform(0.1, 1.0)
+        f = tyres.forces(vx, vy, r, delta, mu, cap, False)
+        assert tyres.lateral(vx, vy, r, delta, tyres.peaks(mu, cap)) == (f[0], f[1]), (vx, vy, r, delta, mu, cap)

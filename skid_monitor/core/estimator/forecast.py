@@ -55,7 +55,7 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
     a, b = tyres.a, tyres.b
     load_f = loads[0] * math.cos(delta)
     load_r = loads[1]
-    forces = tyres.forces
+    lateral, peaks = tyres.lateral, tyres.peaks(mu, capacity)
     if not i_z > 0.0:  # a yaw radius so small that m·i_z² underflows: no yaw dynamics to run ahead
         return rear_slip_angle(vx, vy, r, b, sign)
     # v_x is held, so the largest slip angle is where the rear axle's outward lateral velocity
@@ -65,8 +65,7 @@ def rear_angle_ahead(tyres: TyreModel, mass: float, i_z: float, state: tuple[flo
         if k == 0 and present is not None:
             f_front, f_rear = present
         else:
-            f = forces(vx, vy, r, delta, mu, capacity, False)
-            f_front, f_rear = f[0], f[1]
+            f_front, f_rear = lateral(vx, vy, r, delta, peaks)
         f_front *= load_f
         f_rear *= load_r
         vy += step * ((f_front + f_rear) / mass + offset - r * vx)

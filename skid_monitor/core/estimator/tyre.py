@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+_sin, _atan, _atan2 = math.sin, math.atan, math.atan2
+
 __all__ = ["AxleForces", "TyreModel", "drive_capacity", "peak_slip_angle"]
 
 
@@ -63,6 +65,28 @@ class TyreModel:
         self.shape = shape
         self.driven_front = drive != "rear"
         self.driven_rear = drive != "front"
+
+    def peaks(self, mu: float, capacity: float) -> tuple[float, float, float, float]:
+        """(D_f, D_r, B_f, B_r): each axle's peak force (N) at grip ``mu`` and the driven axle's
+        ``capacity``, and its shape factor B (1/rad), C·B·D being the axle's cornering stiffness."""
+        fmax_f = mu * self.load_front
+        if self.driven_front:
+            fmax_f *= capacity
+        fmax_r = mu * self.load_rear
+        if self.driven_rear:
+            fmax_r *= capacity
+        c = self.shape
+        return fmax_f, fmax_r, self.c_front / (c * fmax_f), self.c_rear / (c * fmax_r)
+
+    def lateral(self, vx: float, vy: float, r: float, delta: float,
+                peaks: tuple[float, float, float, float]) -> tuple[float, float]:
+        """(F_yf, F_yr) in N at the state (m/s, m/s, rad/s) and road-wheel angle δ (rad), with the axles'
+        ``peaks`` (``peaks``: held over a forecast); the same numbers as ``forces``' first two."""
+        fmax_f, fmax_r, b_f, b_r = peaks
+        vxe = vx if vx > 1.0 else 1.0
+        c = self.shape
+        return (-fmax_f * _sin(c * _atan(b_f * (_atan2(vy + self.a * r, vxe) - delta))),
+                -fmax_r * _sin(c * _atan(b_r * _atan2(vy - self.b * r, vxe))))
 
     def forces(self, vx: float, vy: float, r: float, delta: float, mu: float, capacity: float,
                partials: bool) -> AxleForces:
