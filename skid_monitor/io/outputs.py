@@ -147,15 +147,17 @@ _SPAD = ("", "\x00", "\x00\x00", "\x00\x00\x00")
 _LEN = [chr(n) + "\x00\x00\x00" for n in range(256)]  # uint32 little endian of n < 256, as latin-1 text
 
 
-def _ascii_strings(out: list[str], pos: int, strings: Sequence[str]) -> int:
-    """Append CDR strings of ASCII ``strings`` (each < 255 characters) to ``out`` as latin-1 text
-    (one character per byte, encoded once at the end: the fast path); returns the new offset."""
+def _text_strings(out: list[str], pos: int, strings: Sequence[str]) -> int:
+    """Append the CDR strings of ``strings`` to ``out`` as latin-1 text, one character per byte (a
+    non-ASCII string as its UTF-8 bytes), encoded once at the end; returns the new offset."""
     add, spad, lens = out.append, _SPAD, _LEN
     for s in strings:
+        if not s.isascii():
+            s = s.encode().decode("latin-1")  # its UTF-8 bytes, one character each
         n = len(s) + 1
         pad = -pos % 4
         add(spad[pad])
-        add(lens[n])
+        add(lens[n] if n < 256 else _pack_u32(n).decode("latin-1"))
         add(s)
         add("\x00")
         pos += pad + 4 + n
@@ -168,38 +170,16 @@ def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status], frame_id: str = 
     the encapsulation header is 4 bytes, so 4-alignment there is the payload's."""
     parts = _header(t_ns, frame_id)
     pos = 12 + len(parts[2])
-    add = parts.append
     pad = -pos % 4
-    add(_PAD[pad] + _pack_u32(len(statuses)))
+    text = [(_PAD[pad] + _pack_u32(len(statuses))).decode("latin-1")]
     pos += pad + 4
     for level, name, message, hardware_id, values in statuses:
-        flat = [name, message, hardware_id, *(x for kv in values for x in kv)]
-        if all(x.isascii() and len(x) < 255 for x in flat):  # the usual case: one encode for all
-            text = [chr(int(level))]
-            pos = _ascii_strings(text, pos + 1, flat[:3])
-            pad = -pos % 4
-            text.append(_SPAD[pad] + _pack_u32(len(values)).decode("latin-1"))
-            pos = _ascii_strings(text, pos + pad + 4, flat[3:])
-            add("".join(text).encode("latin-1"))
-            continue
-        add(bytes((int(level),)))
-        pos += 1
-        for piece in (_known(name), _piece(message), _known(hardware_id)):
-            pad = -pos % 4
-            add(_PAD[pad] + piece)
-            pos += pad + len(piece)
+        text.append(chr(int(level)))
+        pos = _text_strings(text, pos + 1, (name, message, hardware_id))
         pad = -pos % 4
-        add(_PAD[pad] + _pack_u32(len(values)))
-        pos += pad + 4
-        for k, v in values:
-            piece = _known(k)
-            pad = -pos % 4
-            add(_PAD[pad] + piece)
-            pos += pad + len(piece)
-            piece = _piece(v)
-            pad = -pos % 4
-            add(_PAD[pad] + piece)
-            pos += pad + len(piece)
+        text.append(_SPAD[pad] + _pack_u32(len(values)).decode("latin-1"))
+        pos = _text_strings(text, pos + pad + 4, [x for kv in values for x in kv])
+    parts.append("".join(text).encode("latin-1"))
     return b"".join(parts)
 
 

@@ -57,6 +57,38 @@ def test_diagnostic_array_cdr_is_what_rosbags_serializes():
         assert diagnostic_array_cdr(r, t_ns) == ref
 
 
+def test_any_diagnostic_array_packs_as_rosbags_serializes_it():
+    """io.outputs.diagnostic_array_cdr on statuses of any text — empty, ASCII, non-ASCII (ω, φ, an
+    emoji: UTF-8 of 2–4 bytes), 254–300 bytes long, any count — is rosbags' serialization, byte for byte."""
+    import random
+
+    from skid_monitor.io.outputs import diagnostic_array_cdr as pack
+
+    ts = typestore()
+    T = ts.types
+    rng = random.Random(11)
+    alphabet = "abcXYZ_ 0.9|ω_z|φσ°δ€😀"
+
+    def text() -> str:
+        return "".join(rng.choice(alphabet) for _ in range(rng.choice([0, 1, 3, 60, 127, 254, 255, 256, 300])))
+
+    for i in range(300):
+        statuses = [(rng.randrange(4), text(), text(), text(), [(text(), text()) for _ in range(rng.randrange(4))])
+                    for _ in range(rng.randrange(3))]
+        frame_id = rng.choice(["", "base_link", "ω"])
+        t_ns = rng.randrange(0, 2**31 * 10**9)
+        msg = T["diagnostic_msgs/msg/DiagnosticArray"](
+            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=t_ns // 10**9,
+                                                                                 nanosec=t_ns % 10**9),
+                                            frame_id=frame_id),
+            status=[T["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=level, name=name, message=message, hardware_id=hw,
+                values=[T["diagnostic_msgs/msg/KeyValue"](key=k, value=v) for k, v in values])
+                for level, name, message, hw, values in statuses])
+        ref = bytes(ts.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"))
+        assert pack(t_ns, statuses, frame_id) == ref, (i, statuses)
+
+
 def _old_num(x: float) -> str:  # the formatting of the hand-written CsvWriter before
     if math.isnan(x):
         return "nan"
