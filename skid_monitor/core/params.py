@@ -136,6 +136,27 @@ PARAMS: tuple[ParamSpec, ...] = (
        "slippery than phi says (eq. 21, R_B = phi·R_z2)"),
     _p("monitor.phi_sliding_tau", 0.1, "low-pass time constant of the used friction "
        "(monitor.phi_from_sliding)", "s", lo=0.0, hi=5.0),
+    _p("friction.learn", True, "while no road_friction is fresh, learn the road's friction from the drive "
+       "(the friction used without sliding as a lower bound, the driven axle's slip slope, an axle at its "
+       "peak; prior: phi, ± estimator.friction_prior_std) and use it wherever phi enters; false: phi"),
+    _p("friction.memory", 30.0, "without information from the drive the learned friction relaxes toward "
+       "the prior phi (and its σ toward the prior's) with this time constant", "s", lo=0.1, hi=3600.0),
+    _p("friction.bound_tau", 0.2, "low-pass time constant of the friction used without sliding (the lower "
+       "bound)", "s", lo=0.0, hi=5.0),
+    _p("friction.bound_share", 0.9, "the most of the road's friction a car uses without sliding: the "
+       "learned friction is at least the friction used without sliding over this", "1", lo=0.5, hi=1.0),
+    _p("friction.peak_std", 0.05, "σ of the friction an axle at its peak uses as a reading of the road's "
+       "(per 0.2 s of sliding)", "1", lo=0.0, lo_open=True, hi=1.0),
+    _p("friction.slip_stiffness", 20.0, "longitudinal slip stiffness of the driven tyres per unit load, "
+       "K_x/F_z (the slip slope; passenger-car tyres 15-30); 0: the slip slope is not read", "1",
+       lo=0.0, hi=200.0),
+    _p("friction.slip_shape", 1.65, "shape factor C of the driven tyres' longitudinal curve "
+       "D·sin(C·atan(B·κ − E·(B·κ − atan(B·κ))))", "1", lo=1.0, hi=1.9),
+    _p("friction.slip_curvature", 0.0, "curvature factor E of that curve", "1", lo=-5.0, hi=0.99),
+    _p("friction.learn_peak_slip", True, "learn the rear tyre's peak slip angle per unit friction from "
+       "steady holds (the gate's sliding threshold and monitor.phi_from_sliding use it)"),
+    _p("friction.peak_hold_time", 0.5, "a rear slip angle held this long, steadily and without the "
+       "body's sideslip growing, is below the tyre's peak", "s", lo=0.05, hi=60.0),
     # Inputs
     _p("steering_ratio", 1.0, "steering-wheel to road-wheel ratio (1: the input is the road-wheel angle)", "1",
        lo=0.0, lo_open=True, hi=50.0),

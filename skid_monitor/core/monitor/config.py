@@ -47,6 +47,16 @@ class MonitorConfig:
     min_on_time: float  # s, the flag stays up at least this long
     phi_from_sliding: bool  # use the friction in use while the rear axle slides on a road below φ
     phi_sliding_tau: float  # s, low-pass time constant of the friction in use
+    learn_friction: bool  # friction.learn: the road's friction learned from the drive (grip.FrictionEstimator)
+    friction_memory: float  # s, the learned friction relaxes toward the prior phi
+    friction_bound_tau: float  # s, low-pass of the friction used without sliding (the lower bound)
+    friction_bound_share: float  # the most of the road's friction a car uses without sliding
+    friction_peak_std: float  # σ of the friction an axle at its peak uses, as a reading of μ
+    slip_stiffness: float  # K_x/F_z of the driven tyres (0: no slip-slope reading)
+    slip_shape: float  # C of their longitudinal curve
+    slip_curvature: float  # E of their longitudinal curve
+    learn_peak_slip: bool  # the rear tyre's peak slip angle per μ learned from steady holds
+    peak_hold_time: float  # s, a steady hold this long is below the tyre's peak
     # derived once
     rear_drive: bool  # drive == "rear": the case eq. (23) models
     gated: bool  # gate != "none"
@@ -82,6 +92,12 @@ class MonitorConfig:
             hysteresis=number("monitor.hysteresis"),
             min_on_time=number("monitor.min_on_time"), phi_from_sliding=bool(p["monitor.phi_from_sliding"]),
             phi_sliding_tau=number("monitor.phi_sliding_tau"),
+            learn_friction=bool(p["friction.learn"]), friction_memory=number("friction.memory"),
+            friction_bound_tau=number("friction.bound_tau"), friction_peak_std=number("friction.peak_std"),
+            friction_bound_share=number("friction.bound_share"),
+            slip_stiffness=number("friction.slip_stiffness"), slip_shape=number("friction.slip_shape"),
+            slip_curvature=number("friction.slip_curvature"), learn_peak_slip=bool(p["friction.learn_peak_slip"]),
+            peak_hold_time=number("friction.peak_hold_time"),
             rear_drive=p["drive"] == "rear", gated=p["monitor.gate"] != "none",
             max_wheel_speed=MAX_SPEED / vehicle.wheel_radius,
             peak_slip_per_mu=gate_peak_share * peak_slip_angle(1.0, est.shape, est.c_norm),

@@ -69,7 +69,8 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
 
 def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tuple[float, float] | None,
                      mu: float, t_mu: float | None, t: float, cfg: MonitorConfig, yaw_acc: float = 0.0,
-                     steer: float = 0.0, rate: float = 0.0, braked: bool = False) -> tuple[float, float]:
+                     steer: float = 0.0, rate: float = 0.0, braked: bool = False, *, used: float | None = None,
+                     per_mu: float | None = None) -> tuple[float, float]:
     """(φ in use, friction in use) at ``t`` (s) with monitor.phi_from_sliding (eq. 21).
 
     The friction in use is ``friction_used`` (the larger of the axles' force over load) of the
@@ -90,8 +91,11 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     estimate's noise and the hand-over from the kinematic model at estimator.model_speed make rates
     that are no slide) — but never later than GATE_KEEP of φ's own threshold, which wins where the
     two meet (a slippery road told as such).
+
+    ``used``: friction_used already computed this cycle (None: computed here); ``per_mu``: the
+    learned peak slip angle per μ (sliding_threshold; None: the tyre model's).
     """
-    u = friction_used(acceleration, yaw_acc, steer, cfg, braked)
+    u = friction_used(acceleration, yaw_acc, steer, cfg, braked) if used is None else used
     if u != u:
         return phi, _NAN
     if t_mu is None or not t > t_mu:
@@ -102,13 +106,29 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     if not (MU_USED_MIN <= mu < phi):  # not more slippery than φ, or no force used at all
         return phi, mu
     floor = cfg.gate_slip_angle
-    limit = sliding_threshold(mu, cfg)
+    limit = sliding_threshold(mu, cfg, per_mu)
     keep = GATE_KEEP * limit
     onset = keep if keep > floor else floor
-    own = GATE_KEEP * sliding_threshold(phi, cfg)  # of φ's own threshold
+    own = GATE_KEEP * sliding_threshold(phi, cfg, per_mu)  # of φ's own threshold
     if own < onset:
         onset = own
     ahead = look_ahead(angle, rate, cfg.gate_lead_time) if angle > onset else angle
     if ahead > limit or (flagged and ahead > keep):
         return mu, mu
     return phi, mu
+
+
+def rear_utilisation(acceleration: tuple[float, float], yaw_acc: float, steer: float,
+                     cfg: MonitorConfig) -> tuple[float, float]:
+    """(longitudinal, side) force per load of the rear axle (-) from the accelerometer (a_x, a_y in
+    m/s²), ṙ ``yaw_acc`` (rad/s²) and δ ``steer`` (rad), the balance of ``friction_used``: F_xr =
+    m·a_x + F_yf·sin δ (signed: < 0 braking), F_yr·L = m·(a_y·a − i_z²·ṙ), over F_zr; nan braking hard."""
+    ax, ay = acceleration
+    v = cfg.vehicle
+    a, h, L = v.a, v.cg_height, v.wheelbase
+    load = axle_loads(ax, h, a, L - a, v.gravity)[1]
+    if not load > 0.1 * v.gravity * a:
+        return _NAN, _NAN
+    inertia = v.yaw_radius_of_gyration ** 2 * yaw_acc
+    front = ay * (L - a) + inertia
+    return (ax * L + math.tan(steer) * front) / load, (ay * a - inertia) / load

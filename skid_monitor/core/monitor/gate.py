@@ -179,11 +179,13 @@ class Gate:
     ``decide`` (with the φ in use). ``view`` is the last cycle's (the status reads its understeer).
     """
 
-    __slots__ = ("_ahead", "_angle_rate", "_est", "_slip_rate", "_steer_rate", "_t_slip_up", "cfg", "view")
+    __slots__ = ("_ahead", "_angle_rate", "_est", "_slip_rate", "_steer_rate", "_t_slip_up", "cfg", "peak_per_mu",
+                 "view")
 
     def __init__(self, cfg: MonitorConfig, est: Estimator) -> None:
         self.cfg = cfg
         self._est = est
+        self.peak_per_mu: float | None = None  # rad, the learned peak slip angle per μ (None: the tyre model's)
         self._angle_rate = RateFilter(RATE_TAU)  # |rear slip angle|
         self._slip_rate = RateFilter(RATE_TAU)  # the gate's rear slip
         self._steer_rate = RateFilter(STEER_TAU)  # |road-wheel angle|
@@ -219,7 +221,7 @@ class Gate:
             mu_front = side / g  # the friction the front axle uses
             if cfg.gate_forecast:  # asked only where no rule before it raised
                 self._ahead = (lead, phi, acc[0], acc[1], cfg.vehicle.cg_height, slip)
-        threshold = sliding_threshold(phi, cfg)
+        threshold = sliding_threshold(phi, cfg, self.peak_per_mu)
         if lead > 0.0:
             v.slip_rate = self._slip_rate.update(t, slip)
             if not slip > GATE_KEEP * ratio:
@@ -239,11 +241,12 @@ class Gate:
         return decide(v)
 
 
-def sliding_threshold(phi: float, cfg: MonitorConfig) -> float:
+def sliding_threshold(phi: float, cfg: MonitorConfig, per_mu: float | None = None) -> float:
     """Rear slip angle (rad) above which the axle slides at grip ``phi``:
     max(gate_slip_angle, gate_peak_share · α_peak(phi)), at most gate_slip_angle_max, α_peak the tyre
-    curve's peak slip angle (∝ φ: ``cfg.peak_slip_per_mu`` is gate_peak_share · α_peak(1))."""
-    angle = cfg.peak_slip_per_mu * phi
+    curve's peak slip angle (∝ φ: ``per_mu`` is gate_peak_share · α_peak(1), the one learned from the
+    drive (grip.PeakSlip); None: the tyre model's, ``cfg.peak_slip_per_mu``)."""
+    angle = (cfg.peak_slip_per_mu if per_mu is None else per_mu) * phi
     if angle < cfg.gate_slip_angle:
         angle = cfg.gate_slip_angle
     return angle if angle < cfg.gate_slip_angle_max else cfg.gate_slip_angle_max

@@ -10,8 +10,9 @@ from skid_monitor.core.estimator import Estimator, StateEstimate
 from skid_monitor.core.kinematics import drive_slip, front_slip_angle, rear_slip_angle, sideslip
 from skid_monitor.core.model import StabilityModel
 from skid_monitor.core.monitor.config import MonitorConfig
-from skid_monitor.core.monitor.friction import phi_from_sliding
-from skid_monitor.core.monitor.gate import RATE_TAU, Gate, GateDecision, rear_slip
+from skid_monitor.core.monitor.friction import friction_used, phi_from_sliding, rear_utilisation
+from skid_monitor.core.monitor.gate import RATE_TAU, SIDESLIP_GROWTH, Gate, GateDecision, rear_slip
+from skid_monitor.core.monitor.grip import MU_MAX, MU_MIN, SLIP_MIN, FrictionEstimator, PeakSlip, slip_friction
 from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, block_reason, flag_reason, lowered, update_flag
 from skid_monitor.core.monitor.inputs import STANDBY, Inputs
 from skid_monitor.core.monitor.rates import RateFilter
@@ -33,6 +34,9 @@ _NAN = math.nan
 _NINF = -math.inf
 _INF = math.inf
 _UNDERSTEER_OVER = UNDERSTEER_OVER
+SLIP_FORCE_SD = 0.05  # σ of the driven axle's force per load read from the accelerometer (the slip slope)
+SLIP_KAPPA_SD = 0.005  # σ of its drive slip read from the wheel speeds
+PEAK_RATE = 0.02  # rad/s, a rear slip angle changing slower than this is held (grip.PeakSlip)
 
 
 class Monitor:
@@ -79,6 +83,9 @@ class Monitor:
         if old_drive != cfg.drive:
             self.est.reset()
         self._estimating = self.est.estimates_friction
+        self._grip.memory = cfg.friction_memory
+        if (cfg.peak_slip_per_mu, cfg.peak_hold_time) != (self._peak.default, self._peak.hold_time):
+            self._peak = PeakSlip(cfg.peak_slip_per_mu, cfg.peak_hold_time)
 
     @property
     def params(self) -> dict[str, Value]:
@@ -93,6 +100,11 @@ class Monitor:
         self._gate = Gate(self.cfg, self.est)  # the rear-sliding gate and the rates it looks ahead along
         self._mu_used = _NAN  # friction in use, low-passed (monitor.phi_from_sliding)
         self._phi_source, self._phi_std = PhiSource.PRIOR, _NAN  # of the φ last decided (_decide_phi)
+        cfg = self.cfg
+        self._grip = FrictionEstimator(cfg.phi, cfg.estimator.mu0_std * cfg.phi, cfg.friction_memory)
+        self._peak = PeakSlip(cfg.peak_slip_per_mu, cfg.peak_hold_time)  # the rear tyre's peak slip angle per μ
+        self._used: float | None = None  # this cycle's friction in use (None: not computed)
+        self._grip_dt = 0.0  # s, this cycle's step of the friction estimate
         self._t_used: float | None = None  # s
         self._yaw_acc = RateFilter(RATE_TAU)  # ṙ, rad/s² (the friction in use's I_z·ṙ)
         self._t_cycle: float | None = None  # s, last cycle time
@@ -202,41 +214,81 @@ class Monitor:
         return res
 
     def _decide_phi(self, t: float, angle: float, rate: float = 0.0, braked: bool = False,
-                    acc: tuple[float, float] | None = None) -> float:
+                    acc: tuple[float, float] | None = None, slip: float = 0.0) -> float:
         """The φ in use at ``t`` (s), decided once per cycle and handed down to the estimator.
 
-        The road's φ (road_friction topic while fresh, else the parameter); with
-        ``estimator.estimate_friction`` the filter's μ estimated from it; then, with
-        ``monitor.phi_from_sliding`` and a rear slip angle ``angle`` (rad; nan: no state) with its
-        low-passed ``rate`` (rad/s), the friction in use where the sliding rear axle says the road is
-        more slippery (friction.phi_from_sliding, from ``acc``, the estimator's acceleration_in_use;
-        ``braked``: the rear axle is braked beyond gate_slip_ratio, its brake force counts). The estimator
-        gets the road's φ when it estimates μ itself, else the φ in use (from the next sample on).
+        The road_friction topic while fresh (told), else the friction learned from the drive
+        (``_learn``; with ``friction.learn`` off, the parameter); with ``estimator.estimate_friction``
+        the filter's μ estimated from it; then, with ``monitor.phi_from_sliding`` and a rear slip angle
+        ``angle`` (rad; nan: no state) with its low-passed ``rate`` (rad/s), the friction in use where
+        the sliding rear axle says the road is more slippery (friction.phi_from_sliding, from ``acc``,
+        the estimator's acceleration_in_use; ``braked``: the rear axle is braked beyond
+        gate_slip_ratio, its brake force counts) — a reading of the learned friction too. ``slip``: the
+        drive slip S_x (the slip slope). The estimator gets the road's φ when it estimates μ itself,
+        else the φ in use (from the next sample on).
         """
         est, cfg, inputs = self.est, self.cfg, self._inputs
         informed = t - inputs.t_friction <= cfg.friction_timeout  # the road_friction topic is fresh
-        phi = inputs.friction if informed else cfg.phi
         if informed:
+            phi, self._used = inputs.friction, None
             self._phi_source, self._phi_std = PhiSource.TOLD, 0.0
         else:
-            self._phi_source, self._phi_std = PhiSource.PRIOR, cfg.estimator.mu0_std * phi
+            phi = self._learn(t, angle, rate, braked, acc, slip)
         estimating = self._estimating
         if estimating:  # the filter's tyre model starts its μ from the road's φ
-            if phi != est.phi or informed != est.phi_informed:
-                est.set_phi(phi, informed)
-            phi = est.mu
+            road = inputs.friction if informed else cfg.phi
+            if road != est.phi or informed != est.phi_informed:
+                est.set_phi(road, informed)
             if not informed:
+                phi = est.mu
                 self._phi_source, self._phi_std = PhiSource.LEARNED, est.mu_std
         if cfg.phi_from_sliding and angle == angle:
             told = phi
-            phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used,
-                                       self._t_used, t, cfg, self._yaw_acc.rate, est.steering_angle, rate, braked)
+            phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used, self._t_used, t, cfg,
+                                       self._yaw_acc.rate, est.steering_angle, rate, braked, used=self._used,
+                                       per_mu=self._gate.peak_per_mu)
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
-            if phi != told:  # the sliding rear axle's friction in use: no σ of its own
-                self._phi_source, self._phi_std = PhiSource.LEARNED, _NAN
+            if phi != told:  # the sliding rear axle's friction in use: a reading of the road's
+                self._phi_source, self._phi_std = PhiSource.LEARNED, cfg.friction_peak_std
+                if not informed and cfg.learn_friction:
+                    self._grip.read(phi, cfg.friction_peak_std, self._grip_dt, at_peak=True)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
         return phi
+
+    def _learn(self, t: float, angle: float, rate: float, braked: bool, acc: tuple[float, float] | None,
+               slip: float) -> float:
+        """The friction learned from the drive at ``t`` (s) (grip.FrictionEstimator), its σ and source
+        set: the memory toward the prior ``phi``, the friction used without sliding (the lower bound)
+        while the flag is down, the driven axle's slip slope in traction (``slip`` S_x, ``acc`` the
+        accelerations), and the rear tyre's peak slip angle from steady holds of the rear slip angle
+        ``angle`` (rad) at its ``rate`` (rad/s). With ``friction.learn`` off: the parameter phi."""
+        cfg, grip, view = self.cfg, self._grip, self._gate.view
+        prior, prior_std = cfg.phi, cfg.estimator.mu0_std * cfg.phi
+        if not cfg.learn_friction:
+            self._used = None
+            self._phi_source, self._phi_std = PhiSource.PRIOR, prior_std
+            return prior
+        self._grip_dt = dt = grip.advance(t, prior, prior_std)
+        yaw, steer = self._yaw_acc.rate, self.est.steering_angle
+        used = friction_used(acc, yaw, steer, cfg, braked)
+        self._used = used
+        grip.utilise(t, used if not self._flag.on else _NAN, cfg.friction_bound_tau)
+        if acc is not None and slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and not view.kinematic:
+            u_x, u_y = rear_utilisation(acc, yaw, steer, cfg)
+            z, sd = slip_friction(slip / (1.0 - slip), u_x, abs(u_y), cfg.slip_stiffness, cfg.slip_shape,
+                                  cfg.slip_curvature, SLIP_FORCE_SD, SLIP_KAPPA_SD)
+            grip.read(z, sd, dt)
+        value, std, learned = grip.reading(cfg.friction_bound_share)
+        value = MU_MIN if value < MU_MIN else (MU_MAX if value > MU_MAX else value)
+        if cfg.learn_peak_slip and angle == angle:
+            steady = (not self._flag.on and not view.kinematic and angle > 0.5 * cfg.gate_slip_angle
+                      and abs(rate) < PEAK_RATE and abs(view.yaw_excess) < SIDESLIP_GROWTH
+                      and slip < 0.5 * cfg.gate_slip_ratio)
+            mu = used if used > value else value  # nan keeps the estimate
+            self._gate.peak_per_mu = self._peak.update(t, cfg.gate_peak_share * angle, steady, mu)
+        self._phi_source, self._phi_std = (PhiSource.LEARNED if learned else PhiSource.PRIOR), std
+        return value
 
     def _evaluate(self, t: float) -> CycleResult:
         """The outputs at cycle time ``t`` (s) from the filter state after this cycle's samples."""
@@ -267,7 +319,7 @@ class Monitor:
         angle, rate = self._gate.rear_angle(t, delta2, vx < cfg.estimator.model_speed)
         s_gate = self._rear_slip(vx, v_circ, s_x) if circ_ok else s_x
         acc = est.acceleration_in_use()  # a braked rear axle's brake force counts in the friction in use
-        phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio, acc)
+        phi = self._decide_phi(t, angle, rate, s_x < 0.0 and s_gate > cfg.gate_slip_ratio, acc, s_x)
         gate = self._gate.decide(t, phi, s_gate, acc, vx, vy, r)
         res = self._judge(t, stale, x, phi, s_x, delta1, delta2, gate, no_wheels)
         res.slip_ratio_std = res.v_x_std / v_circ if circ_ok else _NAN
