@@ -92,6 +92,36 @@
       phi_from_sliding: true
       # low-pass time constant of the used friction (monitor.phi_from_sliding) — s, [0, 5]
       phi_sliding_tau: 0.1
+    friction:
+      # while no road_friction is fresh, learn the road's friction from the drive (the friction used without
+      #   sliding as a lower bound, the driven axle's slip slope, an axle at its peak; prior: phi, ±
+      #   estimator.friction_prior_std) and use it wherever phi enters; false: phi
+      learn: true
+      # without information from the drive the learned friction relaxes toward the prior phi (and its σ toward
+      #   the prior's) with this time constant — s, [0.1, 3600]
+      memory: 30.0
+      # low-pass time constant of the friction used without sliding (the lower bound) — s, [0, 5]
+      bound_tau: 0.2
+      # the most of the road's friction a car uses without sliding: the learned friction is at least the
+      #   friction used without sliding over this — dimensionless, [0.5, 1]
+      bound_share: 0.9
+      # σ of the friction an axle at its peak uses as a reading of the road's (per 0.2 s of sliding) —
+      #   dimensionless, (0, 1]
+      peak_std: 0.05
+      # longitudinal slip stiffness of the driven tyres per unit load, K_x/F_z (the slip slope; passenger-car
+      #   tyres 15-30); 0: the slip slope is not read — dimensionless, [0, 200]
+      slip_stiffness: 20.0
+      # shape factor C of the driven tyres' longitudinal curve D·sin(C·atan(B·κ − E·(B·κ − atan(B·κ)))) —
+      #   dimensionless, [1, 1.9]
+      slip_shape: 1.65
+      # curvature factor E of that curve — dimensionless, [-5, 0.99]
+      slip_curvature: 0.0
+      # learn the rear tyre's peak slip angle per unit friction from steady holds (the gate's sliding
+      #   threshold and monitor.phi_from_sliding use it)
+      learn_peak_slip: true
+      # a rear slip angle held this long, steadily and without the body's sideslip growing, is below the
+      #   tyre's peak — s, [0.05, 60]
+      peak_hold_time: 0.5
     # steering-wheel to road-wheel ratio (1: the input is the road-wheel angle) — dimensionless, (0, 50]
     steering_ratio: 1.0
     joints:

@@ -170,13 +170,14 @@ class FrictionEstimator:
         return dt
 
     def utilise(self, t: float, used: float, tau: float) -> None:
-        """The friction in use ``used`` (nan: none) at ``t``, low-passed over ``tau`` s: the bound."""
+        """The friction in use ``used`` (nan: none) at ``t``, low-passed over ``tau`` s: the bound. After
+        a gap the low-pass starts again from 0 (one sample is no bound: a stale signal's first one)."""
         if used != used:
             self.used, self._t_bound = math.nan, math.nan
             return
-        if self.used != self.used or not t > self._t_bound:
-            self.used = used
-        else:
+        if self.used != self.used:
+            self.used = 0.0
+        elif t > self._t_bound:
             dt = t - self._t_bound
             self.used += dt / (dt + tau) * (used - self.used)
         self._t_bound = t

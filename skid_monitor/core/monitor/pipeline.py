@@ -36,6 +36,9 @@ _INF = math.inf
 _UNDERSTEER_OVER = UNDERSTEER_OVER
 SLIP_FORCE_SD = 0.05  # σ of the driven axle's force per load read from the accelerometer (the slip slope)
 SLIP_KAPPA_SD = 0.005  # σ of its drive slip read from the wheel speeds
+SIDE_FORCE_SD = 0.05  # σ of the rear axle's side force per load read from the accelerometer and ṙ
+SIDE_ANGLE_SD = 0.005  # rad, σ of the filter's rear slip angle (its tyre curve reading)
+PEAK_ANGLE_MIN = 0.0175  # rad, the rear side force is read along its curve above this slip angle (1°)
 PEAK_RATE = 0.02  # rad/s, a rear slip angle changing slower than this is held (grip.PeakSlip)
 
 
@@ -49,6 +52,9 @@ class Monitor:
     Attributes: ``cfg`` (MonitorConfig in use), ``est`` (the Estimator), ``model`` (the StabilityModel
     of eq. 23). The state of the filter is its state at its newest sample (≤ t), not extrapolated.
     """
+
+    _grip: FrictionEstimator  # the road's friction learned from the drive
+    _peak: PeakSlip  # the rear tyre's peak slip angle per μ, learned from steady holds
 
     def __init__(self, params: Mapping[str, Value] | None = None) -> None:
         p = validate(params or {})
@@ -273,11 +279,16 @@ class Monitor:
         yaw, steer = self._yaw_acc.rate, self.est.steering_angle
         used = friction_used(acc, yaw, steer, cfg, braked)
         self._used = used
-        grip.utilise(t, used if not self._flag.on else _NAN, cfg.friction_bound_tau)
+        grip.utilise(t, _NAN if self._flag.on or view.kinematic else used, cfg.friction_bound_tau)
         if acc is not None and slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and not view.kinematic:
             u_x, u_y = rear_utilisation(acc, yaw, steer, cfg)
             z, sd = slip_friction(slip / (1.0 - slip), u_x, abs(u_y), cfg.slip_stiffness, cfg.slip_shape,
                                   cfg.slip_curvature, SLIP_FORCE_SD, SLIP_KAPPA_SD)
+            grip.read(z, sd, dt)
+        if angle == angle and acc is not None and not (view.kinematic or self._flag.on) and angle > PEAK_ANGLE_MIN \
+                and abs(slip) < 0.5 * cfg.gate_slip_ratio:  # the rear axle's side force along its tyre curve
+            z, sd = slip_friction(math.tan(angle), abs(rear_utilisation(acc, yaw, steer, cfg)[1]), 0.0,
+                                  cfg.estimator.c_norm, cfg.estimator.shape, 0.0, SIDE_FORCE_SD, SIDE_ANGLE_SD)
             grip.read(z, sd, dt)
         value, std, learned = grip.reading(cfg.friction_bound_share)
         value = MU_MIN if value < MU_MIN else (MU_MAX if value > MU_MAX else value)
