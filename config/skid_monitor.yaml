@@ -93,9 +93,10 @@
       # low-pass time constant of the used friction (monitor.phi_from_sliding) — s, [0, 5]
       phi_sliding_tau: 0.1
     friction:
-      # while no road_friction is fresh, learn the road's friction from the drive (the friction used without
-      #   sliding as a lower bound, the driven axle's slip slope, an axle at its peak; prior: phi, ±
-      #   estimator.friction_prior_std) and use it wherever phi enters; false: phi
+      # learn the road's friction from the drive (the friction used without sliding as a lower bound, the
+      #   driven axle's slip slope, an axle at its peak, a fresh road_friction; prior: phi, ±
+      #   estimator.friction_prior_std) and use it wherever phi enters while no road_friction is fresh; false:
+      #   phi
       learn: true
       # without information from the drive the learned friction relaxes toward the prior phi (and its σ toward
       #   the prior's) with this time constant — s, [0.1, 3600]
@@ -105,6 +106,10 @@
       # the most of the road's friction a car uses without sliding: the learned friction is at least the
       #   friction used without sliding over this — dimensionless, [0.5, 1]
       bound_share: 0.9
+      # also read the rear axle's side force along the filter's tyre curve at its estimated slip angle
+      #   (experimental: that angle comes from the same tyre model, whose μ is the one learned, a loop that
+      #   can run away either way)
+      side_curve: true
       # σ of the friction an axle at its peak uses as a reading of the road's (per 0.2 s of sliding) —
       #   dimensionless, (0, 1]
       peak_std: 0.05

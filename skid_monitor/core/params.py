@@ -136,15 +136,19 @@ PARAMS: tuple[ParamSpec, ...] = (
        "slippery than phi says (eq. 21, R_B = phi·R_z2)"),
     _p("monitor.phi_sliding_tau", 0.1, "low-pass time constant of the used friction "
        "(monitor.phi_from_sliding)", "s", lo=0.0, hi=5.0),
-    _p("friction.learn", True, "while no road_friction is fresh, learn the road's friction from the drive "
-       "(the friction used without sliding as a lower bound, the driven axle's slip slope, an axle at its "
-       "peak; prior: phi, ± estimator.friction_prior_std) and use it wherever phi enters; false: phi"),
+    _p("friction.learn", True, "learn the road's friction from the drive (the friction used without "
+       "sliding as a lower bound, the driven axle's slip slope, an axle at its peak, a fresh road_friction; "
+       "prior: phi, ± estimator.friction_prior_std) and use it wherever phi enters while no road_friction "
+       "is fresh; false: phi"),
     _p("friction.memory", 30.0, "without information from the drive the learned friction relaxes toward "
        "the prior phi (and its σ toward the prior's) with this time constant", "s", lo=0.1, hi=3600.0),
     _p("friction.bound_tau", 0.2, "low-pass time constant of the friction used without sliding (the lower "
        "bound)", "s", lo=0.0, hi=5.0),
     _p("friction.bound_share", 0.9, "the most of the road's friction a car uses without sliding: the "
        "learned friction is at least the friction used without sliding over this", "1", lo=0.5, hi=1.0),
+    _p("friction.side_curve", True, "also read the rear axle's side force along the filter's tyre curve "
+       "at its estimated slip angle (experimental: that angle comes from the same tyre model, whose μ is "
+       "the one learned, a loop that can run away either way)"),
     _p("friction.peak_std", 0.05, "σ of the friction an axle at its peak uses as a reading of the road's "
        "(per 0.2 s of sliding)", "1", lo=0.0, lo_open=True, hi=1.0),
     _p("friction.slip_stiffness", 20.0, "longitudinal slip stiffness of the driven tyres per unit load, "

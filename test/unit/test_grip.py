@@ -43,6 +43,11 @@ def test_the_slip_slope_reads_the_peak_of_the_curve_the_axle_is_on(mu):
     assert 0.0 < sd < 0.5 * mu
 
 
+def test_the_slip_slope_reads_nothing_past_the_peak_of_a_spinning_axle():
+    kappa = 3.0 * math.tan(math.pi / (2 * 1.65)) * 1.65 * 0.5 / 20.0  # three times the peak's slip
+    assert math.isnan(slip_friction(kappa, _pacejka(kappa, 0.5), 0.0, 20.0, 1.65, 0.0, 0.02, 0.002)[0])
+
+
 def test_the_slip_slope_counts_the_side_force_in_the_friction_circle():
     kappa = 0.03
     z, _ = slip_friction(kappa, _pacejka(kappa, 0.4), 0.3, 20.0, 1.65, 0.0, 0.02, 0.002)
@@ -62,7 +67,7 @@ def test_the_friction_used_without_sliding_raises_the_estimate_and_never_lowers_
         est.advance(k * 0.01, 0.8, 0.4)
         est.utilise(k * 0.01, 1.7, 0.2)
     r = est.reading(0.9)
-    assert r.value >= 1.7 / 0.9 - 0.01 and r.learned
+    assert r.value >= 0.99 * 1.7 / 0.9 and r.learned  # the low-pass has 1 % left after 5 τ
     for k in range(100, 200):  # then gentle driving: a bound that only ever raises
         est.advance(k * 0.01, 0.8, 0.4)
         est.utilise(k * 0.01, 0.2, 0.2)

@@ -51,6 +51,7 @@ class MonitorConfig:
     friction_memory: float  # s, the learned friction relaxes toward the prior phi
     friction_bound_tau: float  # s, low-pass of the friction used without sliding (the lower bound)
     friction_bound_share: float  # the most of the road's friction a car uses without sliding
+    friction_side_curve: bool  # the rear side force read along the filter's tyre curve
     friction_peak_std: float  # σ of the friction an axle at its peak uses, as a reading of μ
     slip_stiffness: float  # K_x/F_z of the driven tyres (0: no slip-slope reading)
     slip_shape: float  # C of their longitudinal curve
@@ -95,6 +96,7 @@ class MonitorConfig:
             learn_friction=bool(p["friction.learn"]), friction_memory=number("friction.memory"),
             friction_bound_tau=number("friction.bound_tau"), friction_peak_std=number("friction.peak_std"),
             friction_bound_share=number("friction.bound_share"),
+            friction_side_curve=bool(p["friction.side_curve"]),
             slip_stiffness=number("friction.slip_stiffness"), slip_shape=number("friction.slip_shape"),
             slip_curvature=number("friction.slip_curvature"), learn_peak_slip=bool(p["friction.learn_peak_slip"]),
             peak_hold_time=number("friction.peak_hold_time"),

@@ -6,7 +6,7 @@ import math
 
 from skid_monitor.core.kinematics import axle_loads
 from skid_monitor.core.monitor.config import MonitorConfig
-from skid_monitor.core.monitor.gate import GATE_KEEP, peak_threshold, sliding_threshold
+from skid_monitor.core.monitor.gate import GATE_KEEP, sliding_threshold
 from skid_monitor.core.monitor.rates import look_ahead
 
 MU_USED_MIN = 1e-3  # the friction in use below this is no measurement of the road
@@ -70,7 +70,7 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
 def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tuple[float, float] | None,
                      mu: float, t_mu: float | None, t: float, cfg: MonitorConfig, yaw_acc: float = 0.0,
                      steer: float = 0.0, rate: float = 0.0, braked: bool = False, *, used: float | None = None,
-                     per_mu: float | None = None) -> tuple[float, float]:
+                     per_mu: float | None = None, gaining: bool = False) -> tuple[float, float]:
     """(φ in use, friction in use) at ``t`` (s) with monitor.phi_from_sliding (eq. 21).
 
     The friction in use is ``friction_used`` (the larger of the axles' force over load) of the
@@ -81,10 +81,10 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     hard (not eq. (21)'s traction case). It replaces ``phi`` when it is below it (and ≥
     MU_USED_MIN) and the rear slip angle ``angle`` (rad, ≥ 0, the gate's present one), looked ahead
     by ``gate_lead_time`` along its low-passed ``rate`` (rad/s), is beyond
-    limit = max(gate_slip_angle, gate_peak_share · α_peak(μ)) (peak_threshold: the tyre's own peak,
-    not capped at gate_slip_angle_max — on a grippy road a rear slip angle of 4° is not the top of
-    the curve) — the axle is, or within the gate's look-ahead will be, at the top of its tyre curve on
-    a road of that grip — or, ``flagged``, beyond GATE_KEEP of that.
+    limit = max(gate_slip_angle, gate_peak_share · α_peak(μ)), at most gate_slip_angle_max — the
+    axle is, or within the gate's look-ahead will be, at the top of its tyre curve on a road of that
+    grip, unless it is ``gaining``: its force still grows with its slip angle (the pipeline's
+    _gaining), which at the top of the curve it does not — or, ``flagged``, beyond GATE_KEEP of that.
 
     The look-ahead starts once the angle is past GATE_KEEP of that limit, the curve of the friction
     measured, not of ``phi`` (a φ left at 0.8 on a μ 0.4 road would hold it back until half the
@@ -107,14 +107,14 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     if not (MU_USED_MIN <= mu < phi):  # not more slippery than φ, or no force used at all
         return phi, mu
     floor = cfg.gate_slip_angle
-    limit = peak_threshold(mu, cfg, per_mu)
+    limit = sliding_threshold(mu, cfg, per_mu)
     keep = GATE_KEEP * limit
     onset = keep if keep > floor else floor
     own = GATE_KEEP * sliding_threshold(phi, cfg, per_mu)  # of φ's own threshold
     if own < onset:
         onset = own
     ahead = look_ahead(angle, rate, cfg.gate_lead_time) if angle > onset else angle
-    if ahead > limit or (flagged and ahead > keep):
+    if (ahead > limit and not gaining) or (flagged and ahead > keep):
         return mu, mu
     return phi, mu
 

@@ -27,7 +27,7 @@ __all__ = [
     "CIRCLE_MAX", "FRONT_PEAK", "FRONT_PLOW", "GATE_KEEP", "LOOK_ONSET", "RATE_TAU", "ROTATE_OUT",
     "RULES", "SIDESLIP_GROWTH", "SLIP_PERSIST", "STEER_TAU", "STEER_WINDING", "Gate", "GateDecision",
     "GateView", "Rule", "circle_slip", "decide", "front_at_peak", "front_sliding_threshold",
-    "front_tyre_slip", "peak_threshold", "rear_slip", "rotating_out", "sliding_threshold", "understeer",
+    "front_tyre_slip", "rear_slip", "rotating_out", "sliding_threshold", "understeer",
 ]
 
 RATE_TAU = 0.05  # s, low-pass time constant of the rates the gate looks ahead along
@@ -250,14 +250,6 @@ def sliding_threshold(phi: float, cfg: MonitorConfig, per_mu: float | None = Non
     if angle < cfg.gate_slip_angle:
         angle = cfg.gate_slip_angle
     return angle if angle < cfg.gate_slip_angle_max else cfg.gate_slip_angle_max
-
-
-def peak_threshold(phi: float, cfg: MonitorConfig, per_mu: float | None = None) -> float:
-    """Rear slip angle (rad) at the top of the tyre curve at grip ``phi``: max(gate_slip_angle,
-    gate_peak_share · α_peak(phi)) with the peak per μ ``per_mu`` (None: the tyre model's) —
-    sliding_threshold without the cap at gate_slip_angle_max (the skid's definition, not the tyre's)."""
-    angle = (cfg.peak_slip_per_mu if per_mu is None else per_mu) * phi
-    return angle if angle > cfg.gate_slip_angle else cfg.gate_slip_angle
 
 
 def rear_slip(s_x: float, s_x_prev: float, v_x: float, v_circ: float, v_circ_prev: float) -> float:

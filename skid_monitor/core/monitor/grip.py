@@ -78,7 +78,8 @@ def slip_friction(kappa: float, force: float, side: float, stiffness: float, sha
     """(μ, σ) the driven axle's slip says: the peak D of the longitudinal curve through (``kappa``,
     ``force``) (slip -, force per load -), with the side force per load ``side`` the axle carries,
     hypot(D, side). σ from the readings' ``force_sd`` and ``kappa_sd`` through the curve's slopes; nan
-    where the point lies on the curve's linear part (no peak says it) or beyond any curve's reach."""
+    where the point lies on the curve's linear part (no peak says it), past the peak of the curve
+    through it (B·κ beyond tan(π/(2C)), the tail, which tyres differ in most) or beyond any curve's reach."""
     if not (kappa > SLIP_MIN and force > SLIP_FORCE_MIN):
         return math.nan, math.nan
     lo, hi = force, 4.0 * force + 2.0  # the peak lies above the force it transmits
@@ -93,6 +94,8 @@ def slip_friction(kappa: float, force: float, side: float, stiffness: float, sha
         else:
             hi = mid
     d = 0.5 * (lo + hi)
+    if kappa > math.tan(0.5 * math.pi / shape) * shape * d / stiffness:  # past the peak: the curve's
+        return math.nan, math.nan  # tail (a spinning axle) is the least known part of a tyre
     h = 1e-3 * d
     dd = (longitudinal_curve(kappa, d + h, stiffness, shape, curvature)
           - longitudinal_curve(kappa, d - h, stiffness, shape, curvature)) / (2.0 * h)

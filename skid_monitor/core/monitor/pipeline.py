@@ -36,9 +36,18 @@ _INF = math.inf
 _UNDERSTEER_OVER = UNDERSTEER_OVER
 SLIP_FORCE_SD = 0.05  # σ of the driven axle's force per load read from the accelerometer (the slip slope)
 SLIP_KAPPA_SD = 0.005  # σ of its drive slip read from the wheel speeds
+SLIP_RATE_MAX = 0.2  # 1/s, the slip slope is read only while the drive slip changes slower than this (a
+#                      spinning-up wheel runs ahead of its force: relaxation, the wheel's inertia)
+SLIP_SIDE_MAX = 0.2  # ... and while the rear axle's side force per load is below this (a tyre's combined
+#                      slip takes longitudinal stiffness the friction circle does not count)
 SIDE_FORCE_SD = 0.05  # σ of the rear axle's side force per load read from the accelerometer and ṙ
 SIDE_ANGLE_SD = 0.005  # rad, σ of the filter's rear slip angle (its tyre curve reading)
+SIDE_SPEED_MIN = 10.0  # m/s, below this the rear slip angle is more the geometry's than the tyre's: not read
 PEAK_ANGLE_MIN = 0.0175  # rad, the rear side force is read along its curve above this slip angle (1°)
+GAIN_TAU = 0.1  # s, low-pass of the rate of the friction in use (_gaining)
+GAIN_RATE_MIN = 0.0175  # rad/s, a rear slip angle rising faster than this (1°/s) shows its curve's slope
+GAIN_SHARE = 0.15  # the axle still gains force: its curve's slope above this share of its secant (the
+#                    magic formula's at 97 % of its peak, C = 1.3)
 PEAK_RATE = 0.02  # rad/s, a rear slip angle changing slower than this is held (grip.PeakSlip)
 
 
@@ -113,6 +122,7 @@ class Monitor:
         self._grip_dt = 0.0  # s, this cycle's step of the friction estimate
         self._t_used: float | None = None  # s
         self._yaw_acc = RateFilter(RATE_TAU)  # ṙ, rad/s² (the friction in use's I_z·ṙ)
+        self._used_rate = RateFilter(GAIN_TAU)  # 1/s, of the friction in use (_gaining)
         self._t_cycle: float | None = None  # s, last cycle time
         self._t_reset = _NINF  # s, last filter reset
         self._any = False  # any sample used yet
@@ -223,7 +233,8 @@ class Monitor:
                     acc: tuple[float, float] | None = None, slip: float = 0.0) -> float:
         """The φ in use at ``t`` (s), decided once per cycle and handed down to the estimator.
 
-        The road_friction topic while fresh (told), else the friction learned from the drive
+        The road_friction topic while fresh (told; the friction learned from the drive goes on learning and
+        takes the told value as a reading, ready when the topic goes stale), else the learned friction
         (``_learn``; with ``friction.learn`` off, the parameter); with ``estimator.estimate_friction``
         the filter's μ estimated from it; then, with ``monitor.phi_from_sliding`` and a rear slip angle
         ``angle`` (rad; nan: no state) with its low-passed ``rate`` (rad/s), the friction in use where
@@ -235,11 +246,12 @@ class Monitor:
         """
         est, cfg, inputs = self.est, self.cfg, self._inputs
         informed = t - inputs.t_friction <= cfg.friction_timeout  # the road_friction topic is fresh
+        phi = self._learn(t, angle, rate, braked, acc, slip)  # learned while told too: ready when it goes stale
         if informed:
-            phi, self._used = inputs.friction, None
+            phi = inputs.friction
             self._phi_source, self._phi_std = PhiSource.TOLD, 0.0
-        else:
-            phi = self._learn(t, angle, rate, braked, acc, slip)
+            if cfg.learn_friction:  # the told value is a reading of the road like any other
+                self._grip.read(phi, cfg.friction_peak_std, self._grip_dt)
         estimating = self._estimating
         if estimating:  # the filter's tyre model starts its μ from the road's φ
             road = inputs.friction if informed else cfg.phi
@@ -252,15 +264,26 @@ class Monitor:
             told = phi
             phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used, self._t_used, t, cfg,
                                        self._yaw_acc.rate, est.steering_angle, rate, braked, used=self._used,
-                                       per_mu=self._gate.peak_per_mu)
+                                       per_mu=self._gate.peak_per_mu, gaining=self._gaining(t, angle, rate))
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
             if phi != told:  # the sliding rear axle's friction in use: a reading of the road's
                 self._phi_source, self._phi_std = PhiSource.LEARNED, cfg.friction_peak_std
-                if not informed and cfg.learn_friction:
+                if cfg.learn_friction:
                     self._grip.read(phi, cfg.friction_peak_std, self._grip_dt, at_peak=True)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
         return phi
+
+    def _gaining(self, t: float, angle: float, rate: float) -> bool:
+        """The rear axle still gains force with its slip angle ``angle`` (rad) rising at ``rate``
+        (rad/s): the friction in use (low-passed, last cycle's) rises faster than GAIN_SHARE of its
+        secant μ_used/α times that rate. At the top of its curve more slip angle buys no more force;
+        below it, it does, whatever the default tyre says (a grippy road's tyre at 4°)."""
+        mu = self._mu_used
+        if mu != mu:
+            return False
+        mu_rate = self._used_rate.update(t, mu)
+        return rate > GAIN_RATE_MIN and angle > 0.0 and mu_rate > GAIN_SHARE * mu / angle * rate
 
     def _learn(self, t: float, angle: float, rate: float, braked: bool, acc: tuple[float, float] | None,
                slip: float) -> float:
@@ -280,12 +303,15 @@ class Monitor:
         used = friction_used(acc, yaw, steer, cfg, braked)
         self._used = used
         grip.utilise(t, _NAN if self._flag.on or view.kinematic else used, cfg.friction_bound_tau)
-        if acc is not None and slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and not view.kinematic:
+        if acc is not None and slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and not view.kinematic \
+                and abs(view.slip_rate) < SLIP_RATE_MAX:  # a settled slip: the force has caught up with it
             u_x, u_y = rear_utilisation(acc, yaw, steer, cfg)
-            z, sd = slip_friction(slip / (1.0 - slip), u_x, abs(u_y), cfg.slip_stiffness, cfg.slip_shape,
-                                  cfg.slip_curvature, SLIP_FORCE_SD, SLIP_KAPPA_SD)
-            grip.read(z, sd, dt)
-        if angle == angle and acc is not None and not (view.kinematic or self._flag.on) and angle > PEAK_ANGLE_MIN \
+            if abs(u_y) < SLIP_SIDE_MAX:  # nearly straight: the combined slip's loss of stiffness is small
+                z, sd = slip_friction(slip / (1.0 - slip), u_x, abs(u_y), cfg.slip_stiffness, cfg.slip_shape,
+                                      cfg.slip_curvature, SLIP_FORCE_SD, SLIP_KAPPA_SD)
+                grip.read(z, sd, dt)
+        if cfg.friction_side_curve and angle == angle and acc is not None and not (view.kinematic or self._flag.on) \
+                and angle > PEAK_ANGLE_MIN and self.est.x.item(0) > SIDE_SPEED_MIN \
                 and abs(slip) < 0.5 * cfg.gate_slip_ratio:  # the rear axle's side force along its tyre curve
             z, sd = slip_friction(math.tan(angle), abs(rear_utilisation(acc, yaw, steer, cfg)[1]), 0.0,
                                   cfg.estimator.c_norm, cfg.estimator.shape, 0.0, SIDE_FORCE_SD, SIDE_ANGLE_SD)
