@@ -15,7 +15,7 @@ from functools import cache
 import pytest
 
 from skid_monitor.core.monitor import Monitor, run_offline
-from skid_monitor.core.result import Level, Status
+from skid_monitor.core.result import Level, PhiSource, Status
 from skid_monitor.core.samples import CHANNEL_NAMES, Channel, RoadFriction
 from skid_monitor.errors import ParameterError
 from skid_monitor.io import messages as ros_io
@@ -106,19 +106,27 @@ def test_time_jump_back_resets_the_filter_cleanly():
                + c["buffered"] + c.get("standby", 0) for c in counts.values())
 
 
-def test_road_friction_topic_overrides_phi_then_goes_stale_and_falls_back():
+@pytest.mark.parametrize("learn", [False, True])
+def test_road_friction_topic_overrides_phi_then_goes_stale_and_falls_back(learn):
+    """Stale, φ falls back to the parameter (friction.learn off) or to the friction learned from the
+    drive, which took the told value as a reading and relaxes from it toward the parameter."""
     samples, params = drive("bend")
     phi_param = float(params["phi"])
     extra = [RoadFriction(round(1.0 + 0.1 * k, 3), 0.25) for k in range(21)]  # 1.0 … 3.0 s at 10 Hz
-    m = Monitor(params)
+    m = Monitor({**params, "friction.learn": learn})
     timeout = float(m.params["friction_timeout"])
     res = results(sorted([*samples, *extra], key=lambda s: s.t), None, m)
-    assert res[0.8].phi == phi_param
-    assert res[2.0].phi == 0.25 and diag(res[2.0])["phi"] == "0.25"
+    assert res[0.8].phi_source != PhiSource.TOLD and (res[0.8].phi == phi_param or learn)
+    assert res[2.0].phi == 0.25 and diag(res[2.0])["phi"] == "0.25" and res[2.0].phi_source == PhiSource.TOLD
     assert res[3.0 + timeout - 0.05].phi == 0.25  # fresh for friction_timeout after the last message
-    for t in (3.0 + timeout + 0.05, 6.0):
-        r = res[round(t, 2)]
-        assert r.phi == phi_param and r.status == Status.OK and not r.stale  # not a required input
+    late = [res[round(t, 2)] for t in (3.0 + timeout + 0.05, 6.0)]
+    for r in late:
+        assert r.status == Status.OK and not r.stale  # not a required input
+        if learn:
+            assert r.phi_source == PhiSource.LEARNED and 0.25 < r.phi < phi_param
+        else:
+            assert r.phi == phi_param and r.phi_source == PhiSource.PRIOR
+    assert late[0].phi <= late[1].phi  # relaxing toward the prior
     # the grip changes the answer: V_Xstab with φ = 0.25 differs from the parameter's
     assert res[2.0].v_xstab != res[6.0].v_xstab
     assert m.counts()["road_friction"]["used"] == len(extra)

@@ -10,7 +10,7 @@ import pytest
 
 from skid_monitor.core.estimator import States
 from skid_monitor.core.monitor import Monitor, run_offline
-from skid_monitor.core.result import Level, Status
+from skid_monitor.core.result import Level, PhiSource, Status
 from skid_monitor.core.samples import Acceleration, RoadFriction, Steering, WheelSpeeds, YawRate
 from skid_monitor.sim import simulator as sim
 
@@ -89,10 +89,22 @@ def test_acceleration_required_only_once_seen():
 def test_road_friction_overrides_then_falls_back():
     samples = [*circle(0.0, 4.0, r=0.2), RoadFriction(1.0, 0.3)]
     samples.sort(key=lambda s: s.t)
-    res = {round(r.t, 2): r for r in run(samples, phi=0.8, friction_timeout=1.0)}
-    assert res[0.5].phi == 0.8
-    assert res[1.5].phi == 0.3
-    assert res[3.0].phi == 0.8
+    res = {round(r.t, 2): r for r in run(samples, phi=0.8, friction_timeout=1.0, **{"friction.learn": False})}
+    assert res[0.5].phi == 0.8 and res[0.5].phi_source == PhiSource.PRIOR
+    assert res[1.5].phi == 0.3 and res[1.5].phi_source == PhiSource.TOLD
+    assert res[3.0].phi == 0.8 and res[3.0].phi_source == PhiSource.PRIOR
+
+
+def test_road_friction_gone_stale_is_remembered_by_the_learned_friction():
+    """friction.learn (default): the told value is a reading; stale, the estimate starts from it and
+    relaxes toward the parameter over friction.memory, its σ growing."""
+    samples = [*circle(0.0, 6.0, r=0.2), RoadFriction(1.0, 0.3)]
+    samples.sort(key=lambda s: s.t)
+    res = {round(r.t, 2): r for r in run(samples, phi=0.8, friction_timeout=1.0, **{"friction.memory": 2.0})}
+    assert res[1.5].phi == 0.3 and res[1.5].phi_source == PhiSource.TOLD and res[1.5].phi_std == 0.0
+    early, late = res[2.5], res[5.9]
+    assert early.phi_source == PhiSource.LEARNED and 0.3 < early.phi < 0.45
+    assert early.phi < late.phi < 0.8 and early.phi_std < late.phi_std < 0.4  # toward 0.8 ± 0.5·0.8
 
 
 def test_braking_and_wheel_spin_statuses():
@@ -297,14 +309,14 @@ def test_phi_from_sliding_flags_a_road_more_slippery_than_phi(on):
     """eq. (21): once the rear axle is at the top of its tyre curve on the friction the car uses
     (|a|/g), that friction replaces a φ that is too high (monitor.phi_from_sliding)."""
     r = ice_patch_run()
-    res = run(r.samples, **params_of(r), **{"monitor.phi_from_sliding": on})
+    res = run(r.samples, **params_of(r), **{"monitor.phi_from_sliding": on, "friction.learn": on})
     flagged = [x for x in res if x.skid_risk]
     assert r.t_beta5 is not None
     if on:
         assert flagged and r.scenario.t_event < flagged[0].t < r.t_beta5 - 0.3
         assert flagged[0].phi < 0.3  # the friction used, not φ = 0.6
         assert all(x.phi == pytest.approx(0.6) for x in res if x.t < r.scenario.t_event)
-    else:  # φ alone: late (after |β| = 5°) if at all
+    else:  # φ alone (nothing learned either): late (after |β| = 5°) if at all
         assert not flagged or flagged[0].t > r.t_beta5
         assert all(x.phi == pytest.approx(0.6) for x in res)
 

@@ -187,18 +187,19 @@ class FrictionEstimator:
         if self.used > self.bound:
             self.bound = self.used
 
-    def read(self, z: float, sd: float, dt: float, at_peak: bool = False) -> None:
+    def read(self, z: float, sd: float, dt: float, at_peak: bool = False, share: float = 1.0) -> None:
         """A reading ``z`` ± ``sd`` of μ over the step ``dt`` (s): a Kalman update, its variance spread
         over READING_TAU (consecutive cycles see the same tyre state). ``at_peak``: the axle is at its
-        peak, what it uses is all the road has, the bound comes down to it."""
+        peak, what it uses is all the road has: the bound comes down to ``share`` of it (``reading``'s
+        bound over share is then z)."""
         if not (z == z and sd > 0.0 and dt > 0.0):
             return
         r = sd * sd * (READING_TAU / dt if dt < READING_TAU else 1.0)
         gain = self.var / (self.var + r)
         self.mean += gain * (z - self.mean)
         self.var *= 1.0 - gain
-        if at_peak and z < self.bound:
-            self.bound = z
+        if at_peak and z * share < self.bound:
+            self.bound = z * share
 
     def reading(self, share: float = 1.0) -> FrictionReading:
         """The estimate: the Gaussian's mean, or the bound over ``share`` (the most of the road's friction

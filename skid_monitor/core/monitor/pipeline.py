@@ -11,7 +11,15 @@ from skid_monitor.core.kinematics import drive_slip, front_slip_angle, rear_slip
 from skid_monitor.core.model import StabilityModel
 from skid_monitor.core.monitor.config import MonitorConfig
 from skid_monitor.core.monitor.friction import friction_used, phi_from_sliding, rear_utilisation
-from skid_monitor.core.monitor.gate import RATE_TAU, SIDESLIP_GROWTH, Gate, GateDecision, rear_slip
+from skid_monitor.core.monitor.gate import (
+    FRONT_PEAK,
+    FRONT_PLOW,
+    RATE_TAU,
+    SIDESLIP_GROWTH,
+    Gate,
+    GateDecision,
+    rear_slip,
+)
 from skid_monitor.core.monitor.grip import MU_MAX, MU_MIN, SLIP_MIN, FrictionEstimator, PeakSlip, slip_friction
 from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, block_reason, flag_reason, lowered, update_flag
 from skid_monitor.core.monitor.inputs import STANDBY, Inputs
@@ -269,7 +277,7 @@ class Monitor:
             if phi != told:  # the sliding rear axle's friction in use: a reading of the road's
                 self._phi_source, self._phi_std = PhiSource.LEARNED, cfg.friction_peak_std
                 if cfg.learn_friction:
-                    self._grip.read(phi, cfg.friction_peak_std, self._grip_dt, at_peak=True)
+                    self._grip.read(phi, cfg.friction_peak_std, self._grip_dt, True, cfg.friction_bound_share)
         if not estimating and (phi != est.phi or informed != est.phi_informed):
             est.set_phi(phi, informed)
         return phi
@@ -302,7 +310,10 @@ class Monitor:
         yaw, steer = self._yaw_acc.rate, self.est.steering_angle
         used = friction_used(acc, yaw, steer, cfg, braked)
         self._used = used
-        grip.utilise(t, _NAN if self._flag.on or view.kinematic else used, cfg.friction_bound_tau)
+        free = not (self._flag.on or view.kinematic)
+        grip.utilise(t, used if free else _NAN, cfg.friction_bound_tau)
+        if free and view.front_slip > FRONT_PEAK / FRONT_PLOW * view.front_threshold:  # the front axle at its
+            grip.read(grip.used, cfg.friction_peak_std, dt, True, cfg.friction_bound_share)  # peak: all μ
         if acc is not None and slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and not view.kinematic \
                 and abs(view.slip_rate) < SLIP_RATE_MAX:  # a settled slip: the force has caught up with it
             u_x, u_y = rear_utilisation(acc, yaw, steer, cfg)
