@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,3 +71,22 @@ def test_the_source_goes_told_then_learned_then_back_to_the_prior(racing):
     assert end.phi == pytest.approx(PHI_DEFAULT, abs=0.05)
     assert end.phi_std == pytest.approx(0.5 * PHI_DEFAULT, rel=0.05)  # estimator.friction_prior_std · φ
     assert at[9.0].phi_std < 0.5 * end.phi_std
+
+
+REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real" / "toyota_rav4_2020_city_drive.log"
+
+
+def test_the_real_rav4_city_drive_keeps_the_learned_friction_sane_and_the_monitor_quiet():
+    """115 s of city driving, φ left at its default: the estimate stays within [prior − 2σ₀, 1.2]."""
+    if not REAL.is_file():
+        pytest.skip("the real RAV4 log is not present")
+    from skid_monitor.can.config import resolve
+    from skid_monitor.can.offline import process_log
+
+    run = process_log(REAL, resolve(profile="toyota"))
+    phi = np.array([r.phi for r in run.results])
+    assert len(phi) > 11000 and not run.events and not any(r.skid_risk for r in run.results)
+    prior_std = 0.5 * PHI_DEFAULT  # estimator.friction_prior_std · φ
+    assert phi.min() >= PHI_DEFAULT - 2 * prior_std and phi.max() <= 1.2
+    assert phi.min() >= 0.5 * PHI_DEFAULT  # (prior − 2σ₀ is 0) a dry city road read as ice is a misreading
+    assert all(r.phi_source in (PhiSource.LEARNED, PhiSource.PRIOR) for r in run.results)
