@@ -134,7 +134,7 @@ def test_road_friction_topic_overrides_phi_then_goes_stale_and_falls_back(learn)
 
 def test_parameters_changed_mid_drive():
     samples, params = drive("bend")
-    m = Monitor(params)
+    m = Monitor({**params, "friction.learn": False})  # φ as the parameter says, nothing learned
     mid = [s for s in samples if s.t < 4.0]
     rest = [s for s in samples if s.t >= 4.0]
     before = list(run_offline(mid, monitor=m))[-1]

@@ -394,8 +394,8 @@ def test_the_gates_forecast_flags_a_rear_letting_go_earlier(name, simulator):
     r = simulate_with(simulator, sc, seed=scenario_seed(sc))  # the benchmark's seed 0
     assert r.t_skid is not None
     first = {}
-    for on in (True, False):
-        res = run(r.samples, **r.params(), **{"monitor.gate_forecast": on})
+    for on in (True, False):  # φ told as the parameter and kept (nothing learned): the forecast's own gain
+        res = run(r.samples, **r.params(), **{"monitor.gate_forecast": on, "friction.learn": False})
         first[on] = next(x.t for x in res if x.skid_risk)
     assert sc.t_event < first[True] < first[False] - 0.05
     assert r.t_skid - first[True] > 0.25

@@ -43,7 +43,7 @@ from skid_monitor.core.monitor.status import (
     standstill_status,
 )
 from skid_monitor.core.params import defaults, validate
-from skid_monitor.core.result import Level, Status
+from skid_monitor.core.result import Level, PhiSource, Status
 from skid_monitor.core.samples import Channel
 from skid_monitor.errors import ParameterError
 
@@ -406,7 +406,9 @@ def test_friction_in_use_looks_ahead_from_half_of_its_own_curve():
     assert phi(angle, 0.0) == 0.8
 
 
-def test_road_friction_topic_is_the_phi_while_fresh_else_the_parameter():
+@pytest.mark.parametrize("learn", [False, True])
+def test_road_friction_topic_is_the_phi_while_fresh_else_the_parameter(learn):
+    """Stale, the parameter (friction.learn off) or the learned friction, which remembers the told 0.3."""
     from skid_monitor.core.samples import RoadFriction, Steering, WheelSpeeds, YawRate
 
     samples = []
@@ -416,9 +418,12 @@ def test_road_friction_topic_is_the_phi_while_fresh_else_the_parameter():
     samples.append(RoadFriction(1.0, 0.3))
     samples.sort(key=lambda s: s.t)
     res = {round(r.t, 2): r for r in run_offline(samples, {"phi": 0.8, "friction_timeout": 1.0,
-                                                           "imu.use_acceleration": False})}
+                                                           "imu.use_acceleration": False, "friction.learn": learn})}
     assert res[0.99].phi == 0.8 and res[1.0].phi == 0.3 and res[2.0].phi == 0.3  # fresh up to its timeout
-    assert res[2.01].phi == 0.8
+    if learn:
+        assert 0.3 < res[2.01].phi < 0.35 and res[2.01].phi_source == PhiSource.LEARNED
+    else:
+        assert res[2.01].phi == 0.8 and res[2.01].phi_source == PhiSource.PRIOR
 
 
 def test_the_phi_in_use_is_handed_down_to_the_estimator():

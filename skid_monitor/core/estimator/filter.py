@@ -208,6 +208,8 @@ class Estimator:
         self.phi, self.phi_informed = phi, informed
         self._set_mu_source()
         self.x[_MU] = phi
+        if not self.cfg.estimate_mu and not self.P.item(_MU, _MU):  # no μ state: its row and column stay 0
+            return
         P = self.P
         P[_MU, :] = 0.0
         P[:, _MU] = 0.0

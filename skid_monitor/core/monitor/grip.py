@@ -29,8 +29,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-__all__ = ["MU_MAX", "MU_MIN", "SLIP_MIN", "FrictionEstimator", "FrictionReading", "PeakSlip", "longitudinal_curve",
-           "slip_friction", "truncated_normal"]
+__all__ = ["MU_MAX", "MU_MIN", "SLIP_FORCE_MIN", "SLIP_MIN", "FrictionEstimator", "FrictionReading", "PeakSlip",
+           "longitudinal_curve", "slip_friction", "truncated_normal"]
 
 MU_MIN, MU_MAX = 0.05, 2.5  # the range of the learned friction
 LEARNED_SHARE = 0.9  # the estimate counts as learned while its σ is below this share of the prior's
@@ -87,7 +87,7 @@ def slip_friction(kappa: float, force: float, side: float, stiffness: float, sha
     f_hi = longitudinal_curve(kappa, hi, stiffness, shape, curvature) - force
     if f_lo > 0.0 or f_hi < 0.0:
         return math.nan, math.nan
-    for _ in range(24):
+    for _ in range(16):  # to 2⁻¹⁶ of the bracket: 1e-4 of μ
         mid = 0.5 * (lo + hi)
         if longitudinal_curve(kappa, mid, stiffness, shape, curvature) < force:
             lo = mid
@@ -147,7 +147,7 @@ class FrictionEstimator:
     Per cycle: ``advance`` (the memory), then ``utilise`` (the friction used without sliding),
     ``read`` (a reading: slip slope, an axle at its peak), then ``reading`` for the value."""
 
-    __slots__ = ("_t_bound", "bound", "mean", "memory", "prior", "prior_std", "t", "used", "var")
+    __slots__ = ("_dt", "_t_bound", "_w", "bound", "mean", "memory", "prior", "prior_std", "t", "used", "var")
 
     def __init__(self, prior: float, prior_std: float, memory: float) -> None:
         self.memory = memory
@@ -157,6 +157,12 @@ class FrictionEstimator:
         self.used = math.nan  # the friction in use, low-passed (nan: no reading yet)
         self.t = math.nan  # s, the last advance
         self._t_bound = math.nan  # s, the last utilisation
+        self._dt, self._w = math.nan, 1.0  # the last step (s) and its memory weight exp(−dt/memory)
+
+    def set_memory(self, memory: float) -> None:
+        """A new ``friction.memory`` (s): what is learned is kept."""
+        if memory != self.memory:
+            self.memory, self._dt = memory, math.nan
 
     def advance(self, t: float, prior: float, prior_std: float) -> float:
         """Move the belief on to ``t`` (s) toward the ``prior`` (± ``prior_std``); the step (s, ≥ 0)."""
@@ -166,9 +172,12 @@ class FrictionEstimator:
         dt = t - self.t if t > self.t else 0.0  # nan (first call) → 0
         self.t = t
         if dt > 0.0:
-            w = math.exp(-dt / self.memory)
+            if dt != self._dt:  # the cycle's step is mostly the same: its weight once
+                self._dt, self._w = dt, math.exp(-dt / self.memory)
+            w = self._w
             self.mean = prior + (self.mean - prior) * w
-            self.var = self.var * w * w + prior_std * prior_std * (1.0 - w * w)
+            w2 = w * w
+            self.var = self.var * w2 + prior_std * prior_std * (1.0 - w2)
             self.bound *= w
         return dt
 

@@ -20,7 +20,15 @@ from skid_monitor.core.monitor.gate import (
     GateDecision,
     rear_slip,
 )
-from skid_monitor.core.monitor.grip import MU_MAX, MU_MIN, SLIP_MIN, FrictionEstimator, PeakSlip, slip_friction
+from skid_monitor.core.monitor.grip import (
+    MU_MAX,
+    MU_MIN,
+    SLIP_FORCE_MIN,
+    SLIP_MIN,
+    FrictionEstimator,
+    PeakSlip,
+    slip_friction,
+)
 from skid_monitor.core.monitor.hysteresis import FLAG_DOWN, block_reason, flag_reason, lowered, update_flag
 from skid_monitor.core.monitor.inputs import STANDBY, Inputs
 from skid_monitor.core.monitor.rates import RateFilter
@@ -56,6 +64,8 @@ GAIN_TAU = 0.1  # s, low-pass of the rate of the friction in use (_gaining)
 GAIN_RATE_MIN = 0.0175  # rad/s, a rear slip angle rising faster than this (1°/s) shows its curve's slope
 GAIN_SHARE = 0.15  # the axle still gains force: its curve's slope above this share of its secant (the
 #                    magic formula's at 97 % of its peak, C = 1.3)
+CURVE_EVERY = 0.05  # s, the tyre curves are read this often (each reading weighs the time since the last)
+_FRONT_AT_PEAK = FRONT_PEAK / FRONT_PLOW  # of front_sliding_threshold: the front axle at the top of its curve
 PEAK_RATE = 0.02  # rad/s, a rear slip angle changing slower than this is held (grip.PeakSlip)
 
 
@@ -106,7 +116,7 @@ class Monitor:
         if old_drive != cfg.drive:
             self.est.reset()
         self._estimating = self.est.estimates_friction
-        self._grip.memory = cfg.friction_memory
+        self._grip.set_memory(cfg.friction_memory)
         if (cfg.peak_slip_per_mu, cfg.peak_hold_time) != (self._peak.default, self._peak.hold_time):
             self._peak = PeakSlip(cfg.peak_slip_per_mu, cfg.peak_hold_time)
 
@@ -128,6 +138,7 @@ class Monitor:
         self._peak = PeakSlip(cfg.peak_slip_per_mu, cfg.peak_hold_time)  # the rear tyre's peak slip angle per μ
         self._used: float | None = None  # this cycle's friction in use (None: not computed)
         self._grip_dt = 0.0  # s, this cycle's step of the friction estimate
+        self._t_curves = _NINF  # s, the tyre curves' last reading (_read_curves)
         self._t_used: float | None = None  # s
         self._yaw_acc = RateFilter(RATE_TAU)  # ṙ, rad/s² (the friction in use's I_z·ṙ)
         self._used_rate = RateFilter(GAIN_TAU)  # 1/s, of the friction in use (_gaining)
@@ -293,6 +304,26 @@ class Monitor:
         mu_rate = self._used_rate.update(t, mu)
         return rate > GAIN_RATE_MIN and angle > 0.0 and mu_rate > GAIN_SHARE * mu / angle * rate
 
+    def _read_curves(self, dt: float, acc: tuple[float, float], angle: float, slip: float) -> None:
+        """The tyre curves' readings over the last ``dt`` s (every CURVE_EVERY: the bisection's cost, the
+        same information): the driven axle's slip slope while its drive slip ``slip`` has settled and
+        the car runs nearly straight, and the rear side force along its curve at the rear slip angle
+        ``angle`` (rad), from the accelerations ``acc`` (m/s²)."""
+        cfg, view, grip = self.cfg, self._gate.view, self._grip
+        u_x, u_y = rear_utilisation(acc, self._yaw_acc.rate, self.est.steering_angle, cfg)
+        side = abs(u_y)
+        if slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and abs(view.slip_rate) < SLIP_RATE_MAX \
+                and side < SLIP_SIDE_MAX:  # settled (the force caught up), straight (little combined slip)
+            z, sd = slip_friction(slip / (1.0 - slip), u_x, side, cfg.slip_stiffness, cfg.slip_shape,
+                                  cfg.slip_curvature, SLIP_FORCE_SD, SLIP_KAPPA_SD)
+            grip.read(z, sd, dt)
+        if cfg.friction_side_curve and angle > PEAK_ANGLE_MIN and self.est.x.item(0) > SIDE_SPEED_MIN \
+                and abs(slip) < 0.5 * cfg.gate_slip_ratio:  # the rear axle's side force along its tyre curve
+            est = cfg.estimator
+            z, sd = slip_friction(math.tan(angle), side, 0.0, est.c_norm, est.shape, 0.0, SIDE_FORCE_SD,
+                                  SIDE_ANGLE_SD)
+            grip.read(z, sd, dt)
+
     def _learn(self, t: float, angle: float, rate: float, braked: bool, acc: tuple[float, float] | None,
                slip: float) -> float:
         """The friction learned from the drive at ``t`` (s) (grip.FrictionEstimator), its σ and source
@@ -312,23 +343,16 @@ class Monitor:
         self._used = used
         free = not (self._flag.on or view.kinematic)
         grip.utilise(t, used if free else _NAN, cfg.friction_bound_tau)
-        if free and view.front_slip > FRONT_PEAK / FRONT_PLOW * view.front_threshold:  # the front axle at its
-            grip.read(grip.used, cfg.friction_peak_std, dt, True, cfg.friction_bound_share)  # peak: all μ
-        if acc is not None and slip > SLIP_MIN and cfg.rear_drive and cfg.slip_stiffness > 0.0 and not view.kinematic \
-                and abs(view.slip_rate) < SLIP_RATE_MAX:  # a settled slip: the force has caught up with it
-            u_x, u_y = rear_utilisation(acc, yaw, steer, cfg)
-            if abs(u_y) < SLIP_SIDE_MAX:  # nearly straight: the combined slip's loss of stiffness is small
-                z, sd = slip_friction(slip / (1.0 - slip), u_x, abs(u_y), cfg.slip_stiffness, cfg.slip_shape,
-                                      cfg.slip_curvature, SLIP_FORCE_SD, SLIP_KAPPA_SD)
-                grip.read(z, sd, dt)
-        if cfg.friction_side_curve and angle == angle and acc is not None and not (view.kinematic or self._flag.on) \
-                and angle > PEAK_ANGLE_MIN and self.est.x.item(0) > SIDE_SPEED_MIN \
-                and abs(slip) < 0.5 * cfg.gate_slip_ratio:  # the rear axle's side force along its tyre curve
-            z, sd = slip_friction(math.tan(angle), abs(rear_utilisation(acc, yaw, steer, cfg)[1]), 0.0,
-                                  cfg.estimator.c_norm, cfg.estimator.shape, 0.0, SIDE_FORCE_SD, SIDE_ANGLE_SD)
-            grip.read(z, sd, dt)
+        if free and view.front_slip > _FRONT_AT_PEAK * view.front_threshold and grip.used > SLIP_FORCE_MIN:
+            # the front axle at the top of its curve uses all the road has (a force too small to be
+            # measured, a stuck accelerometer's, is no reading)
+            grip.read(grip.used, cfg.friction_peak_std, dt, True, cfg.friction_bound_share)
+        if acc is not None and free and t - self._t_curves >= CURVE_EVERY:
+            self._read_curves(t - self._t_curves if self._t_curves > _NINF else dt, acc, angle, slip)
+            self._t_curves = t
         value, std, learned = grip.reading(cfg.friction_bound_share)
-        value = MU_MIN if value < MU_MIN else (MU_MAX if value > MU_MAX else value)
+        low = MU_MIN if prior > MU_MIN else prior  # a prior below the learned range is the user's to set
+        value = low if value < low else (MU_MAX if value > MU_MAX else value)
         if cfg.learn_peak_slip and angle == angle:
             steady = (not self._flag.on and not view.kinematic and angle > 0.5 * cfg.gate_slip_angle
                       and abs(rate) < PEAK_RATE and abs(view.yaw_excess) < SIDESLIP_GROWTH
