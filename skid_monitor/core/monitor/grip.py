@@ -147,7 +147,7 @@ class FrictionEstimator:
     Per cycle: ``advance`` (the memory), then ``utilise`` (the friction used without sliding),
     ``read`` (a reading: slip slope, an axle at its peak), then ``reading`` for the value."""
 
-    __slots__ = ("_dt", "_t_bound", "_w", "bound", "mean", "memory", "prior", "prior_std", "t", "used", "var")
+    __slots__ = ("_dt", "_t_bound", "_w", "bound", "mean", "memory", "prior", "prior_std", "t", "used", "value", "var")
 
     def __init__(self, prior: float, prior_std: float, memory: float) -> None:
         self.memory = memory
@@ -158,6 +158,7 @@ class FrictionEstimator:
         self.t = math.nan  # s, the last advance
         self._t_bound = math.nan  # s, the last utilisation
         self._dt, self._w = math.nan, 1.0  # the last step (s) and its memory weight exp(−dt/memory)
+        self.value = prior  # the last reading's value
 
     def set_memory(self, memory: float) -> None:
         """A new ``friction.memory`` (s): what is learned is kept."""
@@ -218,5 +219,7 @@ class FrictionEstimator:
         floor = self.bound / share
         if floor > self.mean:
             std = truncated_normal(self.mean, std, self.bound)[1]
+            self.value = floor
             return FrictionReading(floor, std, floor > self.prior or std < LEARNED_SHARE * self.prior_std)
+        self.value = self.mean
         return FrictionReading(self.mean, std, std < LEARNED_SHARE * self.prior_std)

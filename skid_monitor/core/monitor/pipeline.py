@@ -322,7 +322,8 @@ class Monitor:
             est = cfg.estimator
             z, sd = slip_friction(math.tan(angle), side, 0.0, est.c_norm, est.shape, 0.0, SIDE_FORCE_SD,
                                   SIDE_ANGLE_SD)
-            grip.read(z, sd, dt)
+            if z > grip.value:  # raises only: below, the loop through the filter's tyre model runs away
+                grip.read(z, sd, dt)
 
     def _learn(self, t: float, angle: float, rate: float, braked: bool, acc: tuple[float, float] | None,
                slip: float) -> float:
