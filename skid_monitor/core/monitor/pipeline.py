@@ -58,6 +58,7 @@ SLIP_SIDE_MAX = 0.2  # ... and while the rear axle's side force per load is belo
 #                      slip takes longitudinal stiffness the friction circle does not count)
 SIDE_FORCE_SD = 0.05  # σ of the rear axle's side force per load read from the accelerometer and ṙ
 SIDE_ANGLE_SD = 0.005  # rad, σ of the filter's rear slip angle (its tyre curve reading)
+FRONT_SPEED_MIN = 5.0  # m/s, below this the front slip angle is not read as the front axle at its peak
 SIDE_SPEED_MIN = 10.0  # m/s, below this the rear slip angle is more the geometry's than the tyre's: not read
 PEAK_ANGLE_MIN = 0.0175  # rad, the rear side force is read along its curve above this slip angle (1°)
 GAIN_TAU = 0.1  # s, low-pass of the rate of the friction in use (_gaining)
@@ -322,8 +323,7 @@ class Monitor:
             est = cfg.estimator
             z, sd = slip_friction(math.tan(angle), side, 0.0, est.c_norm, est.shape, 0.0, SIDE_FORCE_SD,
                                   SIDE_ANGLE_SD)
-            if z > grip.value:  # raises only: below, the loop through the filter's tyre model runs away
-                grip.read(z, sd, dt)
+            grip.read(z, sd, dt)
 
     def _learn(self, t: float, angle: float, rate: float, braked: bool, acc: tuple[float, float] | None,
                slip: float) -> float:
@@ -344,9 +344,10 @@ class Monitor:
         self._used = used
         free = not (self._flag.on or view.kinematic)
         grip.utilise(t, used if free else _NAN, cfg.friction_bound_tau)
-        if free and view.front_slip > _FRONT_AT_PEAK * view.front_threshold and grip.used > SLIP_FORCE_MIN:
-            # the front axle at the top of its curve uses all the road has (a force too small to be
-            # measured, a stuck accelerometer's, is no reading)
+        if free and view.front_slip > _FRONT_AT_PEAK * view.front_threshold and grip.used > SLIP_FORCE_MIN \
+                and self.est.x.item(0) > FRONT_SPEED_MIN:  # the front axle at the top of its curve uses all the
+            # road has (a force too small to be measured, a stuck accelerometer's, is no reading; nor a
+            # slip angle at parking speed, which is the steering geometry's)
             grip.read(grip.used, cfg.friction_peak_std, dt, True, cfg.friction_bound_share)
         if acc is not None and free and t - self._t_curves >= CURVE_EVERY:
             self._read_curves(t - self._t_curves if self._t_curves > _NINF else dt, acc, angle, slip)
