@@ -42,6 +42,20 @@ def test_limit_cornering_on_a_grippy_road_raises_the_learned_friction_and_stays_
     assert np.all(phi[bends] <= 1.3 + 2 * np.array([r.phi_std for r in res])[bends])  # truth within 2σ
 
 
+def test_a_rear_axle_still_gaining_grip_at_4_degrees_is_not_at_the_top_of_its_curve():
+    """A bend at 0.9 of μ 1.5 (true |α_r| up to 4.1°, no skid), φ left at 0.8: at the turn-in the rear
+    slip angle looked ahead passes 5°, which reads as the top of a μ 1.1 tyre's curve, but the friction
+    the axle uses still grows with it. The φ in use is not lowered to it and the flag stays down."""
+    from skid_monitor.sim.simulator import G, standard_steady_bend
+
+    v = 20.0
+    run = simulate_with("std", standard_steady_bend(mu=1.5, v=v, radius=v * v / (0.9 * 1.5 * G)), seed=1)
+    assert not run.skid and run.max_alpha_r < np.radians(4.5)
+    res = _drive(run)
+    assert not any(r.skid_risk for r in res)
+    assert min(r.phi for r in res if r.t > 3.0) > 1.2  # the car uses about 1.3 without sliding
+
+
 def test_a_rear_slide_on_a_slippery_road_lowers_it_and_is_flagged_before_the_skid():
     run = simulate_with("std", power_oversteer(0.5), seed=1)
     res = _drive(run)
