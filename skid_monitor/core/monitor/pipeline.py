@@ -284,7 +284,7 @@ class Monitor:
             told = phi
             phi, mu = phi_from_sliding(phi, angle, self._flag.on, acc, self._mu_used, self._t_used, t, cfg,
                                        self._yaw_acc.rate, est.steering_angle, rate, braked, used=self._used,
-                                       per_mu=self._gate.peak_per_mu, gaining=self._gaining(t, angle, rate))
+                                       per_mu=self._gate.peak_per_mu, gaining=self._gaining(t, angle, rate, slip))
             self._mu_used, self._t_used = mu, (t if mu == mu else None)
             if phi != told:  # the sliding rear axle's friction in use: a reading of the road's
                 self._phi_source, self._phi_std = PhiSource.LEARNED, cfg.friction_peak_std
@@ -294,16 +294,19 @@ class Monitor:
             est.set_phi(phi, informed)
         return phi
 
-    def _gaining(self, t: float, angle: float, rate: float) -> bool:
+    def _gaining(self, t: float, angle: float, rate: float, slip: float) -> bool:
         """The rear axle still gains force with its slip angle ``angle`` (rad) rising at ``rate``
         (rad/s): the friction in use (low-passed, last cycle's) rises faster than GAIN_SHARE of its
         secant μ_used/α times that rate. At the top of its curve more slip angle buys no more force;
-        below it, it does, whatever the default tyre says (a grippy road's tyre at 4°)."""
+        below it, it does, whatever the default tyre says (a grippy road's tyre at 4°). Not with a drive
+        or brake slip ``slip`` beyond half gate_slip_ratio: then the force that grows is the wheels'
+        longitudinal one (a lift-off locking the rear), not the side force of the curve."""
         mu = self._mu_used
         if mu != mu:
             return False
         mu_rate = self._used_rate.update(t, mu)
-        return rate > GAIN_RATE_MIN and angle > 0.0 and mu_rate > GAIN_SHARE * mu / angle * rate
+        return (rate > GAIN_RATE_MIN and angle > 0.0 and abs(slip) < 0.5 * self.cfg.gate_slip_ratio
+                and mu_rate > GAIN_SHARE * mu / angle * rate)
 
     def _read_curves(self, dt: float, acc: tuple[float, float], angle: float, slip: float) -> None:
         """The tyre curves' readings over the last ``dt`` s (every CURVE_EVERY: the bisection's cost, the
