@@ -69,7 +69,8 @@ def friction_used(acceleration: tuple[float, float] | None, yaw_acc: float, stee
 
 def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tuple[float, float] | None,
                      mu: float, t_mu: float | None, t: float, cfg: MonitorConfig, yaw_acc: float = 0.0,
-                     steer: float = 0.0, rate: float = 0.0, braked: bool = False) -> tuple[float, float]:
+                     steer: float = 0.0, rate: float = 0.0, braked: bool = False, *, used: float | None = None,
+                     per_mu: float | None = None, gaining: bool = False) -> tuple[float, float]:
     """(φ in use, friction in use) at ``t`` (s) with monitor.phi_from_sliding (eq. 21).
 
     The friction in use is ``friction_used`` (the larger of the axles' force over load) of the
@@ -82,7 +83,8 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     by ``gate_lead_time`` along its low-passed ``rate`` (rad/s), is beyond
     limit = max(gate_slip_angle, gate_peak_share · α_peak(μ)), at most gate_slip_angle_max — the
     axle is, or within the gate's look-ahead will be, at the top of its tyre curve on a road of that
-    grip — or, ``flagged``, beyond GATE_KEEP of that.
+    grip, unless it is ``gaining``: its force still grows with its slip angle (the pipeline's
+    _gaining), which at the top of the curve it does not — or, ``flagged``, beyond GATE_KEEP of that.
 
     The look-ahead starts once the angle is past GATE_KEEP of that limit, the curve of the friction
     measured, not of ``phi`` (a φ left at 0.8 on a μ 0.4 road would hold it back until half the
@@ -90,8 +92,11 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     estimate's noise and the hand-over from the kinematic model at estimator.model_speed make rates
     that are no slide) — but never later than GATE_KEEP of φ's own threshold, which wins where the
     two meet (a slippery road told as such).
+
+    ``used``: friction_used already computed this cycle (None: computed here); ``per_mu``: the
+    learned peak slip angle per μ (sliding_threshold; None: the tyre model's).
     """
-    u = friction_used(acceleration, yaw_acc, steer, cfg, braked)
+    u = friction_used(acceleration, yaw_acc, steer, cfg, braked) if used is None else used
     if u != u:
         return phi, _NAN
     if t_mu is None or not t > t_mu:
@@ -102,13 +107,29 @@ def phi_from_sliding(phi: float, angle: float, flagged: bool, acceleration: tupl
     if not (MU_USED_MIN <= mu < phi):  # not more slippery than φ, or no force used at all
         return phi, mu
     floor = cfg.gate_slip_angle
-    limit = sliding_threshold(mu, cfg)
+    limit = sliding_threshold(mu, cfg, per_mu)
     keep = GATE_KEEP * limit
     onset = keep if keep > floor else floor
-    own = GATE_KEEP * sliding_threshold(phi, cfg)  # of φ's own threshold
+    own = GATE_KEEP * sliding_threshold(phi, cfg, per_mu)  # of φ's own threshold
     if own < onset:
         onset = own
     ahead = look_ahead(angle, rate, cfg.gate_lead_time) if angle > onset else angle
-    if ahead > limit or (flagged and ahead > keep):
+    if (ahead > limit and not gaining) or (flagged and ahead > keep):
         return mu, mu
     return phi, mu
+
+
+def rear_utilisation(acceleration: tuple[float, float], yaw_acc: float, steer: float,
+                     cfg: MonitorConfig) -> tuple[float, float]:
+    """(longitudinal, side) force per load of the rear axle (-) from the accelerometer (a_x, a_y in
+    m/s²), ṙ ``yaw_acc`` (rad/s²) and δ ``steer`` (rad), the balance of ``friction_used``: F_xr =
+    m·a_x + F_yf·sin δ (signed: < 0 braking), F_yr·L = m·(a_y·a − i_z²·ṙ), over F_zr; nan braking hard."""
+    ax, ay = acceleration
+    v = cfg.vehicle
+    a, h, L = v.a, v.cg_height, v.wheelbase
+    load = axle_loads(ax, h, a, L - a, v.gravity)[1]
+    if not load > 0.1 * v.gravity * a:
+        return _NAN, _NAN
+    inertia = v.yaw_radius_of_gyration ** 2 * yaw_acc
+    front = ay * (L - a) + inertia
+    return (ax * L + math.tan(steer) * front) / load, (ay * a - inertia) / load
