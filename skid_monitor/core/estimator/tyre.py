@@ -101,14 +101,9 @@ class TyreModel:
         ur = vy - b * r
         c = self.shape
         c_f, c_r = self.c_front, self.c_rear
-        fmax_f = mu * self.load_front
-        if self.driven_front:
-            fmax_f *= capacity
-        fmax_r = mu * self.load_rear
-        if self.driven_rear:
-            fmax_r *= capacity
-        xf = c_f / (c * fmax_f) * (math.atan2(uf, vxe) - delta)  # B·α
-        xr = c_r / (c * fmax_r) * math.atan2(ur, vxe)
+        fmax_f, fmax_r, b_f, b_r = self.peaks(mu, capacity)
+        xf = b_f * (math.atan2(uf, vxe) - delta)  # B·α
+        xr = b_r * math.atan2(ur, vxe)
         arg_f = c * math.atan(xf)
         arg_r = c * math.atan(xr)
         f_front = -fmax_f * math.sin(arg_f)
