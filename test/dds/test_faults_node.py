@@ -156,6 +156,7 @@ def test_garbage_inputs_friction_topic_and_parameter_changes(start_node, dds_pee
     from rcl_interfaces.srv import SetParameters
 
     samples, params = bend()
+    params = {**params, "friction.learn": False}  # φ the parameter's, or the topic's while fresh
     node = start_node(ros_domain, node_args(params))
     peer = dds_peer(ros_domain)
     pubs, _clock, diag, risk = setup_peer(peer, sim_time=False)

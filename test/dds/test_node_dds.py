@@ -343,7 +343,8 @@ def test_road_friction_overrides_phi_until_friction_timeout_and_is_refused_outsi
     estimator.friction_prior_std·phi (INTERFACE.md's default, 0.5)."""
     from std_msgs.msg import Float64
 
-    node = sim_node(start_node, ros_domain, tmp_path, friction_timeout=FRICTION_TIMEOUT, phi=0.8)
+    node = sim_node(start_node, ros_domain, tmp_path, friction_timeout=FRICTION_TIMEOUT, phi=0.8,
+                    **{"friction.learn": False})  # after the topic, the parameter (learned: test_friction_learned)
     peer = dds_peer(ros_domain)
     outs = output_recorders(peer)
     friction = peer.publisher(Float64, "road_friction", reliable(100))

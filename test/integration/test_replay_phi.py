@@ -27,7 +27,9 @@ SOURCES = {"told", "learned", "prior"}
 
 
 def _run(out: Path, topic_map: dict[str, str] | None):
-    params = load_params_file(SAMPLE_PARAMS)
+    """The replay with ``friction.learn`` off: the outputs' plumbing with the parameter as the prior
+    (what the learned estimate does is test_friction_learned.py's)."""
+    params = {**load_params_file(SAMPLE_PARAMS), "friction.learn": False}
     rep = replay_bag(SAMPLE_BAG, out, params, topic_map, plot=False, progress=False, keep_results=True)
     return params, rep, read_csv(out / "result.csv"), _bag(out / "output_bag")
 

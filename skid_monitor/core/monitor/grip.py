@@ -136,7 +136,7 @@ class PeakSlip:
             self._since = t
         if ratio < self._low:
             self._low = ratio
-        if t - self._since >= self.hold_time and self._low > self.per_mu:
+        if t - self._since >= self.hold_time - 1e-6 and self._low > self.per_mu:  # 1 µs: times through ns
             self.per_mu = self._low
         return self.per_mu
 

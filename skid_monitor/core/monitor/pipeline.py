@@ -66,6 +66,7 @@ GAIN_RATE_MIN = 0.0175  # rad/s, a rear slip angle rising faster than this (1°/
 GAIN_SHARE = 0.15  # the axle still gains force: its curve's slope above this share of its secant (the
 #                    magic formula's at 97 % of its peak, C = 1.3)
 CURVE_EVERY = 0.05  # s, the tyre curves are read this often (each reading weighs the time since the last)
+TIME_EPS = 1e-6  # s, cycle times closer than this count as equal (a node's cycle time comes through ns)
 _FRONT_AT_PEAK = FRONT_PEAK / FRONT_PLOW  # of front_sliding_threshold: the front axle at the top of its curve
 PEAK_RATE = 0.02  # rad/s, a rear slip angle changing slower than this is held (grip.PeakSlip)
 
@@ -352,7 +353,7 @@ class Monitor:
             # road has (a force too small to be measured, a stuck accelerometer's, is no reading; nor a
             # slip angle at parking speed, which is the steering geometry's)
             grip.read(grip.used, cfg.friction_peak_std, dt, True, cfg.friction_bound_share)
-        if acc is not None and free and t - self._t_curves >= CURVE_EVERY:
+        if acc is not None and free and t - self._t_curves >= CURVE_EVERY - TIME_EPS:
             self._read_curves(t - self._t_curves if self._t_curves > _NINF else dt, acc, angle, slip)
             self._t_curves = t
         value, std, learned = grip.reading(cfg.friction_bound_share)
