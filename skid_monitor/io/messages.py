@@ -389,17 +389,24 @@ def vehicle_speed_from_twist(msg: Any, t: float, frame_id: str = "") -> VehicleS
     return VehicleSpeed(t, float(msg.twist.linear.x))
 
 
+def _speed_with_covariance(twist: Any, t: float, frame: str, frame_id: str) -> VehicleSpeed | str:
+    """A TwistWithCovariance's linear.x (m/s) at ``t`` (s) in ``frame``, its covariance[0] the variance
+    (``twist_variance``): ``frame_id_mismatch`` when ``frame_id`` is set and is not ``frame``,
+    ``invalid_covariance`` when the variance is negative or nan."""
+    if frame_id and frame != frame_id:
+        return "frame_id_mismatch"
+    var = twist_variance(twist.covariance)
+    if var is None:
+        return INVALID_COVARIANCE
+    return VehicleSpeed(t, float(twist.twist.linear.x), var)
+
+
 def vehicle_speed_from_odometry(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:
     """A VehicleSpeed at ``t`` (s) from an Odometry: twist.twist.linear.x, m/s, signed, in the frame
     child_frame_id (REP-105: the body), with twist.covariance[0] as its variance where given
     (``twist_variance``; ``invalid_covariance`` when negative or nan); ``frame_id_mismatch`` when
     ``frame_id`` is set and differs."""
-    if frame_id and msg.child_frame_id != frame_id:
-        return "frame_id_mismatch"
-    var = twist_variance(msg.twist.covariance)
-    if var is None:
-        return INVALID_COVARIANCE
-    return VehicleSpeed(t, float(msg.twist.twist.linear.x), var)
+    return _speed_with_covariance(msg.twist, t, msg.child_frame_id, frame_id)
 
 
 def vehicle_speed_from_twist_covariance(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:
@@ -408,12 +415,7 @@ def vehicle_speed_from_twist_covariance(msg: Any, t: float, frame_id: str = "") 
     variance where given (``twist_variance``; ``invalid_covariance`` when negative or nan);
     ``frame_id_mismatch`` when ``frame_id`` is set and differs. linear.y and the angular terms are
     not used."""
-    if frame_id and msg.header.frame_id != frame_id:
-        return "frame_id_mismatch"
-    var = twist_variance(msg.twist.covariance)
-    if var is None:
-        return INVALID_COVARIANCE
-    return VehicleSpeed(t, float(msg.twist.twist.linear.x), var)
+    return _speed_with_covariance(msg.twist, t, msg.header.frame_id, frame_id)
 
 
 def vehicle_speed_from_report(msg: Any, t: float, frame_id: str = "") -> VehicleSpeed | str:

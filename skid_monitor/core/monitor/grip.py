@@ -29,12 +29,13 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-__all__ = ["MU_MAX", "MU_MIN", "SLIP_FORCE_MIN", "SLIP_MIN", "FrictionEstimator", "FrictionReading", "PeakSlip",
-           "longitudinal_curve", "slip_friction", "truncated_normal"]
+__all__ = ["MU_MAX", "MU_MIN", "SLIP_FORCE_MIN", "SLIP_MIN", "TIME_EPS", "FrictionEstimator", "FrictionReading",
+           "PeakSlip", "longitudinal_curve", "slip_friction", "truncated_normal"]
 
 MU_MIN, MU_MAX = 0.05, 2.5  # the range of the learned friction
 LEARNED_SHARE = 0.9  # the estimate counts as learned while its σ is below this share of the prior's
 READING_TAU = 0.2  # s, readings of consecutive cycles are one independent reading per this long
+TIME_EPS = 1e-6  # s, times closer than this count as equal (a node's cycle time comes through ns)
 SLIP_MIN = 0.01  # the slip slope reads nothing below this drive slip (the wheel-speed noise's)
 SLIP_FORCE_MIN = 0.1  # ... nor below this force per load (its relative error)
 SLIP_SD_MAX = 1.0  # a slip-slope reading with a σ beyond this is no reading
@@ -136,7 +137,7 @@ class PeakSlip:
             self._since = t
         if ratio < self._low:
             self._low = ratio
-        if t - self._since >= self.hold_time - 1e-6 and self._low > self.per_mu:  # 1 µs: times through ns
+        if t - self._since >= self.hold_time - TIME_EPS and self._low > self.per_mu:
             self.per_mu = self._low
         return self.per_mu
 

@@ -25,6 +25,7 @@ from skid_monitor.core.monitor.grip import (
     MU_MIN,
     SLIP_FORCE_MIN,
     SLIP_MIN,
+    TIME_EPS,
     FrictionEstimator,
     PeakSlip,
     slip_friction,
@@ -66,7 +67,6 @@ GAIN_RATE_MIN = 0.0175  # rad/s, a rear slip angle rising faster than this (1°/
 GAIN_SHARE = 0.15  # the axle still gains force: its curve's slope above this share of its secant (the
 #                    magic formula's at 97 % of its peak, C = 1.3)
 CURVE_EVERY = 0.05  # s, the tyre curves are read this often (each reading weighs the time since the last)
-TIME_EPS = 1e-6  # s, cycle times closer than this count as equal (a node's cycle time comes through ns)
 _FRONT_AT_PEAK = FRONT_PEAK / FRONT_PLOW  # of front_sliding_threshold: the front axle at the top of its curve
 PEAK_RATE = 0.02  # rad/s, a rear slip angle changing slower than this is held (grip.PeakSlip)
 
