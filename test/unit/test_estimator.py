@@ -19,7 +19,7 @@ from skid_monitor.core.estimator import (
     States,
     peak_slip_angle,
 )
-from skid_monitor.core.estimator.observations import ObservationNoise
+from skid_monitor.core.estimator.observations import ObservationModel, ObservationNoise
 from skid_monitor.core.estimator.process import ProcessInput
 from skid_monitor.core.estimator.states import row
 from skid_monitor.core.estimator.tyre import AxleForces
@@ -55,8 +55,9 @@ def test_fast_update_matches_filterpy():
                              [0.0, 0.01, 0.0, 0.0, 0.01, 0.0], [0.0, 0.02, 0.0, 0.0, 0.0, 0.04]])
     H = np.array([0.99, 0.1, 0.8, 0.0, 0.3, 0.2])
     z, hx, var = 10.4, 10.1, 0.02
+    obs = OBSERVATIONS[Observation.VEHICLE_SPEED]  # a row of the table without a prebuilt H or an admits rule
     for est in (a, b):
-        assert est._update(z, hx, tuple(H.tolist()), var)
+        assert est._observe(obs, z, (hx, tuple(H.tolist())), var)
     np.testing.assert_allclose(a.x, b.x, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(a.P, b.P, rtol=1e-9, atol=1e-12)
 
@@ -268,8 +269,9 @@ def test_every_update_goes_through_the_observation_table_from_its_sample_kind():
     current: list[ObservationKind] = []
     observe, dispatch = est._observe, est.predict_and_observe
 
-    def spy_observe(obs: Observation, *args: object) -> bool:
-        seen.append((current[-1], obs))
+    def spy_observe(obs: ObservationModel, *args: object) -> bool:
+        assert OBSERVATIONS[obs.name] is obs  # a row of the table itself
+        seen.append((current[-1], obs.name))
         return observe(obs, *args)
 
     def spy_dispatch(t: float, kind: ObservationKind, z: tuple[float, ...]) -> str:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from skid_monitor.core.estimator.observations import (
     STEADY_TIME,
     Observation,
     ObservationKind,
+    ObservationModel,
     ObservationNoise,
 )
 from skid_monitor.core.estimator.process import (
@@ -60,9 +61,11 @@ REJECT_NONFINITE = "nonfinite"
 _isfinite = math.isfinite
 _WHEELS, _YAW_RATE, _STEERING = ObservationKind.WHEELS, ObservationKind.YAW_RATE, ObservationKind.STEERING
 _ACCELERATION, _VEHICLE_SPEED = ObservationKind.ACCELERATION, ObservationKind.VEHICLE_SPEED
-_FRONT, _REAR, _GYRO = Observation.FRONT_AXLE_SPEED, Observation.REAR_AXLE_SPEED, Observation.GYRO
-_LATERAL, _STEADY = Observation.LATERAL_ACCELERATION, Observation.STEADY_CORNERING
-_STANDSTILL, _SPEED = Observation.STANDSTILL, Observation.VEHICLE_SPEED
+# the rows of the observation table
+_FRONT, _REAR = OBSERVATIONS[Observation.FRONT_AXLE_SPEED], OBSERVATIONS[Observation.REAR_AXLE_SPEED]
+_GYRO, _LATERAL = OBSERVATIONS[Observation.GYRO], OBSERVATIONS[Observation.LATERAL_ACCELERATION]
+_STEADY, _STANDSTILL = OBSERVATIONS[Observation.STEADY_CORNERING], OBSERVATIONS[Observation.STANDSTILL]
+_SPEED = OBSERVATIONS[Observation.VEHICLE_SPEED]
 _VX, _VY, _R, _BG, _K, _MU = (States.V_X, States.V_Y, States.YAW_RATE, States.GYRO_BIAS, States.ACCEL_SCALE,
                               States.FRICTION)
 
@@ -108,8 +111,8 @@ class Estimator:
         self._F = np.eye(n)
         self._eye = np.eye(n)
         self._H = np.zeros(n)  # the row of the current update, unless it is one of the prebuilt:
-        gyro_row = OBSERVATIONS[_GYRO].h([0.0] * n)[1]  # the gyro's (the most frequent) does not depend on x
-        self._H_fixed: dict[Observation, Array] = {_GYRO: np.array(gyro_row)}
+        gyro_row = _GYRO.h([0.0] * n)[1]  # the gyro's (the most frequent) does not depend on x
+        self._H_fixed: dict[Observation, Array] = {_GYRO.name: np.array(gyro_row)}
         self._Qh = np.zeros((n, n))
         self._qh_h, self._qh_acc = -1.0, False  # step (s) and process-noise kind for which _Qh holds
         self._u = ProcessInput()
@@ -330,11 +333,17 @@ class Estimator:
             self.restart(self.t)
 
     # ---------------------------------------------------------------- measurement update
-    def _update(self, z: float, hx: float, row: Row, var: float, H: Array | None = None) -> bool:
-        """Scalar update z ≈ hx with row H (``row``; ``H``: the same row as a prebuilt array, if given);
-        False if the innovation χ² is beyond the gate."""
+    def _observe(self, obs: ObservationModel, z: float, predicted: tuple[float, Row], var: float) -> bool:
+        """Scalar update z ≈ h(x) with one row ``obs`` of the observation table: ``predicted`` =
+        ``obs.h(x, …)`` = (h(x), H) and ``var`` = ``obs.variance(noise, …)``, R in z's unit squared.
+        False if the row does not admit z or the innovation χ² is beyond the gate."""
+        hx, row = predicted
+        admits = obs.admits
+        if admits is not None and not admits(z, hx, var):
+            return False
         backend = self._backend
         ph = backend.ph
+        H = self._H_fixed.get(obs.name)  # the same row, prebuilt (the gyro's)
         if H is None:
             H = self._H
             H[:] = row
@@ -347,18 +356,6 @@ class Estimator:
             return False
         backend.update(H, p, S, z, hx, var)
         return True
-
-    def _observe(self, obs: Observation, z: float, h_args: tuple[Any, ...] = (),
-                 r_args: tuple[Any, ...] = ()) -> bool:
-        """Scalar update with the observation table's row ``obs``: h(x, *h_args), its H and
-        R(noise, *r_args); False if the row does not admit z or the innovation is beyond the gate."""
-        model = OBSERVATIONS[obs]
-        hx, row = model.h(self.x.tolist(), *h_args)
-        var = model.variance(self._noise, *r_args)
-        admits = model.admits
-        if admits is not None and not admits(z, hx, var):
-            return False
-        return self._update(z, hx, row, var, self._H_fixed.get(obs))
 
     # ---------------------------------------------------------------- samples
     def _steering(self, t: float, z: tuple[float, ...]) -> str:
@@ -389,8 +386,8 @@ class Estimator:
         est_mu = cfg.estimate_mu and not self.phi_informed
         if forces.saturation > SAT_MAX and not est_mu:  # near the peak the model says nothing about α …
             return ACCEPTED  # … but with μ estimated, exactly there it says something about μ
-        ok = self._observe(_LATERAL, ay, (forces, math.cos(u.delta), cfg.mass, _clamp_k(x[_K]), est_mu),
-                           (forces.saturation, elapsed))
+        ok = self._observe(_LATERAL, ay, _LATERAL.h(x, forces, math.cos(u.delta), cfg.mass, _clamp_k(x[_K]), est_mu),
+                           _LATERAL.variance(self._noise, forces.saturation, elapsed))
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def _steady_anchor(self, x: list[float], ay: float, elapsed: float) -> None:
@@ -416,7 +413,8 @@ class Estimator:
         if self._steady < STEADY_TIME or abs(ay) < STEADY_AY:
             return
         cfg = self.cfg  # one-sided (the table's admits): a reading clearly less than r·v_x leaves k alone
-        self._observe(_STEADY, ay, (_clamp_k(x[_K]),), (elapsed, (cfg.wheelbase - cfg.a) * rdot))
+        self._observe(_STEADY, ay, _STEADY.h(x, _clamp_k(x[_K])),
+                      _STEADY.variance(self._noise, elapsed, (cfg.wheelbase - cfg.a) * rdot))
 
     def _gyro(self, t: float, z: tuple[float, ...]) -> str:
         """r + b_g (rad/s) observed; the first sample initialises r."""
@@ -426,7 +424,8 @@ class Estimator:
             x[_R] = r - x[_BG]
         if t > self._t_gyro:
             self._t_gyro = t
-        return ACCEPTED if self._observe(_GYRO, r) else REJECT_OUTLIER
+        ok = self._observe(_GYRO, r, _GYRO.h(x.tolist()), _GYRO.variance(self._noise))
+        return ACCEPTED if ok else REJECT_OUTLIER
 
     def _vehicle_speed(self, _t: float, z: tuple[float, ...]) -> str:
         """v_x observed, with z's own variance if it has one; the first speed before any wheel speeds
@@ -437,7 +436,8 @@ class Estimator:
             self.x[_VY] = 0.0
             self.initialised = True
             return ACCEPTED
-        ok = self._observe(_SPEED, v, (), (None if len(z) < 2 else z[1],))
+        var = _SPEED.variance(self._noise, None if len(z) < 2 else z[1])
+        ok = self._observe(_SPEED, v, _SPEED.h(self.x.tolist()), var)
         return ACCEPTED if ok else REJECT_OUTLIER
 
     def _wheels(self, t: float, z: tuple[float, ...]) -> str:
@@ -456,13 +456,14 @@ class Estimator:
                 tried += 1
                 v = rd * (0.5 * (fl + fr) if side == 0.0 else (fl if side < 0.0 else fr))
                 delta = self._u.delta
-                accepted += self._observe(_FRONT, v, (math.cos(delta), math.sin(delta), side, cfg.a), (side,))
+                predicted = _FRONT.h(self.x.tolist(), math.cos(delta), math.sin(delta), side, cfg.a)
+                accepted += self._observe(_FRONT, v, predicted, _FRONT.variance(self._noise, side))
         if drive != "rear":
             side = _side(rl, rr, half)
             if side is not None:
                 tried += 1
                 v = rd * (0.5 * (rl + rr) if side == 0.0 else (rl if side < 0.0 else rr))
-                accepted += self._observe(_REAR, v, (side,), (side,))
+                accepted += self._observe(_REAR, v, _REAR.h(self.x.tolist(), side), _REAR.variance(self._noise, side))
         if tried and not accepted:
             return self._wheels_rejected(t)
         if accepted and drive != "all":
@@ -474,7 +475,8 @@ class Estimator:
                 or lim <= abs(rr) * rd < inf) and (_isfinite(fl) or _isfinite(fr) or _isfinite(rl)
                                                    or _isfinite(rr)):
             for state in (_VY, _R):  # at rest the car neither moves sideways nor turns: learns b_g
-                self._observe(_STANDSTILL, 0.0, (state,))
+                predicted = _STANDSTILL.h(self.x.tolist(), state)
+                self._observe(_STANDSTILL, 0.0, predicted, _STANDSTILL.variance(self._noise))
         return ACCEPTED
 
     def _first_wheels(self, t: float, fl: float, fr: float, rl: float, rr: float) -> str:

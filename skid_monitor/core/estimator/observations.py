@@ -180,9 +180,10 @@ def _vehicle_speed_variance(noise: ObservationNoise, given: float | None = None)
 
 @dataclass(frozen=True, slots=True)
 class ObservationModel:
-    """One row of the table: the sample kind it comes from, h(x) with its H, R from the noise
-    settings, and the unit of z."""
+    """One row of the table: its name, the sample kind it comes from, h(x) with its H, R from the
+    noise settings, and the unit of z."""
 
+    name: Observation
     kind: ObservationKind  # the sample it is taken from
     h: Callable[..., tuple[float, Row]]  # (x, context…) -> (h(x), H)
     variance: Callable[..., float]  # (ObservationNoise, context…) -> R
@@ -192,14 +193,14 @@ class ObservationModel:
 
 _WHEELS, _YAW, _ACC = ObservationKind.WHEELS, ObservationKind.YAW_RATE, ObservationKind.ACCELERATION
 
-OBSERVATIONS: dict[Observation, ObservationModel] = {
-    Observation.FRONT_AXLE_SPEED: ObservationModel(_WHEELS, front_axle_speed, ObservationNoise.axle, "m/s"),
-    Observation.REAR_AXLE_SPEED: ObservationModel(_WHEELS, rear_axle_speed, ObservationNoise.axle, "m/s"),
-    Observation.STANDSTILL: ObservationModel(_WHEELS, standstill, _standstill_variance, "m/s | rad/s"),
-    Observation.GYRO: ObservationModel(_YAW, gyro, _gyro_variance, "rad/s"),
-    Observation.LATERAL_ACCELERATION: ObservationModel(_ACC, lateral_acceleration, ObservationNoise.lateral, "m/s²"),
-    Observation.STEADY_CORNERING: ObservationModel(_ACC, steady_lateral_acceleration, _steady_variance, "m/s²",
-                                                   _steady_admits),
-    Observation.VEHICLE_SPEED: ObservationModel(ObservationKind.VEHICLE_SPEED, vehicle_speed,
-                                                _vehicle_speed_variance, "m/s"),
-}
+OBSERVATIONS: dict[Observation, ObservationModel] = {m.name: m for m in (
+    ObservationModel(Observation.FRONT_AXLE_SPEED, _WHEELS, front_axle_speed, ObservationNoise.axle, "m/s"),
+    ObservationModel(Observation.REAR_AXLE_SPEED, _WHEELS, rear_axle_speed, ObservationNoise.axle, "m/s"),
+    ObservationModel(Observation.STANDSTILL, _WHEELS, standstill, _standstill_variance, "m/s | rad/s"),
+    ObservationModel(Observation.GYRO, _YAW, gyro, _gyro_variance, "rad/s"),
+    ObservationModel(Observation.LATERAL_ACCELERATION, _ACC, lateral_acceleration, ObservationNoise.lateral, "m/s²"),
+    ObservationModel(Observation.STEADY_CORNERING, _ACC, steady_lateral_acceleration, _steady_variance, "m/s²",
+                     _steady_admits),
+    ObservationModel(Observation.VEHICLE_SPEED, ObservationKind.VEHICLE_SPEED, vehicle_speed,
+                     _vehicle_speed_variance, "m/s"),
+)}

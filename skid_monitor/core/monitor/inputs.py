@@ -6,7 +6,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from skid_monitor.core.estimator import ACCEPTED, REJECT_NONFINITE, Estimator
+from skid_monitor.core.estimator import ACCEPTED, REJECT_NONFINITE, Estimator, ObservationKind
 from skid_monitor.core.monitor.config import MAX_SPEED, MonitorConfig
 from skid_monitor.core.samples import Acceleration, RoadFriction, Steering, VehicleSpeed, WheelSpeeds, YawRate
 
@@ -19,6 +19,8 @@ REJECT_IMPLAUSIBLE = "implausible"
 STANDBY = "standby"  # a vehicle speed beside fresh undriven wheels (vehicle_speed.use: fallback): kept, not used
 _isfinite = math.isfinite
 _NAN = math.nan
+_WHEELS, _YAW_RATE, _STEERING = ObservationKind.WHEELS, ObservationKind.YAW_RATE, ObservationKind.STEERING
+_ACCELERATION, _VEHICLE_SPEED = ObservationKind.ACCELERATION, ObservationKind.VEHICLE_SPEED
 
 Handler = Callable[[Any], str]
 
@@ -52,7 +54,7 @@ class Inputs:
         w_max = self.cfg.max_wheel_speed
         if abs(fl) > w_max or abs(fr) > w_max or abs(rl) > w_max or abs(rr) > w_max:  # nan compares False
             return REJECT_IMPLAUSIBLE
-        why = self.est.wheels(s.t, fl, fr, rl, rr)
+        why = self.est.predict_and_observe(s.t, _WHEELS, (fl, fr, rl, rr))
         if not why and (frl or frr):
             self.w_rear_prev = self.w_rear
             self.w_rear = 0.5 * (rl + rr) if frl and frr else (rl if frl else rr)
@@ -61,20 +63,20 @@ class Inputs:
     def yaw_rate(self, s: YawRate) -> str:
         if not _isfinite(s.r):
             return REJECT_NONFINITE
-        return self.est.yaw_rate(s.t, s.r) if abs(s.r) <= MAX_YAW_RATE else REJECT_IMPLAUSIBLE
+        return self.est.predict_and_observe(s.t, _YAW_RATE, (s.r,)) if abs(s.r) <= MAX_YAW_RATE else REJECT_IMPLAUSIBLE
 
     def steering(self, s: Steering) -> str:
         if not _isfinite(s.angle):
             return REJECT_NONFINITE
         delta = s.angle if s.road_wheel else s.angle / self.cfg.steering_ratio
-        return self.est.steering(s.t, delta) if abs(delta) <= MAX_STEER else REJECT_IMPLAUSIBLE
+        return self.est.predict_and_observe(s.t, _STEERING, (delta,)) if abs(delta) <= MAX_STEER else REJECT_IMPLAUSIBLE
 
     def acceleration(self, s: Acceleration) -> str:
         if not (_isfinite(s.ax) or _isfinite(s.ay)):
             return REJECT_NONFINITE
         if abs(s.ax) > MAX_ACCEL or abs(s.ay) > MAX_ACCEL:
             return REJECT_IMPLAUSIBLE
-        return self.est.acceleration(s.t, s.ax, s.ay)
+        return self.est.predict_and_observe(s.t, _ACCELERATION, (s.ax, s.ay))
 
     def road_friction(self, s: RoadFriction) -> str:
         if not _isfinite(s.phi):
@@ -94,4 +96,4 @@ class Inputs:
             return REJECT_IMPLAUSIBLE
         if not self.cfg.vehicle_speed_always and s.t - self.est.undriven_time <= self.cfg.input_timeout:
             return STANDBY  # the undriven wheels give v_x; this speed stands by for when they fall silent
-        return self.est.vehicle_speed(s.t, s.v, var) if given else self.est.vehicle_speed(s.t, s.v)
+        return self.est.predict_and_observe(s.t, _VEHICLE_SPEED, (s.v, var) if given else (s.v,))
