@@ -34,7 +34,7 @@ from skid_monitor.core.estimator.observations import (
 from skid_monitor.core.estimator.process import (
     GYRO_HOLD,
     MAX_GAP,
-    MAX_STEP,
+    ONE_STEP,
     ProcessInput,
     ProcessModel,
     process_noise,
@@ -314,7 +314,7 @@ class Estimator:
     def _propagate(self, u: ProcessInput) -> None:
         """P ← F·P·Fᵀ + Q·h in the Euler steps of the time accumulated since the last propagation."""
         dt, self._p_dt = self._p_dt, 0.0
-        n, h = (1, dt) if dt <= MAX_STEP else substeps(dt)
+        n, h = (1, dt) if dt <= ONE_STEP else substeps(dt)
         Qh = self._Qh
         if dt > MAX_GAP:  # a long silence: the dynamics are not trusted, only the noise grows
             F = self._eye

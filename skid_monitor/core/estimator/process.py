@@ -25,10 +25,11 @@ from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.states import States, row
 from skid_monitor.core.estimator.tyre import TyreModel
 
-__all__ = ["GYRO_HOLD", "KIN_TAU", "MAX_GAP", "MAX_STEP", "Jacobian", "ProcessInput", "ProcessModel", "process_noise",
-           "substeps"]
+__all__ = ["GYRO_HOLD", "KIN_TAU", "MAX_GAP", "MAX_STEP", "ONE_STEP", "Jacobian", "ProcessInput", "ProcessModel",
+           "process_noise", "substeps"]
 
 MAX_STEP = 0.01  # s, longest explicit Euler step
+ONE_STEP = MAX_STEP * (1.0 + 0.5e-9)  # s, up to this one step (inside substeps' tolerance: rounding splits none)
 MAX_GAP = 2.0  # s, a longer silence is propagated in one coarse step
 GYRO_HOLD = 0.03  # s, without a gyro sample for longer r follows the tyre model again
 KIN_TAU = 0.1  # s, relaxation time to the kinematic single track at low speed
@@ -152,7 +153,7 @@ class ProcessModel:
         s = x.tolist()
         vx, vy, r = s[_VX], s[_VY], s[_R]
         f = self.derivatives
-        if dt <= MAX_STEP:  # the common case: one step
+        if dt <= ONE_STEP:  # the common case: one step
             dvx, dvy, dr, _j = f(vx, vy, r, u)
             x[_VX], x[_VY], x[_R] = vx + dt * dvx, vy + dt * dvy, r + dt * dr
             return
