@@ -19,6 +19,7 @@ REQUIRES = [
     "rosbags>=0.10",
     "matplotlib>=3.7",
     "tqdm>=4.60",
+    "numba>=0.59",  # estimator.backend: compiled (imported only then)
 ]
 
 EXTRAS = {

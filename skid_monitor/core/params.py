@@ -242,9 +242,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("estimator.tyre_model_noise", 5.0, "tyre-model error of the lateral acceleration (1σ per 10 ms of "
        "anchoring); weighs the tyre model's a_y pseudo-measurement against the integrated IMU", "m/s²",
        lo=0.0, lo_open=True, hi=100.0),
-    _p("estimator.backend", "fast", "Kalman filter implementation: fast (preallocated numpy, the default) "
-       "or filterpy (filterpy's ExtendedKalmanFilter predict/update, the reference)",
-       choices=("fast", "filterpy")),
+    _p("estimator.backend", "fast", "Kalman filter implementation: fast (preallocated numpy, the default), "
+       "filterpy (filterpy's ExtendedKalmanFilter predict/update, the reference) or compiled (numba "
+       "kernels, compiled on the first start after an install and cached)",
+       choices=("fast", "filterpy", "compiled")),
     _p("estimator.model_speed", 3.0, "below this speed the lateral states follow the kinematic "
        "single track instead of the tyre model", "m/s", lo=0.0, lo_open=True, hi=50.0),
     # CAN (instead of the input topics, when can.interface is set)

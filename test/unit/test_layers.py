@@ -34,7 +34,7 @@ THIRD_PARTY: dict[str, tuple[set[str] | None, bool]] = {
     "can": (None, False),
     "io": (None, False),
     "parallel": ({"dask", "distributed"}, False),
-    "core": ({"numpy", "filterpy"}, False),
+    "core": ({"numpy", "filterpy", "numba"}, False),
     "errors": (set(), False),
     "__init__": (set(), False),
 }

@@ -47,6 +47,7 @@ MODULES: dict[str, tuple[str | None, str | None]] = {
     "fsspec": ("fsspec", None),
     "bokeh": ("bokeh", None),  # Dask's dashboard, used where installed; with the fleet extra (pip)
     "scipy": ("scipy", "python3-scipy"),
+    "numba": ("numba", "python3-numba"),  # estimator.backend: compiled
     "pytest": ("pytest", "python3-pytest"),
     "hypothesis": ("hypothesis", "python3-hypothesis"),
     "psutil": ("psutil", "python3-psutil"),

@@ -8,6 +8,8 @@ estimator and changed in place; the estimator predicts the state, builds F, Q, H
 - ``fast``: the same equations on preallocated arrays; the Joseph update exploits that H is one
   row (A = I − K·Hᵀ, S = H·P·H + R: A·P·Aᵀ + R·K·Kᵀ = P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ, one
   rank-2 product).
+- ``compiled``: the fast backend's equations as numba kernels (``kernels.py``), one compiled call
+  per propagation and per update; numba is imported when the first one is built.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from skid_monitor.core.estimator.config import BACKENDS
 from skid_monitor.core.estimator.states import N_STATES
 from skid_monitor.errors import ParameterError
 
-__all__ = ["Backend", "FastBackend", "FilterpyBackend", "make_backend", "state_arrays"]
+__all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "make_backend", "state_arrays"]
 
 Array = npt.NDArray[np.float64]
 
@@ -154,10 +156,33 @@ class FilterpyBackend:
         self._take_back()
 
 
-def make_backend(name: str, x: Array, P: Array) -> FastBackend | FilterpyBackend:
+class CompiledBackend:
+    """The numba kernels of ``kernels.py`` on the estimator's x and P (imported on first use: numba
+    and the kernels' cache load only for ``estimator.backend: compiled``)."""
+
+    __slots__ = ("P", "_T", "_propagate", "_update", "ph", "x")
+
+    def __init__(self, x: Array, P: Array) -> None:
+        from skid_monitor.core.estimator import kernels
+
+        self.x, self.P = x, P
+        self.ph = np.zeros(N_STATES)
+        self._T = np.zeros((N_STATES, N_STATES))
+        self._propagate, self._update = kernels.propagate, kernels.joseph_update
+
+    def propagate(self, F: Array, Q: Array, n: int) -> None:
+        self._propagate(self.P, F, Q, n, self._T)
+
+    def update(self, H: Array, ph: list[float], S: float, z: float, hx: float, var: float) -> None:
+        self._update(self.x, self.P, self.ph, S, z - hx)
+
+
+def make_backend(name: str, x: Array, P: Array) -> Backend:
     """The backend called ``name`` (one of BACKENDS) working on x and P."""
     if name == "fast":
         return FastBackend(x, P)
     if name == "filterpy":
         return FilterpyBackend(x, P)
+    if name == "compiled":
+        return CompiledBackend(x, P)
     raise ParameterError(f"estimator.backend: must be one of {', '.join(BACKENDS)}, got {name!r}")

@@ -10,7 +10,8 @@ from skid_monitor.errors import ParameterError
 
 __all__ = ["BACKENDS", "EstimatorConfig"]
 
-BACKENDS = ("fast", "filterpy")  # estimator.backend: hand-written numpy, filterpy's ExtendedKalmanFilter
+# estimator.backend: hand-written numpy, filterpy's ExtendedKalmanFilter (the reference), numba kernels
+BACKENDS = ("fast", "filterpy", "compiled")
 
 
 @dataclass(slots=True)

@@ -13,7 +13,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from skid_monitor.core.estimator.backends import Array, FastBackend, FilterpyBackend, make_backend, state_arrays
+from skid_monitor.core.estimator.backends import Array, Backend, make_backend, state_arrays
 from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.forecast import load_shares, rear_angle_ahead
 from skid_monitor.core.estimator.observations import (
@@ -113,7 +113,7 @@ class Estimator:
         self._Qh = np.zeros((n, n))
         self._qh_h, self._qh_acc = -1.0, False  # step (s) and process-noise kind for which _Qh holds
         self._u = ProcessInput()
-        self._backend: FastBackend | FilterpyBackend = make_backend(cfg.backend, self.x, self.P)
+        self._backend: Backend = make_backend(cfg.backend, self.x, self.P)
         self._backend_name = cfg.backend
         self.phi = 0.8
         self.phi_informed = False

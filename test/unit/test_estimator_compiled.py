@@ -1,0 +1,97 @@
+"""The compiled estimator backend (numba kernels, ``estimator.backend: compiled``) held to the
+filterpy reference: after every monitor cycle x and P within TOL relative (to max(1, |value|)), the
+skid-risk flag and status of every cycle and the monitor's counts identical.
+
+The runs: a power-oversteer skid and a straight run without one (the flags compared include raised
+ones and a run that raises none), a grip drop with μ estimated (μ's row and column in every update),
+the skid on the multi-body simulator too, and the bundled sample drive. The read-only install, the
+cache folder and what a start imports: test/integration/test_compiled_install.py.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from backend_pair import TOL, check_scenario, compare, deviation
+
+from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
+from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, state_arrays
+from skid_monitor.core.params import defaults
+from skid_monitor.sim.scenarios import catalogue
+
+DATA = Path(__file__).resolve().parents[2] / "skid_monitor" / "data"
+SCENARIOS = {s.name: s for s in catalogue()}
+
+
+@pytest.mark.parametrize(("name", "sim", "overrides", "skid"), [
+    pytest.param("power_oversteer_mu0.3", "std", {}, True, id="skid"),
+    pytest.param("straight_throttle_mu0.9", "std", {}, False, id="no_skid"),
+    pytest.param("mu_drop_0.8_to_0.3", "std", {"estimator.estimate_friction": True}, True, id="mu_estimated"),
+    pytest.param("power_oversteer_mu0.3", "mb", {}, True, id="skid_multibody"),
+])
+def test_compiled_follows_filterpy_on_simulated_runs(name: str, sim: str, overrides: dict[str, Any],
+                                                     skid: bool) -> None:
+    flags: list[bool] = []
+    check_scenario(SCENARIOS[name], overrides, "compiled", sim, flags)
+    assert any(flags) is skid, (name, sum(flags))
+
+
+def test_compiled_follows_filterpy_on_the_bundled_drive() -> None:
+    from skid_monitor.bag.reader import BagInput
+    from skid_monitor.io.param_files import load_params_file
+
+    params = load_params_file(DATA / "sample_drive.yaml")
+    with BagInput(DATA / "sample_drive.mcap", params) as source:
+        samples = list(source.samples())
+    n, dx, dp = compare(samples, params, "compiled")
+    assert n > 1000
+    assert dx < TOL and dp < TOL, (dx, dp)
+
+
+def test_kernels_agree_with_the_fast_backend_on_one_step() -> None:
+    """One propagation over several Euler steps and one update on a random positive-definite P:
+    the kernels and the numpy backend's equations give the same numbers."""
+    rng = np.random.default_rng(25)
+    n = 6
+    A = rng.normal(size=(n, n))
+    P0 = A @ A.T + n * np.eye(n)
+    F = np.eye(n) + 0.01 * rng.normal(size=(n, n))
+    Q = np.diag(rng.uniform(1e-4, 1e-2, n))
+    H = rng.normal(size=n)
+    x0 = rng.normal(size=n)
+    pair = []
+    for cls in (FastBackend, CompiledBackend):
+        x, P = state_arrays()
+        x[:], P[:] = x0, P0
+        backend = cls(x, P)
+        backend.propagate(F, Q, 3)
+        P.dot(H, out=backend.ph)
+        S = float(H @ P @ H) + 0.5
+        backend.update(H, backend.ph.tolist(), S, 1.25, float(H @ x), 0.5)
+        pair.append((x, P))
+    (xf, Pf), (xc, Pc) = pair
+    assert deviation(xc, xf) < TOL and deviation(Pc, Pf) < TOL
+
+
+def test_gate_decides_alike_with_compiled() -> None:
+    """An innovation beyond the gate leaves the compiled filter untouched, as the reference."""
+    p = defaults()
+    ests = [Estimator(EstimatorConfig.from_params({**p, "estimator.backend": b})) for b in ("compiled", "filterpy")]
+    for est in ests:
+        t = 0.0
+        for _ in range(50):
+            w = 10.0 / 0.29
+            assert est.wheels(t, w, w, w, w) == ACCEPTED
+            t += 0.01
+    x0 = [e.x.copy() for e in ests]
+    w = 40.0 / 0.29
+    assert [e.wheels(0.5, w, w, w, w) for e in ests] == ["outlier", "outlier"]
+    for e, x in zip(ests, x0, strict=True):
+        np.testing.assert_array_equal(e.x, x)
+    w = 10.05 / 0.29
+    assert [e.wheels(0.51, w, w, w, w) for e in ests] == [ACCEPTED, ACCEPTED]
+    assert deviation(ests[0].x, ests[1].x) < TOL and deviation(ests[0].P, ests[1].P) < TOL
+    assert ests[0].x[States.V_X] > x0[0][States.V_X]
