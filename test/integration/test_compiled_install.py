@@ -1,0 +1,132 @@
+"""``estimator.backend: compiled`` as an install runs it: a read-only copy of the package (as a colcon
+install tree or a system package is), started twice with HOME and XDG_CACHE_HOME in a fresh folder.
+
+The first start compiles the kernels and caches them in ``$XDG_CACHE_HOME/skid_monitor/numba`` (the
+package folder cannot take them), the second loads them from there without writing; both replays'
+result tables equal the fast backend's (flags and text identical, numbers within 1e-9 relative,
+V_Xstab within its search's resolution XTOL). As root (who writes anywhere), the replays run
+without CAP_DAC_OVERRIDE (setpriv), so that the read-only bits hold for them. And a start with any
+other backend imports no numba.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import shutil
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from skid_monitor.core.model import XTOL
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = REPO / "skid_monitor" / "data"
+TOL = 1e-9
+NO_OVERRIDE = ["setpriv", "--bounding-set", "-dac_override,-dac_read_search,-fowner", "--"]
+
+
+def _read_only(root: Path) -> None:
+    for path in [root, *root.rglob("*")]:
+        mode = path.stat().st_mode
+        path.chmod(mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
+
+
+def _params(tmp: Path, backend: str) -> Path:
+    doc = yaml.safe_load((DATA / "sample_drive.yaml").read_text(encoding="utf-8"))
+    doc["/**/skid_monitor"]["ros__parameters"]["estimator"] = {"backend": backend}
+    path = tmp / f"{backend}.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    return path
+
+
+def _replay(site: Path, tmp: Path, backend: str, out: Path, prefix: list[str]) -> subprocess.CompletedProcess[str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "SKID_MONITOR_CACHE"))}
+    env.update(PYTHONPATH=str(site), HOME=str(tmp / "home"), XDG_CACHE_HOME=str(tmp / "cache"))
+    code = "import skid_monitor, sys; print('PACKAGE', skid_monitor.__file__); from skid_monitor.cli import main; " \
+           "sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.run([*prefix, sys.executable, "-c", code, "replay", str(DATA / "sample_drive.mcap"), "--params",
+                           str(_params(tmp, backend)), "--out", str(out), "--no-bag"],
+                          env=env, capture_output=True, text=True, timeout=240, check=False, cwd=tmp)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"PACKAGE {site / 'skid_monitor' / '__init__.py'}" in proc.stdout
+    return proc
+
+
+def _table(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def _same_table(got: list[dict[str, str]], ref: list[dict[str, str]]) -> None:
+    assert len(got) == len(ref) > 1000
+    for a, b in zip(got, ref, strict=True):
+        for key, want in b.items():
+            try:
+                x, y = float(a[key]), float(want)
+            except ValueError:
+                assert a[key] == want, (key, a["t"])
+                continue
+            if not math.isfinite(y):
+                assert a[key] == want, (key, a["t"])
+            else:  # V_Xstab: the root its search brackets to XTOL, from inputs 1e-9 apart
+                tol = XTOL if key == "v_xstab" else TOL * max(1.0, abs(y))
+                assert abs(x - y) <= tol, (key, a["t"], x, y)
+        assert (a["skid_risk"], a["status"], a["reason"]) == (b["skid_risk"], b["status"], b["reason"])
+
+
+def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_reference(tmp_path: Path) -> None:
+    prefix: list[str] = []
+    if os.geteuid() == 0:
+        if shutil.which("setpriv") is None:
+            pytest.skip("root ignores read-only bits, and setpriv (util-linux) to drop that is not installed")
+        prefix = NO_OVERRIDE
+    site = tmp_path / "site"
+    shutil.copytree(REPO / "skid_monitor", site / "skid_monitor", ignore=shutil.ignore_patterns("__pycache__"))
+    _read_only(site)
+    (tmp_path / "home").mkdir()
+    try:
+        first = _replay(site, tmp_path, "compiled", tmp_path / "first", prefix)
+        cache = tmp_path / "cache" / "skid_monitor" / "numba"
+        entries = sorted(p for p in cache.rglob("*") if p.is_file())
+        kinds = {p.suffix for p in entries}
+        assert kinds == {".nbi", ".nbc"}, entries  # index and code of each kernel
+        assert {p.name.split(".")[1].split("-")[0] for p in entries} == {"_propagate", "_joseph_update"}
+        assert not (tmp_path / "home" / ".cache").exists()  # not numba's own fallback folder
+        assert not list(site.rglob("__pycache__"))
+        stamps = {p: p.stat().st_mtime_ns for p in entries}
+
+        second = _replay(site, tmp_path, "compiled", tmp_path / "second", prefix)
+        assert {p: p.stat().st_mtime_ns for p in sorted(p for p in cache.rglob("*") if p.is_file())} == stamps
+
+        _replay(site, tmp_path, "fast", tmp_path / "fast", prefix)
+        ref = _table(tmp_path / "fast" / "result.csv")
+        _same_table(_table(tmp_path / "first" / "result.csv"), ref)
+        _same_table(_table(tmp_path / "second" / "result.csv"), ref)
+        assert first.stdout.count("\n") == second.stdout.count("\n")
+    finally:
+        for path in [site, *site.rglob("*")]:
+            if path.is_dir():
+                path.chmod(path.stat().st_mode | stat.S_IWUSR)
+
+
+RUNNER = """\
+import sys
+from skid_monitor.core.monitor import Monitor
+m = Monitor({{"estimator.backend": {backend!r}}})
+print("NUMBA", "numba" in sys.modules, type(m.est._backend).__name__)
+"""
+
+
+@pytest.mark.parametrize(("backend", "imported"), [("fast", False), ("filterpy", False), ("compiled", True)])
+def test_only_the_compiled_backend_imports_numba(backend: str, imported: bool) -> None:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, "-c", RUNNER.format(backend=backend)], env=env, capture_output=True,
+                          text=True, timeout=120, check=True)
+    line = next(ln for ln in proc.stdout.splitlines() if ln.startswith("NUMBA "))
+    assert line.split()[1] == str(imported), line
