@@ -4,7 +4,9 @@ skid-risk flag and status of every cycle and the monitor's counts identical.
 
 The runs: a power-oversteer skid and a straight run without one (the flags compared include raised
 ones and a run that raises none), a grip drop with μ estimated (μ's row and column in every update),
-the skid on the multi-body simulator too, and the bundled sample drive. The read-only install, the
+the skid on the multi-body simulator too and without the accelerometer (the tyre model drives the
+lateral states), and the bundled sample drive. The compiled process model against the Python one
+branch by branch. The read-only install, the
 cache folder and what a start imports: test/integration/test_compiled_install.py.
 """
 
@@ -31,12 +33,14 @@ SCENARIOS = {s.name: s for s in catalogue()}
     pytest.param("straight_throttle_mu0.9", "std", {}, False, id="no_skid"),
     pytest.param("mu_drop_0.8_to_0.3", "std", {"estimator.estimate_friction": True}, True, id="mu_estimated"),
     pytest.param("power_oversteer_mu0.3", "mb", {}, True, id="skid_multibody"),
+    pytest.param("power_oversteer_mu0.3", "std", {"imu.use_acceleration": False}, None, id="tyre_model_drives"),
 ])
 def test_compiled_follows_filterpy_on_simulated_runs(name: str, sim: str, overrides: dict[str, Any],
-                                                     skid: bool) -> None:
+                                                     skid: bool | None) -> None:
     flags: list[bool] = []
     check_scenario(SCENARIOS[name], overrides, "compiled", sim, flags)
-    assert any(flags) is skid, (name, sum(flags))
+    if skid is not None:
+        assert any(flags) is skid, (name, sum(flags))
 
 
 def test_compiled_follows_filterpy_on_the_bundled_drive() -> None:
@@ -95,3 +99,39 @@ def test_gate_decides_alike_with_compiled() -> None:
     assert [e.wheels(0.51, w, w, w, w) for e in ests] == [ACCEPTED, ACCEPTED]
     assert deviation(ests[0].x, ests[1].x) < TOL and deviation(ests[0].P, ests[1].P) < TOL
     assert ests[0].x[States.V_X] > x0[0][States.V_X]
+
+
+@pytest.mark.parametrize("acc", [True, False])
+@pytest.mark.parametrize("gyro", [True, False])
+def test_compiled_process_model_follows_the_python_one(acc: bool, gyro: bool) -> None:
+    """predict and transition of ``CompiledProcessModel`` against ``ProcessModel`` over every branch:
+    pure kinematics, the tyre model with and without the accelerometer, the low-speed blend about the
+    gyro or the steering (both turning directions), one Euler step, sub-steps and a long gap."""
+    from skid_monitor.core.estimator.kernels import CompiledProcessModel
+    from skid_monitor.core.estimator.process import ProcessInput, ProcessModel
+    from skid_monitor.core.estimator.tyre import TyreModel
+
+    cfg = EstimatorConfig.from_params({**defaults(), "drive": "all"})  # capacity on both axles
+    tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
+    models = [cls(tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed) for cls in (ProcessModel,
+                                                                                         CompiledProcessModel)]
+    u = ProcessInput()
+    u.acc, u.gyro, u.a_x, u.a_y, u.day_dk, u.mu, u.capacity = acc, gyro, 0.7, 3.1, -2.4, 0.55, 0.8
+    checked = 0
+    for vx in (0.4, 1.2, 2.0, 2.6, 15.0):
+        for vy, r, delta in ((0.3, 0.4, 0.05), (-0.2, 0.3, -0.04), (0.5, -0.6, 0.08)):
+            for dt in (0.004, 0.027, 2.5):
+                u.delta = delta
+                x0 = np.array([vx, vy, r, 0.01, 0.02, 0.6])
+                xs, Fs = [], []
+                for model in models:
+                    x = x0.copy()
+                    model.predict(x, dt, u)
+                    F = np.eye(6)
+                    model.transition(F, x0, 0.005, u)
+                    xs.append(x)
+                    Fs.append(F)
+                assert deviation(xs[1], xs[0]) < 1e-12, (vx, vy, r, delta, dt)
+                assert deviation(Fs[1], Fs[0]) < 1e-12, (vx, vy, r, delta, dt)
+                checked += 1
+    assert checked == 45

@@ -21,10 +21,13 @@ import numpy as np
 import numpy.typing as npt
 
 from skid_monitor.core.estimator.config import BACKENDS
+from skid_monitor.core.estimator.process import ProcessModel
 from skid_monitor.core.estimator.states import N_STATES
+from skid_monitor.core.estimator.tyre import TyreModel
 from skid_monitor.errors import ParameterError
 
-__all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "make_backend", "state_arrays"]
+__all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "make_backend", "make_process",
+           "state_arrays"]
 
 Array = npt.NDArray[np.float64]
 
@@ -168,7 +171,7 @@ class CompiledBackend:
         self.x, self.P = x, P
         self.ph = np.zeros(N_STATES)
         self._T = np.zeros((N_STATES, N_STATES))
-        self._propagate, self._update = kernels.propagate, kernels.joseph_update
+        self._propagate, self._update = kernels.KERNELS.propagate, kernels.KERNELS.joseph_update
 
     def propagate(self, F: Array, Q: Array, n: int) -> None:
         self._propagate(self.P, F, Q, n, self._T)
@@ -186,3 +189,14 @@ def make_backend(name: str, x: Array, P: Array) -> Backend:
     if name == "compiled":
         return CompiledBackend(x, P)
     raise ParameterError(f"estimator.backend: must be one of {', '.join(BACKENDS)}, got {name!r}")
+
+
+def make_process(name: str, tyres: TyreModel, mass: float, wheelbase: float, yaw_radius: float,
+                 model_speed: float) -> ProcessModel:
+    """The process model of backend ``name``: the compiled one (``kernels.CompiledProcessModel``) for
+    ``compiled``, else ``ProcessModel`` (arguments as ProcessModel's)."""
+    if name == "compiled":
+        from skid_monitor.core.estimator.kernels import CompiledProcessModel
+
+        return CompiledProcessModel(tyres, mass, wheelbase, yaw_radius, model_speed)
+    return ProcessModel(tyres, mass, wheelbase, yaw_radius, model_speed)

@@ -13,7 +13,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from skid_monitor.core.estimator.backends import Array, Backend, make_backend, state_arrays
+from skid_monitor.core.estimator.backends import Array, Backend, make_backend, make_process, state_arrays
 from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.forecast import load_shares, rear_angle_ahead
 from skid_monitor.core.estimator.observations import (
@@ -35,7 +35,6 @@ from skid_monitor.core.estimator.process import (
     MAX_GAP,
     MAX_STEP,
     ProcessInput,
-    ProcessModel,
     process_noise,
     substeps,
 )
@@ -125,7 +124,7 @@ class Estimator:
         """Apply new parameters; the state and covariance are kept."""
         self.cfg = cfg
         self._tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
-        self._process = ProcessModel(self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
+        self._process = make_process(cfg.backend, self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
         self._noise = ObservationNoise.from_config(cfg)
         self._Q, self._Q_acc = process_noise(cfg)  # per s; _Q_acc: the IMU as process input
         self._qh_h = -1.0

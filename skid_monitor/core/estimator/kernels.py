@@ -15,21 +15,28 @@ numba's version and the CPU), every later start loads it.
 
 from __future__ import annotations
 
+import functools
+import math
 import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import cast
+from typing import NamedTuple
 
 import numba
 import numba.core.config
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CACHE", "CACHE_SUBDIR", "cache_location", "joseph_update", "propagate", "user_cache_dir"]
+from skid_monitor.core.estimator.process import KIN_TAU, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel
+from skid_monitor.core.estimator.states import States
+from skid_monitor.core.estimator.tyre import TyreModel
+
+__all__ = ["CACHE", "CACHE_SUBDIR", "KERNELS", "CompiledProcessModel", "Kernels", "cache_location", "user_cache_dir"]
 
 Array = npt.NDArray[np.float64]
 CACHE_SUBDIR = ("skid_monitor", "numba")  # below the user's cache folder
+_VX, _VY, _R, _K = States.V_X, States.V_Y, States.YAW_RATE, States.ACCEL_SCALE  # constants when compiled
 
 
 def _propagate(P: Array, F: Array, Q: Array, n: int, T: Array) -> None:
@@ -65,6 +72,124 @@ def _joseph_update(x: Array, P: Array, ph: Array, S: float, y: float) -> None:
         for j in range(m):
             P[i, j] -= K[i] * ph[j] + w[i] * K[j]
         x[i] += y * K[i]
+
+
+# ---------------------------------------------------------------- the process model (process.py's)
+# Its constants in one array, by these indices (``CompiledProcessModel`` fills it from the TyreModel).
+C_A, C_B, C_LOAD_F, C_LOAD_R, C_STIFF_F, C_STIFF_R, C_SHAPE, C_DRIVEN_F, C_DRIVEN_R = range(9)
+C_MASS, C_I_Z, C_WHEELBASE, C_MODEL_SPEED = range(9, 13)
+N_CONSTANTS = 13
+Derivatives = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
+
+
+def _forces(c: Array, vx: float, vy: float, r: float, delta: float, mu: float,
+            capacity: float) -> tuple[float, float, float, float, float, float, float, float]:
+    """``TyreModel.forces`` with partials: F_yf, F_yr (N) and ∂F_yf/∂(v_x, v_y, r), ∂F_yr/∂(v_x, v_y, r)."""
+    a, b = c[C_A], c[C_B]
+    vxe = vx if vx > 1.0 else 1.0
+    uf = vy + a * r
+    ur = vy - b * r
+    shape = c[C_SHAPE]
+    fmax_f = mu * c[C_LOAD_F]
+    if c[C_DRIVEN_F] != 0.0:
+        fmax_f *= capacity
+    fmax_r = mu * c[C_LOAD_R]
+    if c[C_DRIVEN_R] != 0.0:
+        fmax_r *= capacity
+    b_f, b_r = c[C_STIFF_F] / (shape * fmax_f), c[C_STIFF_R] / (shape * fmax_r)
+    xf = b_f * (math.atan2(uf, vxe) - delta)
+    xr = b_r * math.atan2(ur, vxe)
+    arg_f = shape * math.atan(xf)
+    arg_r = shape * math.atan(xr)
+    f_front = -fmax_f * math.sin(arg_f)
+    f_rear = -fmax_r * math.sin(arg_r)
+    kf = -c[C_STIFF_F] * math.cos(arg_f) / (1.0 + xf * xf)
+    kr = -c[C_STIFF_R] * math.cos(arg_r) / (1.0 + xr * xr)
+    nf = vxe * vxe + uf * uf
+    nr = vxe * vxe + ur * ur
+    moving = vx > 1.0
+    return (f_front, f_rear, kf * (-uf / nf if moving else 0.0), kf * vxe / nf, kf * a * vxe / nf,
+            kr * (-ur / nr if moving else 0.0), kr * vxe / nr, -kr * b * vxe / nr)
+
+
+def _derivatives(c: Array, vx: float, vy: float, r: float, acc: bool, gyro: bool, a_x: float, a_y: float,
+                 delta: float, mu: float, capacity: float) -> Derivatives:
+    """``ProcessModel.derivatives`` with the Jacobian: v_x', v_y', r', then ∂(v_x', v_y', r')/∂(v_x, v_y, r)
+    row by row."""
+    ms = c[C_MODEL_SPEED]
+    kinematic = acc and gyro
+    if kinematic and vx >= ms:
+        return a_x + r * vy, a_y - r * vx, 0.0, 0.0, r, vy, -r, 0.0, -vx, 0.0, 0.0, 0.0
+    v1 = 0.5 * ms
+    w = 1.0 if vx >= ms else (0.0 if vx <= v1 else (vx - v1) / (ms - v1))
+    m, a, b, iz = c[C_MASS], c[C_A], c[C_B], c[C_I_Z]
+    if kinematic:
+        vy_dot, r_dot = a_y - r * vx, 0.0
+        y0, y1, y2, r0, r1, r2 = -r, 0.0, -vx, 0.0, 0.0, 0.0
+    else:
+        cd = math.cos(delta)
+        f_front, f_rear, d0, d1, d2, d3, d4, d5 = _forces_c(c, vx, vy, r, delta, mu, capacity)
+        r_dot = (a * f_front * cd - b * f_rear) / iz
+        r0, r1, r2 = (a * d0 * cd - b * d3) / iz, (a * d1 * cd - b * d4) / iz, (a * d2 * cd - b * d5) / iz
+        if acc:
+            vy_dot = a_y - r * vx
+            y0, y1, y2 = -r, 0.0, -vx
+        else:
+            vy_dot = (f_front * cd + f_rear) / m - r * vx
+            y0, y1, y2 = (d0 * cd + d3) / m - r, (d1 * cd + d4) / m, (d2 * cd + d5) / m - vx
+    if w < 1.0:
+        k = 1.0 / KIN_TAU
+        kl = math.tan(delta) / c[C_WHEELBASE]
+        u = 1.0 - w
+        if gyro and r * kl > 0.0:
+            vy_dot = w * vy_dot + u * (-(vy - b * r) * k)
+            r_dot = w * r_dot
+            y0, y1, y2 = w * y0 + u * 0.0, w * y1 + u * -k, w * y2 + u * (k * b)
+            r0, r1, r2 = w * r0, w * r1, w * r2
+        else:
+            r_kin = vx * kl
+            vy_dot = w * vy_dot + u * (-(vy - b * r_kin) * k)
+            r_dot = w * r_dot + u * (-(r - r_kin) * k)
+            y0, y1, y2 = w * y0 + u * (k * b * kl), w * y1 + u * -k, w * y2 + u * 0.0
+            r0, r1, r2 = w * r0 + u * (k * kl), w * r1 + u * 0.0, w * r2 + u * -k
+    return a_x + r * vy, vy_dot, r_dot, 0.0, r, vy, y0, y1, y2, r0, r1, r2
+
+
+def _predict(x: Array, dt: float, c: Array, acc: bool, gyro: bool, a_x: float, a_y: float, delta: float,
+             mu: float, capacity: float) -> None:
+    """``ProcessModel.predict``: v_x, v_y, r of x moved by dt seconds in Euler sub-steps."""
+    vx, vy, r = x[_VX], x[_VY], x[_R]
+    if dt <= MAX_STEP:
+        f = _derivatives_c(c, vx, vy, r, acc, gyro, a_x, a_y, delta, mu, capacity)
+        x[_VX], x[_VY], x[_R] = vx + dt * f[0], vy + dt * f[1], r + dt * f[2]
+        return
+    if dt > MAX_GAP:
+        n, h = 1, dt
+    else:
+        n = math.ceil(dt / MAX_STEP - 1e-9) if dt > MAX_STEP else 1
+        h = dt / n
+    for _ in range(n):
+        f = _derivatives_c(c, vx, vy, r, acc, gyro, a_x, a_y, delta, mu, capacity)
+        vx += h * f[0]
+        vy += h * f[1]
+        r += h * f[2]
+    x[_VX], x[_VY], x[_R] = vx, vy, r
+
+
+def _transition(F: Array, x: Array, h: float, c: Array, acc: bool, gyro: bool, a_x: float, a_y: float,
+                day_dk: float, delta: float, mu: float, capacity: float) -> None:
+    """``ProcessModel.transition``: F = I + h·∂f/∂x at x (the entries outside rows v_x, v_y, r untouched)."""
+    f = _derivatives_c(c, x[_VX], x[_VY], x[_R], acc, gyro, a_x, a_y, delta, mu, capacity)
+    F[_VX, _VX], F[_VX, _VY], F[_VX, _R] = 1.0 + h * f[3], h * f[4], h * f[5]
+    F[_VY, _VX], F[_VY, _VY], F[_VY, _R], F[_VY, _K] = h * f[6], 1.0 + h * f[7], h * f[8], h * day_dk
+    F[_R, _VX], F[_R, _VY], F[_R, _R] = h * f[9], h * f[10], 1.0 + h * f[11]
+
+
+# What the kernels call: the Python functions, until _compile binds the compiled ones here.
+_forces_c: Callable[[Array, float, float, float, float, float, float],
+                    tuple[float, float, float, float, float, float, float, float]] = _forces
+_derivatives_c: Callable[[Array, float, float, float, bool, bool, float, float, float, float, float],
+                         Derivatives] = _derivatives
 
 
 def _writable(folder: Path) -> bool:
@@ -110,26 +235,72 @@ def cache_location() -> Path | None:
     return user if user is not None and _writable(user) else None
 
 
-def _compile() -> tuple[Path | None, Callable[[Array, Array, Array, int, Array], None],
-                        Callable[[Array, Array, Array, float, float], None]]:
-    """The cache's folder and the dispatchers, compiled (or loaded from the cache) now for the
-    estimator's array types, so that no cycle waits for it. numba picks a function's cache folder
-    when it is decorated: its own CACHE_DIR first (read from NUMBA_CACHE_DIR at numba's import), then
-    the module's __pycache__; CACHE_DIR is set here for these kernels only, then put back."""
+PredictKernel = Callable[[Array, float, Array, bool, bool, float, float, float, float, float], None]
+TransitionKernel = Callable[[Array, Array, float, Array, bool, bool, float, float, float, float, float, float], None]
+
+
+class Kernels(NamedTuple):
+    """The compiled dispatchers, and where their cache is."""
+
+    cache: Path | None  # the cache's folder (None: none writable, compiled at every start)
+    propagate: Callable[[Array, Array, Array, int, Array], None]
+    joseph_update: Callable[[Array, Array, Array, float, float], None]
+    predict: PredictKernel
+    transition: TransitionKernel
+
+
+def _compile() -> Kernels:
+    """The dispatchers, compiled (or loaded from the cache) now for the estimator's array types, so
+    that no cycle waits for it. numba picks a function's cache folder when it is decorated: its own
+    CACHE_DIR first (read from NUMBA_CACHE_DIR at numba's import), then the module's __pycache__;
+    CACHE_DIR is set here for these kernels only, then put back."""
+    global _forces_c, _derivatives_c
     location = cache_location()
     config = numba.core.config
     saved = _numba_cache_dir()
     if location is not None and not saved and location.name != "__pycache__":
         setattr(config, "CACHE_DIR", str(location))  # noqa: B010 (set at run time, not a typed name)
     try:
-        cache = location is not None
-        mat, vec = numba.float64[:, ::1], numba.float64[::1]  # C-contiguous, as the estimator's arrays
-        propagate = numba.njit(numba.void(mat, mat, mat, numba.intp, mat), cache=cache)(_propagate)
-        update = numba.njit(numba.void(vec, mat, vec, numba.float64, numba.float64), cache=cache)(_joseph_update)
+        jit = functools.partial(numba.njit, cache=location is not None)
+        f8, b1 = numba.float64, numba.boolean
+        mat, vec = f8[:, ::1], f8[::1]  # C-contiguous, as the estimator's arrays
+        _forces_c = jit("UniTuple(float64, 8)(float64[::1], float64, float64, float64, float64, float64, float64)")(
+            _forces)
+        _derivatives_c = jit("UniTuple(float64, 12)(float64[::1], float64, float64, float64, boolean, boolean, "
+                             "float64, float64, float64, float64, float64)")(_derivatives)
+        return Kernels(
+            location,
+            jit(numba.void(mat, mat, mat, numba.intp, mat))(_propagate),
+            jit(numba.void(vec, mat, vec, f8, f8))(_joseph_update),
+            jit(numba.void(vec, f8, vec, b1, b1, f8, f8, f8, f8, f8))(_predict),
+            jit(numba.void(mat, vec, f8, vec, b1, b1, f8, f8, f8, f8, f8, f8))(_transition),
+        )
     finally:
         setattr(config, "CACHE_DIR", saved)  # noqa: B010
-    return (location, cast(Callable[[Array, Array, Array, int, Array], None], propagate),
-            cast(Callable[[Array, Array, Array, float, float], None], update))
 
 
-CACHE, propagate, joseph_update = _compile()  # CACHE: the folder of the kernels' cache (None: none)
+KERNELS = _compile()
+CACHE = KERNELS.cache
+
+
+class CompiledProcessModel(ProcessModel):
+    """``ProcessModel`` whose predict and transition are one compiled call each (the derivatives,
+    the tyre forces and their partials inside); the Python one stays the reference."""
+
+    __slots__ = ("_c",)
+
+    def __init__(self, tyres: TyreModel, mass: float, wheelbase: float, yaw_radius: float,
+                 model_speed: float) -> None:
+        super().__init__(tyres, mass, wheelbase, yaw_radius, model_speed)
+        c = np.zeros(N_CONSTANTS)
+        c[C_A], c[C_B], c[C_LOAD_F], c[C_LOAD_R] = tyres.a, tyres.b, tyres.load_front, tyres.load_rear
+        c[C_STIFF_F], c[C_STIFF_R], c[C_SHAPE] = tyres.c_front, tyres.c_rear, tyres.shape
+        c[C_DRIVEN_F], c[C_DRIVEN_R] = float(tyres.driven_front), float(tyres.driven_rear)
+        c[C_MASS], c[C_I_Z], c[C_WHEELBASE], c[C_MODEL_SPEED] = mass, self.i_z, wheelbase, model_speed
+        self._c = c
+
+    def predict(self, x: Array, dt: float, u: ProcessInput) -> None:
+        KERNELS.predict(x, dt, self._c, u.acc, u.gyro, u.a_x, u.a_y, u.delta, u.mu, u.capacity)
+
+    def transition(self, F: Array, x: Array, h: float, u: ProcessInput) -> None:
+        KERNELS.transition(F, x, h, self._c, u.acc, u.gyro, u.a_x, u.a_y, u.day_dk, u.delta, u.mu, u.capacity)
