@@ -6,7 +6,9 @@ cycle's samples take through ``Estimator.predict_and_observe`` (backend ``fast``
 ``filterpy`` reference backend); the monitor figure is the whole ``Monitor.cycle`` (filter + ε_z +
 V_Xstab + gate + status + CycleResult). Baselines: filterpy's ``ExtendedKalmanFilter.update`` for
 one scalar measurement against the fast backend's, and a filterpy ``UnscentedKalmanFilter.predict``
-of the same process model against the EKF prediction (why an EKF).
+of the same process model against the EKF prediction (why an EKF). The compiled backend (numba
+kernels, ``estimator.backend: compiled``) beside the fast one in the same run: per cycle, per
+scalar update, per covariance step and per prediction.
 """
 
 from __future__ import annotations
@@ -75,9 +77,10 @@ def _estimator_costs(samples: list[Any], params: Mapping[str, Any], backend: str
     return cost
 
 
-def _monitor_costs(samples: list[Any], params: Mapping[str, Any], repeat: int) -> list[float]:
+def _monitor_costs(samples: list[Any], params: Mapping[str, Any], repeat: int, backend: str = "fast") -> list[float]:
     from skid_monitor.core.monitor import Monitor
 
+    params = {**params, "estimator.backend": backend}
     groups = _grouped(samples, float(params["rate_hz"]))
     clock = time.perf_counter
     cost: list[float] = []
@@ -92,39 +95,57 @@ def _monitor_costs(samples: list[Any], params: Mapping[str, Any], repeat: int) -
     return cost
 
 
-def _filterpy_baselines() -> tuple[float, float, float, float]:
+def _filterpy_baselines() -> dict[str, float]:
+    """Median µs per call: the scalar update of the fast, compiled and filterpy backends, one
+    covariance step (P ← F·P·Fᵀ + Q) of fast and compiled, the 10 ms EKF prediction (fast and
+    compiled process model) and filterpy's UKF prediction."""
     import numpy as np
     from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
     from skid_monitor.core.estimator import N_STATES, Estimator, EstimatorConfig, States
-    from skid_monitor.core.estimator.backends import FastBackend, FilterpyBackend
+    from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, FilterpyBackend
     from skid_monitor.core.params import defaults
 
     est = Estimator(EstimatorConfig.from_params(defaults()))
+    est_c = Estimator(EstimatorConfig.from_params({**defaults(), "estimator.backend": "compiled"}))
     x0 = np.array([15.0, 0.1, 0.2, 0.0, 0.0, 0.8])
-    est.x[:] = x0
-    est.initialised = True
-    est.steering_angle = 0.04
+    for e in (est, est_c):
+        e.x[:] = x0
+        e.initialised = True
+        e.steering_angle = 0.04
     P0 = est.P.copy()
     P0[States.FRICTION, States.FRICTION] = 1e-4  # the UKF needs a positive-definite P (μ is frozen by default)
     H = np.array([1.0, 0.04, 0.05, 0.0, 0.0, 0.0])
     ph = (P0 @ H).tolist()
     S = float(H @ P0 @ H) + 1e-4
-    fast = FastBackend(x0.copy(), P0.copy())
-    ref = FilterpyBackend(x0.copy(), P0.copy())
+    F = np.eye(N_STATES)
+    est._process.transition(F, x0, 0.005, est._inputs())
+    Q = est._Q * 0.005
+    out: dict[str, float] = {}
+    for name, cls in (("fast", FastBackend), ("compiled", CompiledBackend), ("filterpy", FilterpyBackend)):
+        b = cls(x0.copy(), P0.copy())
+        b.ph[:] = ph
 
-    def fast_update() -> None:
-        fast.P[:] = P0
-        fast.update(H, ph, S, 15.0, 15.0, 1e-4)
+        def update(b: Any = b) -> None:
+            b.P[:] = P0
+            b.update(H, ph, S, 15.0, 15.0, 1e-4)
 
-    def filterpy_update() -> None:
-        ref.P[:] = P0
-        ref.update(H, ph, S, 15.0, 15.0, 1e-4)
+        def step(b: Any = b) -> None:
+            b.P[:] = P0
+            b.propagate(F, Q, 1)
 
-    def ekf_predict() -> None:
-        est.P[:] = P0
-        est.x[:] = x0
-        est.predict(0.01)
+        out[f"update {name}"] = median_us(time_call(update))
+        if name != "filterpy":
+            out[f"step {name}"] = median_us(time_call(step))
+
+    for name, e in (("fast", est), ("compiled", est_c)):
+
+        def ekf_predict(e: Any = e) -> None:
+            e.P[:] = P0
+            e.x[:] = x0
+            e.predict(0.01)
+
+        out[f"predict {name}"] = median_us(time_call(ekf_predict))
 
     process, u = est._process, est._inputs()
 
@@ -142,8 +163,8 @@ def _filterpy_baselines() -> tuple[float, float, float, float]:
         ukf.P = P0.copy()
         ukf.predict()
 
-    return (median_us(time_call(fast_update)), median_us(time_call(filterpy_update)),
-            median_us(time_call(ekf_predict)), median_us(time_call(ukf_predict, repeat=500)))
+    out["predict ukf"] = median_us(time_call(ukf_predict, repeat=500))
+    return out
 
 
 def run(quick: bool = False) -> list[BenchRow]:
@@ -155,16 +176,30 @@ def run(quick: bool = False) -> list[BenchRow]:
     repeat = 1 if quick else 3
     est_cost = _estimator_costs(r.samples, params, "fast", repeat)
     ref_cost = _estimator_costs(r.samples, params, "filterpy", 1)
+    comp_cost = _estimator_costs(r.samples, params, "compiled", repeat)  # the kernels compiled or loaded
     mon_cost = _monitor_costs(r.samples, params, repeat)
-    up, fp_up, pred, ukf_pred = _filterpy_baselines()
+    mon_comp = _monitor_costs(r.samples, params, repeat, "compiled")
+    us = _filterpy_baselines()
     p95 = statistics.quantiles(mon_cost, n=20)[-1] * 1e6
     return [
         BenchRow(AREA, "estimator per cycle (median, 100 Hz sim inputs)", median_us(est_cost), "µs",
                  "estimator.backend filterpy", median_us(ref_cost), target="≤ 40 µs"),
+        BenchRow(AREA, "estimator per cycle, backend compiled (median)", median_us(comp_cost), "µs",
+                 "estimator.backend fast", median_us(est_cost)),
         BenchRow(AREA, "Monitor.cycle per cycle (median)", median_us(mon_cost), "µs", target="≤ 60 µs"),
+        BenchRow(AREA, "Monitor.cycle per cycle, backend compiled (median)", median_us(mon_comp), "µs",
+                 "Monitor.cycle, backend fast", median_us(mon_cost)),
         BenchRow(AREA, "Monitor.cycle per cycle (95th percentile)", p95, "µs"),
-        BenchRow(AREA, "scalar update, Joseph form (fast backend)", up, "µs", "filterpy EKF.update", fp_up),
-        BenchRow(AREA, "EKF predict 10 ms (analytic Jacobian)", pred, "µs", "filterpy UKF.predict", ukf_pred),
+        BenchRow(AREA, "scalar update, Joseph form (fast backend)", us["update fast"], "µs", "filterpy EKF.update",
+                 us["update filterpy"]),
+        BenchRow(AREA, "scalar update, Joseph form (compiled backend)", us["update compiled"], "µs",
+                 "fast backend", us["update fast"]),
+        BenchRow(AREA, "covariance step P ← F·P·Fᵀ + Q (compiled backend)", us["step compiled"], "µs",
+                 "fast backend", us["step fast"]),
+        BenchRow(AREA, "EKF predict 10 ms (analytic Jacobian)", us["predict fast"], "µs", "filterpy UKF.predict",
+                 us["predict ukf"]),
+        BenchRow(AREA, "EKF predict 10 ms (compiled process model and step)", us["predict compiled"], "µs",
+                 "fast backend", us["predict fast"]),
     ]
 
 
