@@ -5,8 +5,9 @@ Modules: ``states`` (the named indices of x and P, ``row`` by state name, the pr
 (EstimatorConfig from the parameter table), ``tyre`` (the lateral tyre model, ``peak_slip_angle``),
 ``process`` (the one process model f(x, u), its Jacobian and the process noise Q), ``observations``
 (the observation table: each measurement's sample kind, h(x), H and R), ``backends`` (the
-covariance prediction and Joseph-form update: ``filterpy``'s ExtendedKalmanFilter or the ``fast``
-preallocated path, parameter ``estimator.backend``), ``filter`` (the Estimator, its one entry
+covariance prediction and Joseph-form update: ``filterpy``'s ExtendedKalmanFilter, the ``fast``
+preallocated path or the ``compiled`` one, parameter ``estimator.backend``), ``kernels`` (the
+numba kernels of ``compiled``, imported only for it), ``filter`` (the Estimator, its one entry
 point ``predict_and_observe(t, kind, z)`` and its dispatch table ``SAMPLES``).
 """
 

@@ -9,7 +9,8 @@ estimator and changed in place; the estimator predicts the state, builds F, Q, H
   row (A = I − K·Hᵀ, S = H·P·H + R: A·P·Aᵀ + R·K·Kᵀ = P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ, one
   rank-2 product).
 - ``compiled``: the fast backend's equations as numba kernels (``kernels.py``), one compiled call
-  per propagation and per update; numba is imported when the first one is built.
+  per propagation and per update, and the process model's (``make_process``); numba is imported
+  when the first one is built.
 """
 
 from __future__ import annotations

@@ -4,7 +4,8 @@ Each kernel works on plain float64 arrays: x (N_STATES, indexed by ``States``) a
 C-contiguous), changed in place; no names inside, the backend (``backends.CompiledBackend``) hands
 the estimator's own arrays over. The Python functions below are the kernels' source, readable and
 typed; the compiled dispatchers are built from them by ``njit(cache=True)`` when this module is
-imported, which only ``estimator.backend: compiled`` does (numba's import takes about 0.4 s).
+imported, which only ``estimator.backend: compiled`` does (numba's import and its compiler's
+set-up on the first cache load take about 1 s).
 
 The cache (``cache_location``): numba writes the machine code next to this module (``__pycache__``)
 when the install is writable, else into the user's cache folder (``user_cache_dir``:
