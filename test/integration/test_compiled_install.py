@@ -1,5 +1,5 @@
-"""``estimator.backend: compiled`` as an install runs it: a read-only copy of the package (as a colcon
-install tree or a system package is), started twice with HOME and XDG_CACHE_HOME in a fresh folder.
+"""``estimator.backend: compiled`` as an install runs it: read-only (a copy of the package, and a colcon
+install tree), started twice with HOME and XDG_CACHE_HOME in a fresh folder.
 
 The first start compiles the kernels and caches them in ``$XDG_CACHE_HOME/skid_monitor/numba`` (the
 package folder cannot take them), the second loads them from there without writing; both replays'
@@ -45,8 +45,9 @@ def _params(tmp: Path, backend: str) -> Path:
     return path
 
 
-def _replay(site: Path, tmp: Path, backend: str, out: Path, prefix: list[str]) -> subprocess.CompletedProcess[str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "SKID_MONITOR_CACHE"))}
+def _replay(site: Path, base: dict[str, str], tmp: Path, backend: str, out: Path,
+            prefix: list[str]) -> subprocess.CompletedProcess[str]:
+    env = {k: v for k, v in base.items() if not k.startswith(("NUMBA_", "SKID_MONITOR_CACHE"))}
     env.update(PYTHONPATH=str(site), HOME=str(tmp / "home"), XDG_CACHE_HOME=str(tmp / "cache"))
     code = "import skid_monitor, sys; print('PACKAGE', skid_monitor.__file__); from skid_monitor.cli import main; " \
            "sys.exit(main(sys.argv[1:]))"
@@ -80,18 +81,35 @@ def _same_table(got: list[dict[str, str]], ref: list[dict[str, str]]) -> None:
         assert (a["skid_risk"], a["status"], a["reason"]) == (b["skid_risk"], b["status"], b["reason"])
 
 
-def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_reference(tmp_path: Path) -> None:
+def _writable_again(root: Path) -> None:
+    for path in [root, *root.rglob("*")]:
+        if path.is_dir():
+            path.chmod(path.stat().st_mode | stat.S_IWUSR)
+
+
+@pytest.mark.parametrize("install", ["copy", "colcon"])
+def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_reference(
+        install: str, tmp_path: Path, request: pytest.FixtureRequest) -> None:
+    """``copy``: the package's folder copied; ``colcon``: the colcon install tree of the
+    ``colcon_install`` fixture (its environment, from its setup.sh), made read-only for this test."""
     prefix: list[str] = []
     if os.geteuid() == 0:
         if shutil.which("setpriv") is None:
             pytest.skip("root ignores read-only bits, and setpriv (util-linux) to drop that is not installed")
         prefix = NO_OVERRIDE
-    site = tmp_path / "site"
-    shutil.copytree(REPO / "skid_monitor", site / "skid_monitor", ignore=shutil.ignore_patterns("__pycache__"))
-    _read_only(site)
+    if install == "copy":
+        site = tmp_path / "site"
+        shutil.copytree(REPO / "skid_monitor", site / "skid_monitor", ignore=shutil.ignore_patterns("__pycache__"))
+        base, root = dict(os.environ), site
+    else:
+        colcon = request.getfixturevalue("colcon_install")
+        site = next(colcon.prefix.glob("lib/python3*/site-packages"))
+        base, root = dict(colcon.env), colcon.prefix
+        assert not list((site / "skid_monitor").rglob("kernels*.nb[ic]"))
+    _read_only(root)
     (tmp_path / "home").mkdir()
     try:
-        first = _replay(site, tmp_path, "compiled", tmp_path / "first", prefix)
+        first = _replay(site, base, tmp_path, "compiled", tmp_path / "first", prefix)
         cache = tmp_path / "cache" / "skid_monitor" / "numba"
         entries = sorted(p for p in cache.rglob("*") if p.is_file())
         kinds = {p.suffix for p in entries}
@@ -99,21 +117,19 @@ def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_refer
         assert {p.name.split(".")[1].split("-")[0] for p in entries} == {
             "_propagate", "_joseph_update", "_forces", "_derivatives", "_predict", "_transition"}
         assert not (tmp_path / "home" / ".cache").exists()  # not numba's own fallback folder
-        assert not list(site.rglob("__pycache__"))
+        assert not list((site / "skid_monitor").rglob("kernels*.nb[ic]"))
         stamps = {p: p.stat().st_mtime_ns for p in entries}
 
-        second = _replay(site, tmp_path, "compiled", tmp_path / "second", prefix)
+        second = _replay(site, base, tmp_path, "compiled", tmp_path / "second", prefix)
         assert {p: p.stat().st_mtime_ns for p in sorted(p for p in cache.rglob("*") if p.is_file())} == stamps
 
-        _replay(site, tmp_path, "fast", tmp_path / "fast", prefix)
+        _replay(site, base, tmp_path, "fast", tmp_path / "fast", prefix)
         ref = _table(tmp_path / "fast" / "result.csv")
         _same_table(_table(tmp_path / "first" / "result.csv"), ref)
         _same_table(_table(tmp_path / "second" / "result.csv"), ref)
         assert first.stdout.count("\n") == second.stdout.count("\n")
     finally:
-        for path in [site, *site.rglob("*")]:
-            if path.is_dir():
-                path.chmod(path.stat().st_mode | stat.S_IWUSR)
+        _writable_again(root)
 
 
 RUNNER = """\
