@@ -234,8 +234,9 @@
       # tyre-model error of the lateral acceleration (1σ per 10 ms of anchoring); weighs the tyre model's a_y
       #   pseudo-measurement against the integrated IMU — m/s², (0, 100]
       tyre_model_noise: 5.0
-      # Kalman filter implementation: fast (preallocated numpy, the default) or filterpy (filterpy's
-      #   ExtendedKalmanFilter predict/update, the reference) — fast | filterpy
+      # Kalman filter implementation: fast (preallocated numpy, the default), filterpy (filterpy's
+      #   ExtendedKalmanFilter predict/update, the reference) or compiled (numba kernels, compiled on the
+      #   first start after an install and cached) — fast | filterpy | compiled
       backend: fast
       # below this speed the lateral states follow the kinematic single track instead of the tyre model — m/s,
       #   (0, 50]
