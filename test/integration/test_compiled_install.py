@@ -147,3 +147,16 @@ def test_only_the_compiled_backend_imports_numba(backend: str, imported: bool) -
                           text=True, timeout=120, check=True)
     line = next(ln for ln in proc.stdout.splitlines() if ln.startswith("NUMBA "))
     assert line.split()[1] == str(imported), line
+
+
+def test_without_numba_a_compiled_replay_is_refused_in_one_line(tmp_path: Path) -> None:
+    """numba missing (an install without the requirement): one line naming what to install, no traceback."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    code = "import sys; sys.modules['numba'] = None; from skid_monitor.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.run([sys.executable, "-c", code, "replay", str(DATA / "sample_drive.mcap"), "--params",
+                           str(_params(tmp_path, "compiled")), "--out", str(tmp_path / "out"), "--no-bag"],
+                          env=env, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if "numba" in ln]
+    assert len(lines) == 1 and "estimator.backend: compiled needs numba" in lines[0], proc.stderr

@@ -16,7 +16,7 @@ estimator and changed in place; the estimator predicts the state, builds F, Q, H
 from __future__ import annotations
 
 import functools
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -26,6 +26,9 @@ from skid_monitor.core.estimator.process import ProcessModel
 from skid_monitor.core.estimator.states import N_STATES
 from skid_monitor.core.estimator.tyre import TyreModel
 from skid_monitor.errors import ParameterError
+
+if TYPE_CHECKING:  # imported when the compiled backend is built (numba with it)
+    from skid_monitor.core.estimator.kernels import CompiledProcessModel, Kernels
 
 __all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "make_backend", "make_process",
            "state_arrays"]
@@ -160,6 +163,17 @@ class FilterpyBackend:
         self._take_back()
 
 
+def _compiled() -> tuple[Kernels, type[CompiledProcessModel]]:
+    """The compiled kernels and process model (numba imported, the kernels compiled or loaded from
+    the cache); a ParameterError naming what to install when numba is missing."""
+    try:
+        from skid_monitor.core.estimator import kernels
+    except ImportError as exc:
+        raise ParameterError(f"estimator.backend: compiled needs numba (pip install numba, or rosdep key "
+                             f"python3-numba): {exc}") from exc
+    return kernels.KERNELS, kernels.CompiledProcessModel
+
+
 class CompiledBackend:
     """The numba kernels of ``kernels.py`` on the estimator's x and P (imported on first use: numba
     and the kernels' cache load only for ``estimator.backend: compiled``)."""
@@ -167,12 +181,11 @@ class CompiledBackend:
     __slots__ = ("P", "_T", "_propagate", "_update", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
-        from skid_monitor.core.estimator import kernels
-
+        kernels = _compiled()[0]
         self.x, self.P = x, P
         self.ph = np.zeros(N_STATES)
         self._T = np.zeros((N_STATES, N_STATES))
-        self._propagate, self._update = kernels.KERNELS.propagate, kernels.KERNELS.joseph_update
+        self._propagate, self._update = kernels.propagate, kernels.joseph_update
 
     def propagate(self, F: Array, Q: Array, n: int) -> None:
         self._propagate(self.P, F, Q, n, self._T)
@@ -197,7 +210,5 @@ def make_process(name: str, tyres: TyreModel, mass: float, wheelbase: float, yaw
     """The process model of backend ``name``: the compiled one (``kernels.CompiledProcessModel``) for
     ``compiled``, else ``ProcessModel`` (arguments as ProcessModel's)."""
     if name == "compiled":
-        from skid_monitor.core.estimator.kernels import CompiledProcessModel
-
-        return CompiledProcessModel(tyres, mass, wheelbase, yaw_radius, model_speed)
+        return _compiled()[1](tyres, mass, wheelbase, yaw_radius, model_speed)
     return ProcessModel(tyres, mass, wheelbase, yaw_radius, model_speed)
