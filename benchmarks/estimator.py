@@ -138,6 +138,7 @@ def _filterpy_baselines() -> dict[str, float]:
         if name != "filterpy":
             out[f"step {name}"] = median_us(time_call(step))
 
+    row = tuple(H.tolist())
     for name, e in (("fast", est), ("compiled", est_c)):
 
         def ekf_predict(e: Any = e) -> None:
@@ -145,7 +146,12 @@ def _filterpy_baselines() -> dict[str, float]:
             e.x[:] = x0
             e.predict(0.01)
 
+        def gated_update(e: Any = e) -> None:  # the estimator's whole scalar update: P·H, S, gate, Joseph
+            e.P[:] = P0
+            e._update(15.0, 15.0, row, 1e-4)
+
         out[f"predict {name}"] = median_us(time_call(ekf_predict))
+        out[f"gated {name}"] = median_us(time_call(gated_update))
 
     process, u = est._process, est._inputs()
 
@@ -194,6 +200,8 @@ def run(quick: bool = False) -> list[BenchRow]:
                  us["update filterpy"]),
         BenchRow(AREA, "scalar update, Joseph form (compiled backend)", us["update compiled"], "µs",
                  "fast backend", us["update fast"]),
+        BenchRow(AREA, "Estimator._update: P·H, S, gate, Joseph (compiled: one call)", us["gated compiled"], "µs",
+                 "fast backend", us["gated fast"]),
         BenchRow(AREA, "covariance step P ← F·P·Fᵀ + Q (compiled backend)", us["step compiled"], "µs",
                  "fast backend", us["step fast"]),
         BenchRow(AREA, "EKF predict 10 ms (analytic Jacobian)", us["predict fast"], "µs", "filterpy UKF.predict",

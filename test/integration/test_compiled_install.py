@@ -115,7 +115,7 @@ def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_refer
         kinds = {p.suffix for p in entries}
         assert kinds == {".nbi", ".nbc"}, entries  # index and code of each kernel
         assert {p.name.split(".")[1].split("-")[0] for p in entries} == {
-            "_propagate", "_joseph_update", "_forces", "_derivatives", "_predict", "_transition"}
+            "_propagate", "_joseph_update", "_gated_update", "_forces", "_derivatives", "_predict", "_transition"}
         assert not (tmp_path / "home" / ".cache").exists()  # not numba's own fallback folder
         assert not list((site / "skid_monitor").rglob("kernels*.nb[ic]"))
         stamps = {p: p.stat().st_mtime_ns for p in entries}

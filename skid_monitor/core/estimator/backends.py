@@ -9,13 +9,14 @@ estimator and changed in place; the estimator predicts the state, builds F, Q, H
   row (A = I − K·Hᵀ, S = H·P·H + R: A·P·Aᵀ + R·K·Kᵀ = P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ, one
   rank-2 product).
 - ``compiled``: the fast backend's equations as numba kernels (``kernels.py``), one compiled call
-  per propagation and per update, and the process model's (``make_process``); numba is imported
-  when the first one is built.
+  per propagation and per measurement (P·H, S, the estimator's gate and the update: ``gated``), and
+  the process model's (``make_process``); numba is imported when the first one is built.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -59,6 +60,9 @@ class Backend(Protocol):
     """Covariance prediction and scalar update on the estimator's x and P."""
 
     ph: Array  # scratch for P·H, filled by the estimator's gate
+    # P·H, S, the gate and the update in one call, (H, z, hx, var, gate²) -> False if gated out; None:
+    # the estimator computes P·H and S and gates, then calls update
+    gated: Callable[[Array, float, float, float, float], bool] | None
 
     def propagate(self, F: Array, Q: Array, n: int) -> None:
         """P ← F·P·Fᵀ + Q, n times."""
@@ -73,10 +77,11 @@ class Backend(Protocol):
 class FastBackend:
     """Preallocated numpy; one rank-2 product gives the updates of both P and x."""
 
-    __slots__ = ("P", "_B", "_D", "_T", "_TT", "_U", "_V", "_dP", "_dx", "_flat", "_joint", "_kw", "ph", "x")
+    __slots__ = ("P", "_B", "_D", "_T", "_TT", "_U", "_V", "_dP", "_dx", "_flat", "_joint", "_kw", "gated", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
         self.x, self.P = x, P
+        self.gated: Callable[[Array, float, float, float, float], bool] | None = None
         n = N_STATES
         self._T = np.zeros((n, n))
         self._TT = np.zeros((n, n))
@@ -134,10 +139,11 @@ def _covariance_ekf() -> type[Any]:
 class FilterpyBackend:
     """filterpy's ExtendedKalmanFilter.predict and .update (Joseph form)."""
 
-    __slots__ = ("P", "kf", "ph", "x")
+    __slots__ = ("P", "gated", "kf", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
         self.x, self.P = x, P
+        self.gated: Callable[[Array, float, float, float, float], bool] | None = None
         self.ph = np.zeros(N_STATES)
         self.kf = _covariance_ekf()(dim_x=N_STATES, dim_z=1)
         self.kf.x, self.kf.P = x, P
@@ -178,20 +184,25 @@ class CompiledBackend:
     """The numba kernels of ``kernels.py`` on the estimator's x and P (imported on first use: numba
     and the kernels' cache load only for ``estimator.backend: compiled``)."""
 
-    __slots__ = ("P", "_T", "_propagate", "_update", "ph", "x")
+    __slots__ = ("P", "_T", "_gated", "_propagate", "_update", "gated", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
         kernels = _compiled()[0]
         self.x, self.P = x, P
         self.ph = np.zeros(N_STATES)
         self._T = np.zeros((N_STATES, N_STATES))
-        self._propagate, self._update = kernels.propagate, kernels.joseph_update
+        self._propagate, self._update, self._gated = kernels.propagate, kernels.joseph_update, kernels.gated_update
+        self.gated: Callable[[Array, float, float, float, float], bool] | None = self.gate_and_update
 
     def propagate(self, F: Array, Q: Array, n: int) -> None:
         self._propagate(self.P, F, Q, n, self._T)
 
     def update(self, H: Array, ph: list[float], S: float, z: float, hx: float, var: float) -> None:
         self._update(self.x, self.P, self.ph, S, z - hx)
+
+    def gate_and_update(self, H: Array, z: float, hx: float, var: float, gate2: float) -> bool:
+        """P·H (into ``ph``), S, the estimator's gate (z − hx)² ≤ gate2·S and the update, one compiled call."""
+        return self._gated(self.x, self.P, H, self.ph, z, hx, var, gate2)
 
 
 def make_backend(name: str, x: Array, P: Array) -> Backend:

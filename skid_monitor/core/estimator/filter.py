@@ -337,6 +337,9 @@ class Estimator:
         if H is None:
             H = self._H
             H[:] = row
+        gated = backend.gated
+        if gated is not None:  # the compiled backend: P·H, S, this gate and the update in one call
+            return gated(H, z, hx, var, self.cfg.gate2)
         self.P.dot(H, out=ph)
         p = ph.tolist()
         h0, h1, h2, h3, h4, h5 = row

@@ -75,6 +75,26 @@ def _joseph_update(x: Array, P: Array, ph: Array, S: float, y: float) -> None:
         x[i] += y * K[i]
 
 
+def _gated_update(x: Array, P: Array, H: Array, ph: Array, z: float, hx: float, var: float, gate2: float) -> bool:
+    """The estimator's gate and the Joseph update in one call: ph ← P·H, S = H·P·H + var (summed in
+    the estimator's order); False, x and P untouched, if (z − hx)² > gate2·S."""
+    m = x.shape[0]
+    for i in range(m):
+        s = 0.0
+        for j in range(m):
+            s += P[i, j] * H[j]
+        ph[i] = s
+    S = 0.0
+    for i in range(m):
+        S += ph[i] * H[i]
+    S += var
+    y = z - hx
+    if y * y > gate2 * S:
+        return False
+    _joseph_update_c(x, P, ph, S, y)
+    return True
+
+
 # ---------------------------------------------------------------- the process model (process.py's)
 # Its constants in one array, by these indices (``CompiledProcessModel`` fills it from the TyreModel).
 C_A, C_B, C_LOAD_F, C_LOAD_R, C_STIFF_F, C_STIFF_R, C_SHAPE, C_DRIVEN_F, C_DRIVEN_R = range(9)
@@ -191,6 +211,7 @@ _forces_c: Callable[[Array, float, float, float, float, float, float],
                     tuple[float, float, float, float, float, float, float, float]] = _forces
 _derivatives_c: Callable[[Array, float, float, float, bool, bool, float, float, float, float, float],
                          Derivatives] = _derivatives
+_joseph_update_c: Callable[[Array, Array, Array, float, float], None] = _joseph_update
 
 
 def _writable(folder: Path) -> bool:
@@ -246,6 +267,7 @@ class Kernels(NamedTuple):
     cache: Path | None  # the cache's folder (None: none writable, compiled at every start)
     propagate: Callable[[Array, Array, Array, int, Array], None]
     joseph_update: Callable[[Array, Array, Array, float, float], None]
+    gated_update: Callable[[Array, Array, Array, Array, float, float, float, float], bool]
     predict: PredictKernel
     transition: TransitionKernel
 
@@ -255,7 +277,7 @@ def _compile() -> Kernels:
     that no cycle waits for it. numba picks a function's cache folder when it is decorated: its own
     CACHE_DIR first (read from NUMBA_CACHE_DIR at numba's import), then the module's __pycache__;
     CACHE_DIR is set here for these kernels only, then put back."""
-    global _forces_c, _derivatives_c
+    global _forces_c, _derivatives_c, _joseph_update_c
     location = cache_location()
     config = numba.core.config
     saved = _numba_cache_dir()
@@ -269,10 +291,12 @@ def _compile() -> Kernels:
             _forces)
         _derivatives_c = jit("UniTuple(float64, 12)(float64[::1], float64, float64, float64, boolean, boolean, "
                              "float64, float64, float64, float64, float64)")(_derivatives)
+        _joseph_update_c = jit(numba.void(vec, mat, vec, f8, f8))(_joseph_update)
         return Kernels(
             location,
             jit(numba.void(mat, mat, mat, numba.intp, mat))(_propagate),
-            jit(numba.void(vec, mat, vec, f8, f8))(_joseph_update),
+            _joseph_update_c,
+            jit(b1(vec, mat, vec, vec, f8, f8, f8, f8))(_gated_update),
             jit(numba.void(vec, f8, vec, b1, b1, f8, f8, f8, f8, f8))(_predict),
             jit(numba.void(mat, vec, f8, vec, b1, b1, f8, f8, f8, f8, f8, f8))(_transition),
         )
