@@ -1,17 +1,20 @@
 """The compiled kernels of ``estimator.backend: compiled``: numba's nopython mode, cached on disk.
 
-Each kernel works on plain float64 arrays: x (N_STATES, indexed by ``States``) and P (N_STATES²,
-C-contiguous), changed in place; no names inside, the backend (``backends.CompiledBackend``) hands
-the estimator's own arrays over. The Python functions below are the kernels' source, readable and
-typed; the compiled dispatchers are built from them by ``njit(cache=True)`` when this module is
-imported, which only ``estimator.backend: compiled`` does (numba's import and its compiler's
-set-up on the first cache load take about 1 s).
+Each kernel works on plain float64 arrays and floats: x (N_STATES) and P (N_STATES², C-contiguous),
+changed in place, the states named once at the module's edge (``_VX`` … from ``States``, constants
+to the compiler), the process model's constants in one array (``C_*``); the backend
+(``backends.CompiledBackend``) and ``CompiledProcessModel`` hand the estimator's own arrays over.
+The Python functions below are the kernels' source, readable and typed; the compiled dispatchers
+are built from them by ``njit(cache=True)`` when this module is imported, which only
+``estimator.backend: compiled`` does (numba's import and its compiler's set-up on the first cache
+load take about 1 s).
 
 The cache (``cache_location``): numba writes the machine code next to this module (``__pycache__``)
 when the install is writable, else into the user's cache folder (``user_cache_dir``:
-``$XDG_CACHE_HOME/skid_monitor/numba`` or ``~/.cache/skid_monitor/numba``); a ``NUMBA_CACHE_DIR``
-the user set wins. The compile happens once per install (the cache's key is this file's content,
-numba's version and the CPU), every later start loads it.
+``$XDG_CACHE_HOME/skid_monitor/numba`` or ``~/.cache/skid_monitor/numba``;
+``$SKID_MONITOR_CACHE/numba`` when that is set); a ``NUMBA_CACHE_DIR`` the user set wins. The
+compile happens once per install (the cache's key is this file's content, numba's version and the
+CPU), every later start loads it.
 """
 
 from __future__ import annotations
@@ -33,10 +36,12 @@ from skid_monitor.core.estimator.process import KIN_TAU, MAX_GAP, MAX_STEP, Proc
 from skid_monitor.core.estimator.states import States
 from skid_monitor.core.estimator.tyre import TyreModel
 
-__all__ = ["CACHE", "CACHE_SUBDIR", "KERNELS", "CompiledProcessModel", "Kernels", "cache_location", "user_cache_dir"]
+__all__ = ["CACHE", "CACHE_SUBDIR", "IN_TREE", "KERNELS", "CompiledProcessModel", "Kernels", "cache_location",
+           "user_cache_dir"]
 
 Array = npt.NDArray[np.float64]
 CACHE_SUBDIR = ("skid_monitor", "numba")  # below the user's cache folder
+IN_TREE = Path(__file__).parent / "__pycache__"  # numba's own place for the cache, when writable
 _VX, _VY, _R, _K = States.V_X, States.V_Y, States.YAW_RATE, States.ACCEL_SCALE  # constants when compiled
 
 
@@ -250,9 +255,8 @@ def cache_location() -> Path | None:
     numba_dir = _numba_cache_dir()
     if numba_dir:
         return Path(numba_dir)
-    here = Path(__file__).parent / "__pycache__"
-    if _writable(here):
-        return here
+    if _writable(IN_TREE):
+        return IN_TREE
     user = user_cache_dir()
     return user if user is not None and _writable(user) else None
 
@@ -281,7 +285,7 @@ def _compile() -> Kernels:
     location = cache_location()
     config = numba.core.config
     saved = _numba_cache_dir()
-    if location is not None and not saved and location.name != "__pycache__":
+    if location is not None and not saved and location != IN_TREE:
         setattr(config, "CACHE_DIR", str(location))  # noqa: B010 (set at run time, not a typed name)
     try:
         jit = functools.partial(numba.njit, cache=location is not None)
