@@ -96,6 +96,8 @@ def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_refer
     if os.geteuid() == 0:
         if shutil.which("setpriv") is None:
             pytest.skip("root ignores read-only bits, and setpriv (util-linux) to drop that is not installed")
+        if subprocess.run([*NO_OVERRIDE, "true"], capture_output=True, check=False).returncode != 0:
+            pytest.skip("root ignores read-only bits, and this root may not drop CAP_DAC_OVERRIDE (setpriv failed)")
         prefix = NO_OVERRIDE
     if install == "copy":
         site = tmp_path / "site"
