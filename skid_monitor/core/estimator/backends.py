@@ -8,21 +8,31 @@ estimator and changed in place; the estimator predicts the state, builds F, Q, H
 - ``fast``: the same equations on preallocated arrays; the Joseph update exploits that H is one
   row (A = I − K·Hᵀ, S = H·P·H + R: A·P·Aᵀ + R·K·Kᵀ = P − K·(P·H)ᵀ − (P·H − S·K)·Kᵀ, one
   rank-2 product).
+- ``compiled``: the fast backend's equations as numba kernels (``kernels.py``), one compiled call
+  per propagation and per measurement (P·H, S, the estimator's gate and the update: ``gated``), and
+  the process model's (``make_process``); numba is imported when the first one is built.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Any, Protocol
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from skid_monitor.core.estimator.config import BACKENDS
+from skid_monitor.core.estimator.process import ProcessModel
 from skid_monitor.core.estimator.states import N_STATES
+from skid_monitor.core.estimator.tyre import TyreModel
 from skid_monitor.errors import ParameterError
 
-__all__ = ["Backend", "FastBackend", "FilterpyBackend", "make_backend", "state_arrays"]
+if TYPE_CHECKING:  # imported when the compiled backend is built (numba with it)
+    from skid_monitor.core.estimator.kernels import CompiledProcessModel, Kernels
+
+__all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "make_backend", "make_process",
+           "state_arrays"]
 
 Array = npt.NDArray[np.float64]
 
@@ -50,6 +60,9 @@ class Backend(Protocol):
     """Covariance prediction and scalar update on the estimator's x and P."""
 
     ph: Array  # scratch for P·H, filled by the estimator's gate
+    # P·H, S, the gate and the update in one call, (H, z, hx, var, gate²) -> False if gated out; None:
+    # the estimator computes P·H and S and gates, then calls update
+    gated: Callable[[Array, float, float, float, float], bool] | None
 
     def propagate(self, F: Array, Q: Array, n: int) -> None:
         """P ← F·P·Fᵀ + Q, n times."""
@@ -64,10 +77,11 @@ class Backend(Protocol):
 class FastBackend:
     """Preallocated numpy; one rank-2 product gives the updates of both P and x."""
 
-    __slots__ = ("P", "_B", "_D", "_T", "_TT", "_U", "_V", "_dP", "_dx", "_flat", "_joint", "_kw", "ph", "x")
+    __slots__ = ("P", "_B", "_D", "_T", "_TT", "_U", "_V", "_dP", "_dx", "_flat", "_joint", "_kw", "gated", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
         self.x, self.P = x, P
+        self.gated: Callable[[Array, float, float, float, float], bool] | None = None
         n = N_STATES
         self._T = np.zeros((n, n))
         self._TT = np.zeros((n, n))
@@ -125,10 +139,11 @@ def _covariance_ekf() -> type[Any]:
 class FilterpyBackend:
     """filterpy's ExtendedKalmanFilter.predict and .update (Joseph form)."""
 
-    __slots__ = ("P", "kf", "ph", "x")
+    __slots__ = ("P", "gated", "kf", "ph", "x")
 
     def __init__(self, x: Array, P: Array) -> None:
         self.x, self.P = x, P
+        self.gated: Callable[[Array, float, float, float, float], bool] | None = None
         self.ph = np.zeros(N_STATES)
         self.kf = _covariance_ekf()(dim_x=N_STATES, dim_z=1)
         self.kf.x, self.kf.P = x, P
@@ -154,10 +169,57 @@ class FilterpyBackend:
         self._take_back()
 
 
-def make_backend(name: str, x: Array, P: Array) -> FastBackend | FilterpyBackend:
+def _compiled() -> tuple[Kernels, type[CompiledProcessModel]]:
+    """The compiled kernels and process model (numba imported, the kernels compiled or loaded from
+    the cache); a ParameterError naming what to install when numba is missing."""
+    try:
+        from skid_monitor.core.estimator import kernels
+    except ImportError as exc:
+        raise ParameterError(f"estimator.backend: compiled needs numba (pip install numba, or rosdep key "
+                             f"python3-numba): {exc}") from exc
+    return kernels.KERNELS, kernels.CompiledProcessModel
+
+
+class CompiledBackend:
+    """The numba kernels of ``kernels.py`` on the estimator's x and P (imported on first use: numba
+    and the kernels' cache load only for ``estimator.backend: compiled``)."""
+
+    __slots__ = ("P", "_T", "_gated", "_propagate", "_update", "gated", "ph", "x")
+
+    def __init__(self, x: Array, P: Array) -> None:
+        kernels = _compiled()[0]
+        self.x, self.P = x, P
+        self.ph = np.zeros(N_STATES)
+        self._T = np.zeros((N_STATES, N_STATES))
+        self._propagate, self._update, self._gated = kernels.propagate, kernels.joseph_update, kernels.gated_update
+        self.gated: Callable[[Array, float, float, float, float], bool] | None = self.gate_and_update
+
+    def propagate(self, F: Array, Q: Array, n: int) -> None:
+        self._propagate(self.P, F, Q, n, self._T)
+
+    def update(self, H: Array, ph: list[float], S: float, z: float, hx: float, var: float) -> None:
+        self._update(self.x, self.P, self.ph, S, z - hx)
+
+    def gate_and_update(self, H: Array, z: float, hx: float, var: float, gate2: float) -> bool:
+        """P·H (into ``ph``), S, the estimator's gate (z − hx)² ≤ gate2·S and the update, one compiled call."""
+        return self._gated(self.x, self.P, H, self.ph, z, hx, var, gate2)
+
+
+def make_backend(name: str, x: Array, P: Array) -> Backend:
     """The backend called ``name`` (one of BACKENDS) working on x and P."""
     if name == "fast":
         return FastBackend(x, P)
     if name == "filterpy":
         return FilterpyBackend(x, P)
+    if name == "compiled":
+        return CompiledBackend(x, P)
     raise ParameterError(f"estimator.backend: must be one of {', '.join(BACKENDS)}, got {name!r}")
+
+
+def make_process(name: str, tyres: TyreModel, mass: float, wheelbase: float, yaw_radius: float,
+                 model_speed: float) -> ProcessModel:
+    """The process model of backend ``name``: the compiled one (``kernels.CompiledProcessModel``) for
+    ``compiled``, else ``ProcessModel`` (arguments as ProcessModel's)."""
+    if name == "compiled":
+        return _compiled()[1](tyres, mass, wheelbase, yaw_radius, model_speed)
+    return ProcessModel(tyres, mass, wheelbase, yaw_radius, model_speed)

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from skid_monitor.core.estimator.backends import Array, FastBackend, FilterpyBackend, make_backend, state_arrays
+from skid_monitor.core.estimator.backends import Array, Backend, make_backend, make_process, state_arrays
 from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.forecast import load_shares, rear_angle_ahead
 from skid_monitor.core.estimator.observations import (
@@ -36,7 +36,6 @@ from skid_monitor.core.estimator.process import (
     MAX_GAP,
     ONE_STEP,
     ProcessInput,
-    ProcessModel,
     process_noise,
     substeps,
 )
@@ -116,7 +115,7 @@ class Estimator:
         self._Qh = np.zeros((n, n))
         self._qh_h, self._qh_acc = -1.0, False  # step (s) and process-noise kind for which _Qh holds
         self._u = ProcessInput()
-        self._backend: FastBackend | FilterpyBackend = make_backend(cfg.backend, self.x, self.P)
+        self._backend: Backend = make_backend(cfg.backend, self.x, self.P)
         self._backend_name = cfg.backend
         self.phi = 0.8
         self.phi_informed = False
@@ -128,7 +127,7 @@ class Estimator:
         """Apply new parameters; the state and covariance are kept."""
         self.cfg = cfg
         self._tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
-        self._process = ProcessModel(self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
+        self._process = make_process(cfg.backend, self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
         self._noise = ObservationNoise.from_config(cfg)
         self._Q, self._Q_acc = process_noise(cfg)  # per s; _Q_acc: the IMU as process input
         self._qh_h = -1.0
@@ -347,6 +346,9 @@ class Estimator:
         if H is None:
             H = self._H
             H[:] = row
+        gated = backend.gated
+        if gated is not None:  # the compiled backend: P·H, S, this gate and the update in one call
+            return gated(H, z, hx, var, self.cfg.gate2)
         self.P.dot(H, out=ph)
         p = ph.tolist()
         h0, h1, h2, h3, h4, h5 = row

@@ -1,0 +1,137 @@
+"""The compiled estimator backend (numba kernels, ``estimator.backend: compiled``) held to the
+filterpy reference: after every monitor cycle x and P within TOL relative (to max(1, |value|)), the
+skid-risk flag and status of every cycle and the monitor's counts identical.
+
+The runs: a power-oversteer skid and a straight run without one (the flags compared include raised
+ones and a run that raises none), a grip drop with μ estimated (μ's row and column in every update),
+the skid on the multi-body simulator too and without the accelerometer (the tyre model drives the
+lateral states), and the bundled sample drive. The compiled process model against the Python one
+branch by branch. The read-only install, the
+cache folder and what a start imports: test/integration/test_compiled_install.py.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from backend_pair import TOL, check_scenario, compare, deviation
+
+from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
+from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, state_arrays
+from skid_monitor.core.params import defaults
+from skid_monitor.sim.scenarios import catalogue
+
+DATA = Path(__file__).resolve().parents[2] / "skid_monitor" / "data"
+SCENARIOS = {s.name: s for s in catalogue()}
+
+
+@pytest.mark.parametrize(("name", "sim", "overrides", "skid"), [
+    pytest.param("power_oversteer_mu0.3", "std", {}, True, id="skid"),
+    pytest.param("straight_throttle_mu0.9", "std", {}, False, id="no_skid"),
+    pytest.param("mu_drop_0.8_to_0.3", "std", {"estimator.estimate_friction": True}, True, id="mu_estimated"),
+    pytest.param("power_oversteer_mu0.3", "mb", {}, True, id="skid_multibody"),
+    pytest.param("power_oversteer_mu0.3", "std", {"imu.use_acceleration": False}, None, id="tyre_model_drives"),
+])
+def test_compiled_follows_filterpy_on_simulated_runs(name: str, sim: str, overrides: dict[str, Any],
+                                                     skid: bool | None) -> None:
+    flags: list[bool] = []
+    check_scenario(SCENARIOS[name], overrides, "compiled", sim, flags)
+    if skid is not None:
+        assert any(flags) is skid, (name, sum(flags))
+
+
+def test_compiled_follows_filterpy_on_the_bundled_drive() -> None:
+    from skid_monitor.bag.reader import BagInput
+    from skid_monitor.io.param_files import load_params_file
+
+    params = load_params_file(DATA / "sample_drive.yaml")
+    with BagInput(DATA / "sample_drive.mcap", params) as source:
+        samples = list(source.samples())
+    n, dx, dp = compare(samples, params, "compiled")
+    assert n > 1000
+    assert dx < TOL and dp < TOL, (dx, dp)
+
+
+def test_kernels_agree_with_the_fast_backend_on_one_step() -> None:
+    """One propagation over several Euler steps and one update on a random positive-definite P:
+    the kernels and the numpy backend's equations give the same numbers."""
+    rng = np.random.default_rng(25)
+    n = 6
+    A = rng.normal(size=(n, n))
+    P0 = A @ A.T + n * np.eye(n)
+    F = np.eye(n) + 0.01 * rng.normal(size=(n, n))
+    Q = np.diag(rng.uniform(1e-4, 1e-2, n))
+    H = rng.normal(size=n)
+    x0 = rng.normal(size=n)
+    pair = []
+    for cls in (FastBackend, CompiledBackend):
+        x, P = state_arrays()
+        x[:], P[:] = x0, P0
+        backend = cls(x, P)
+        backend.propagate(F, Q, 3)
+        P.dot(H, out=backend.ph)
+        S = float(H @ P @ H) + 0.5
+        backend.update(H, backend.ph.tolist(), S, 1.25, float(H @ x), 0.5)
+        pair.append((x, P))
+    (xf, Pf), (xc, Pc) = pair
+    assert deviation(xc, xf) < TOL and deviation(Pc, Pf) < TOL
+
+
+def test_gate_decides_alike_with_compiled() -> None:
+    """An innovation beyond the gate leaves the compiled filter untouched, as the reference."""
+    p = defaults()
+    ests = [Estimator(EstimatorConfig.from_params({**p, "estimator.backend": b})) for b in ("compiled", "filterpy")]
+    for est in ests:
+        t = 0.0
+        for _ in range(50):
+            w = 10.0 / 0.29
+            assert est.wheels(t, w, w, w, w) == ACCEPTED
+            t += 0.01
+    x0 = [e.x.copy() for e in ests]
+    w = 40.0 / 0.29
+    assert [e.wheels(0.5, w, w, w, w) for e in ests] == ["outlier", "outlier"]
+    for e, x in zip(ests, x0, strict=True):
+        np.testing.assert_array_equal(e.x, x)
+    w = 10.05 / 0.29
+    assert [e.wheels(0.51, w, w, w, w) for e in ests] == [ACCEPTED, ACCEPTED]
+    assert deviation(ests[0].x, ests[1].x) < TOL and deviation(ests[0].P, ests[1].P) < TOL
+    assert ests[0].x[States.V_X] > x0[0][States.V_X]
+
+
+@pytest.mark.parametrize("acc", [True, False])
+@pytest.mark.parametrize("gyro", [True, False])
+def test_compiled_process_model_follows_the_python_one(acc: bool, gyro: bool) -> None:
+    """predict and transition of ``CompiledProcessModel`` against ``ProcessModel`` over every branch:
+    pure kinematics, the tyre model with and without the accelerometer, the low-speed blend about the
+    gyro or the steering (both turning directions), one Euler step, sub-steps and a long gap."""
+    from skid_monitor.core.estimator.kernels import CompiledProcessModel
+    from skid_monitor.core.estimator.process import ProcessInput, ProcessModel
+    from skid_monitor.core.estimator.tyre import TyreModel
+
+    cfg = EstimatorConfig.from_params({**defaults(), "drive": "all"})  # capacity on both axles
+    tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
+    models = [cls(tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed) for cls in (ProcessModel,
+                                                                                         CompiledProcessModel)]
+    u = ProcessInput()
+    u.acc, u.gyro, u.a_x, u.a_y, u.day_dk, u.mu, u.capacity = acc, gyro, 0.7, 3.1, -2.4, 0.55, 0.8
+    checked = 0
+    for vx in (0.4, 1.2, 2.0, 2.6, 15.0):
+        for vy, r, delta in ((0.3, 0.4, 0.05), (-0.2, 0.3, -0.04), (0.5, -0.6, 0.08)):
+            for dt in (0.004, 0.027, 2.5):
+                u.delta = delta
+                x0 = np.array([vx, vy, r, 0.01, 0.02, 0.6])
+                xs, Fs = [], []
+                for model in models:
+                    x = x0.copy()
+                    model.predict(x, dt, u)
+                    F = np.eye(6)
+                    model.transition(F, x0, 0.005, u)
+                    xs.append(x)
+                    Fs.append(F)
+                assert deviation(xs[1], xs[0]) < 1e-12, (vx, vy, r, delta, dt)
+                assert deviation(Fs[1], Fs[0]) < 1e-12, (vx, vy, r, delta, dt)
+                checked += 1
+    assert checked == 45
