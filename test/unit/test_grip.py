@@ -113,3 +113,34 @@ def test_the_peak_slip_angle_is_learned_from_a_steady_hold_only():
     for k in range(100):
         peak.update(2.0 + k * 0.01, 0.02, True, 0.5)  # a smaller hold never lowers it
     assert peak.per_mu == pytest.approx(0.16)
+
+
+def test_a_value_at_the_floor_reports_how_far_the_road_may_lie_above_it():
+    """Prior 0.8 ± 0.4, a car using 0.9 without sliding: the value is the floor 0.9/0.9 = 1.0 (the belief's
+    cautious low side), and its σ is the belief's root-mean-square distance from that value (the Gaussian
+    truncated at the bound 0.9, scipy's), so that a road of 1.5 lies within the value ± 2σ."""
+    est = FrictionEstimator(0.8, 0.4, 30.0)
+    for k in range(200):  # 2 s at 0.9 g: the low-pass has settled
+        est.advance(k * 0.01, 0.8, 0.4)
+        est.utilise(k * 0.01, 0.9, 0.2)
+    r = est.reading(0.9)
+    ref = truncnorm((est.bound - 0.8) / 0.4, math.inf, loc=0.8, scale=0.4)
+    assert r.value == pytest.approx(est.bound / 0.9)
+    assert r.std == pytest.approx(math.sqrt(ref.var() + (ref.mean() - r.value) ** 2), rel=1e-4)
+    assert abs(1.5 - r.value) <= 2.0 * r.std
+
+
+def test_a_reading_fed_back_from_the_estimate_moves_it_but_is_not_counted_in_its_sigma():
+    """The rear side force along the filter's tyre curve (read with counted=False) moves the mean as a
+    counted reading does, but the σ reported stays the prior's: the filter's slip angle is computed with
+    the φ in use, so the reading is partly the estimate's own value. The source is learned either way."""
+    counted, fed_back = FrictionEstimator(0.8, 0.4, 30.0), FrictionEstimator(0.8, 0.4, 30.0)
+    for k in range(1, 50):  # 0.5 s of readings of 1.1 ± 0.05
+        for est, c in ((counted, True), (fed_back, False)):
+            est.advance(k * 0.01, 0.8, 0.4)
+            est.read(1.1, 0.05, 0.01, counted=c)
+    a, b = counted.reading(), fed_back.reading()
+    assert a.value == pytest.approx(b.value) and b.value > 1.0  # the same mean
+    assert a.std < 0.1  # counted: learned
+    assert b.std == pytest.approx(0.4, rel=1e-6)  # not counted: the prior's σ
+    assert a.learned and b.learned  # the drive has moved the estimate either way (the source says so)

@@ -143,17 +143,20 @@ class PeakSlip:
 
 
 class FrictionEstimator:
-    """The belief about the road's μ: a Gaussian (``mean``, ``var``) and a lower ``bound``.
+    """The belief about the road's μ: a Gaussian (``mean``, ``var``) and a lower ``bound``; the σ reported
+    is ``spread``'s, the variance without the readings ``read`` does not count.
 
     Per cycle: ``advance`` (the memory), then ``utilise`` (the friction used without sliding),
     ``read`` (a reading: slip slope, an axle at its peak), then ``reading`` for the value."""
 
-    __slots__ = ("_dt", "_t_bound", "_w", "bound", "mean", "memory", "prior", "prior_std", "t", "used", "value", "var")
+    __slots__ = ("_dt", "_t_bound", "_w", "bound", "mean", "memory", "prior", "prior_std", "spread", "t", "used",
+                 "value", "var")
 
     def __init__(self, prior: float, prior_std: float, memory: float) -> None:
         self.memory = memory
         self.prior, self.prior_std = prior, prior_std
         self.mean, self.var = prior, prior_std * prior_std
+        self.spread = self.var  # the variance reported: var without the readings that are not counted (read)
         self.bound = 0.0  # the friction used without sliding, decaying over memory
         self.used = math.nan  # the friction in use, low-passed (nan: no reading yet)
         self.t = math.nan  # s, the last advance
@@ -171,6 +174,7 @@ class FrictionEstimator:
         if prior != self.prior or prior_std != self.prior_std:  # a new prior: start again from it
             self.prior, self.prior_std = prior, prior_std
             self.mean, self.var, self.bound = prior, prior_std * prior_std, 0.0
+            self.spread = self.var
         dt = t - self.t if t > self.t else 0.0  # nan (first call) → 0
         self.t = t
         if dt > 0.0:
@@ -179,7 +183,9 @@ class FrictionEstimator:
             w = self._w
             self.mean = prior + (self.mean - prior) * w
             w2 = w * w
-            self.var = self.var * w2 + prior_std * prior_std * (1.0 - w2)
+            grow = prior_std * prior_std * (1.0 - w2)
+            self.var = self.var * w2 + grow
+            self.spread = self.spread * w2 + grow
             self.bound *= w
         return dt
 
@@ -198,29 +204,47 @@ class FrictionEstimator:
         if self.used > self.bound:
             self.bound = self.used
 
-    def read(self, z: float, sd: float, dt: float, at_peak: bool = False, share: float = 1.0) -> None:
+    def read(self, z: float, sd: float, dt: float, at_peak: bool = False, share: float = 1.0,
+             counted: bool = True) -> None:
         """A reading ``z`` ± ``sd`` of μ over the step ``dt`` (s): a Kalman update, its variance spread
         over READING_TAU (consecutive cycles see the same tyre state). ``at_peak``: the axle is at its
         peak, what it uses is all the road has: the bound comes down to ``share`` of it (``reading``'s
-        bound over share is then z)."""
+        bound over share is then z). ``counted`` False: a reading that is partly the estimate's own
+        value fed back (the rear side force along the filter's tyre curve, whose slip angle the filter
+        computes with the φ in use): it moves the mean as any reading, but the σ reported (``spread``)
+        does not count it as information about the road."""
         if not (z == z and sd > 0.0 and dt > 0.0):
             return
         r = sd * sd * (READING_TAU / dt if dt < READING_TAU else 1.0)
-        gain = self.var / (self.var + r)
+        var = self.var
+        gain = var / (var + r)
         self.mean += gain * (z - self.mean)
-        self.var *= 1.0 - gain
+        self.var = var * (1.0 - gain)
+        if counted:
+            spread = self.spread
+            self.spread = spread * r / (spread + r)
         if at_peak and z * share < self.bound:
             self.bound = z * share
 
     def reading(self, share: float = 1.0) -> FrictionReading:
         """The estimate: the Gaussian's mean, or the bound over ``share`` (the most of the road's friction
-        a car uses without sliding) where that is higher; its σ (the Gaussian's truncated at the bound),
-        and whether it is learned (σ below LEARNED_SHARE of the prior's, or the bound above the prior)."""
-        std = math.sqrt(self.var)
+        a car uses without sliding) where that is higher; its σ, and whether it is learned (the Gaussian's
+        σ with every reading, truncated at the bound where it decides, below LEARNED_SHARE of the prior's,
+        or the bound above the prior: the drive has moved the estimate). σ is the reported variance's
+        (``spread``); where the floor is the value, the root-mean-square distance of the belief (that
+        Gaussian truncated at the bound) from it: the floor is the belief's cautious low side (a φ too
+        high makes the warning late), its mean lies above it, and σ says how far the road may lie from
+        the value reported."""
+        std = math.sqrt(self.spread)
         floor = self.bound / share
+        limit = LEARNED_SHARE * self.prior_std
         if floor > self.mean:
-            std = truncated_normal(self.mean, std, self.bound)[1]
+            mean, std = truncated_normal(self.mean, std, self.bound)
             self.value = floor
-            return FrictionReading(floor, std, floor > self.prior or std < LEARNED_SHARE * self.prior_std)
+            learned = floor > self.prior or (
+                (std if self.spread == self.var else truncated_normal(self.mean, math.sqrt(self.var), self.bound)[1])
+                < limit)
+            off = mean - floor  # the floor is the belief's low side: its σ counts the distance to its mean
+            return FrictionReading(floor, math.sqrt(std * std + off * off), learned)
         self.value = self.mean
-        return FrictionReading(self.mean, std, std < LEARNED_SHARE * self.prior_std)
+        return FrictionReading(self.mean, std, self.var < limit * limit)

@@ -327,7 +327,7 @@ class Monitor:
             est = cfg.estimator
             z, sd = slip_friction(math.tan(angle), side, 0.0, est.c_norm, est.shape, 0.0, SIDE_FORCE_SD,
                                   SIDE_ANGLE_SD)
-            grip.read(z, sd, dt)
+            grip.read(z, sd, dt, counted=False)  # the filter's angle is computed with the φ in use: not counted
 
     def _learn(self, t: float, angle: float, rate: float, braked: bool, acc: tuple[float, float] | None,
                slip: float) -> float:
