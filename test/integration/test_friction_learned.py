@@ -12,7 +12,7 @@ from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import PARAMS
 from skid_monitor.core.result import PhiSource
 from skid_monitor.core.samples import RoadFriction
-from skid_monitor.sim.scenarios import power_oversteer, racing_line, simulate_with
+from skid_monitor.sim.scenarios import catalogue, power_oversteer, racing_line, simulate_with
 
 PHI_DEFAULT = float(next(p.default for p in PARAMS if p.name == "phi"))  # type: ignore[arg-type]
 
@@ -107,3 +107,17 @@ def test_the_real_rav4_city_drive_keeps_the_learned_friction_sane_and_the_monito
     assert phi.min() >= PHI_DEFAULT - 2 * prior_std and phi.max() <= 1.2
     assert phi.min() >= 0.5 * PHI_DEFAULT  # (prior − 2σ₀ is 0) a dry city road read as ice is a misreading
     assert all(r.phi_source in (PhiSource.LEARNED, PhiSource.PRIOR) for r in run.results)
+
+
+def test_limit_cornering_on_mu_1_5_keeps_the_road_within_the_reported_2_sigma():
+    """A bend at 0.86 g on μ 1.5 (the catalogue's high_grip_limit_mu1.5), φ never told: the estimate
+    rises from the prior to what the car uses (about 1.0–1.15) and cannot tell 1.5 from that, so its
+    σ must say so: the road within φ ± 2σ on at least 90 % of the bend's cycles (with the rear side
+    force along the filter's own tyre curve counted as information, σ fell to 0.1 and covered none)."""
+    sc = next(s for s in catalogue() if s.name == "high_grip_limit_mu1.5")
+    res = _drive(simulate_with("std", sc, seed=1))
+    t = np.array([r.t for r in res])
+    phi, std = np.array([r.phi for r in res]), np.array([r.phi_std for r in res])
+    bend = (t > 2.0) & (t < 6.5)
+    assert phi[bend].min() > 0.9 and not any(r.skid_risk for r in res)
+    assert np.mean(np.abs(1.5 - phi[bend]) <= 2.0 * std[bend]) >= 0.9
