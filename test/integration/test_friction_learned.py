@@ -12,7 +12,7 @@ from skid_monitor.core.monitor import run_offline
 from skid_monitor.core.params import PARAMS
 from skid_monitor.core.result import PhiSource
 from skid_monitor.core.samples import RoadFriction
-from skid_monitor.sim.scenarios import power_oversteer, racing_line, simulate_with
+from skid_monitor.sim.scenarios import catalogue, power_oversteer, racing_line, simulate_with
 
 PHI_DEFAULT = float(next(p.default for p in PARAMS if p.name == "phi"))  # type: ignore[arg-type]
 
@@ -84,7 +84,10 @@ def test_the_source_goes_told_then_learned_then_back_to_the_prior(racing):
     assert end.t > 11.4 and end.phi_source == PhiSource.PRIOR
     assert end.phi == pytest.approx(PHI_DEFAULT, abs=0.05)
     assert end.phi_std == pytest.approx(0.5 * PHI_DEFAULT, rel=0.05)  # estimator.friction_prior_std · φ
-    assert at[9.0].phi_std < 0.6 * end.phi_std  # learned: well below the prior's σ (the source needs 0.9 of it)
+    # learned, and the road within its 2σ; that σ is not below the prior's here: in a steady bend what
+    # raises the estimate above the bound is the side force along the filter's own tyre curve, whose
+    # slip angle the filter computes with the φ in use (not counted in σ: grip.FrictionEstimator.read)
+    assert abs(at[9.0].phi - 1.3) <= 2.0 * at[9.0].phi_std <= 2.0 * end.phi_std * 1.001
 
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real" / "toyota_rav4_2020_city_drive.log"
@@ -104,3 +107,17 @@ def test_the_real_rav4_city_drive_keeps_the_learned_friction_sane_and_the_monito
     assert phi.min() >= PHI_DEFAULT - 2 * prior_std and phi.max() <= 1.2
     assert phi.min() >= 0.5 * PHI_DEFAULT  # (prior − 2σ₀ is 0) a dry city road read as ice is a misreading
     assert all(r.phi_source in (PhiSource.LEARNED, PhiSource.PRIOR) for r in run.results)
+
+
+def test_limit_cornering_on_mu_1_5_keeps_the_road_within_the_reported_2_sigma():
+    """A bend at 0.86 g on μ 1.5 (the catalogue's high_grip_limit_mu1.5), φ never told: the estimate
+    rises from the prior to what the car uses (about 1.0–1.15) and cannot tell 1.5 from that, so its
+    σ must say so: the road within φ ± 2σ on at least 90 % of the bend's cycles (with the rear side
+    force along the filter's own tyre curve counted as information, σ fell to 0.1 and covered none)."""
+    sc = next(s for s in catalogue() if s.name == "high_grip_limit_mu1.5")
+    res = _drive(simulate_with("std", sc, seed=1))
+    t = np.array([r.t for r in res])
+    phi, std = np.array([r.phi for r in res]), np.array([r.phi_std for r in res])
+    bend = (t > 2.0) & (t < 6.5)
+    assert phi[bend].min() > 0.9 and not any(r.skid_risk for r in res)
+    assert np.mean(np.abs(1.5 - phi[bend]) <= 2.0 * std[bend]) >= 0.9
