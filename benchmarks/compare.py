@@ -7,6 +7,8 @@ old and new alternating, best of ``--rounds``:
 
 - cycle: ``Monitor.cycle`` per cycle (median, µs) and the estimator's share of it, on the simulator's
   standard power-oversteer run at 100 Hz (the inputs of ``benchmarks.estimator``);
+  ``--set KEY=VALUE`` sets a parameter of that monitor in each tree that has it (e.g.
+  ``--set friction.learn=false`` against a tree from before the friction learning);
 - replay: ``replay_bag`` of the bundled sample drive end to end (CSV + output bag, no plot, ms), and
   its result.csv compared value by value between the trees;
 - scenarios: ``skid-monitor scenarios --jobs J --out DIR`` in both trees, compared run by run (same
@@ -131,6 +133,9 @@ def sim_run():
 def cycle():
     Monitor = load(["skid_monitor.core.monitor", "skid_monitor.monitor"], "Monitor")
     samples, params = sim_run()
+    known = load(["skid_monitor.core.params", "skid_monitor.params"], "defaults")()
+    params = {**params, **{k: v for k, v in ARG["set"].items() if k in known}}
+    unknown = sorted(k for k in ARG["set"] if k not in known)
     groups = grouped(samples, float(params.get("rate_hz", 100.0)))
     clock = time.perf_counter
     est, mon, flags, eps = [], [], 0, 0.0
@@ -156,7 +161,7 @@ def cycle():
                 eps += abs(r.epsilon_z)
     return {"cycle_us": statistics.median(mon) * 1e6,
             "estimator_us": statistics.median(est) * 1e6 if est else None,
-            "cycles": len(groups), "flagged": flags, "sum_abs_eps": eps}
+            "cycles": len(groups), "flagged": flags, "sum_abs_eps": eps, "unknown": unknown}
 
 
 def replay():
@@ -545,8 +550,14 @@ def compare(base: Path, args: argparse.Namespace, work: Path, notes: list[str]) 
     stages = set(args.only)
     if "cycle" in stages:
         res = interleaved(trees, "cycle", args.rounds,
-                          lambda t, i: {"cache": str(t.work / "sim.pickle"), "passes": args.passes}, args.timeout)
+                          lambda t, i: {"cache": str(t.work / "sim.pickle"), "passes": args.passes,
+                                        "set": dict(args.set)}, args.timeout)
         o, n = res["old"], res["new"]
+        for side, got in (("old", o), ("new", n)):
+            if args.set and got:
+                left = got[-1].get("unknown") or []
+                notes.append(f"cycle, {side} tree: --set " + ", ".join(f"{k}={v!r}" for k, v in args.set)
+                             + (f"; not parameters of that tree, left out: {', '.join(left)}" if left else ""))
         rows.append(timing_row("Monitor.cycle per cycle, median (µs)", best(o, "cycle_us"), best(n, "cycle_us")))
         rows.append(timing_row("estimator per cycle, median (µs; Monitor._apply)", best(o, "estimator_us"),
                                best(n, "estimator_us")))
@@ -599,6 +610,16 @@ def compare(base: Path, args: argparse.Namespace, work: Path, notes: list[str]) 
     return rows
 
 
+def _setting(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` of --set, the value read as YAML (``false``, ``0.5``, ``fast``)."""
+    import yaml
+
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    return key.strip(), yaml.safe_load(value)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compare", description=__doc__.split("\n")[0])
     src = ap.add_mutually_exclusive_group(required=True)
@@ -614,6 +635,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--jobs", "-j", type=int, default=2, help="--jobs of the scenario benchmark (default 2)")
     ap.add_argument("--only", nargs="+", choices=("cycle", "replay", "scenarios", "bench"),
                     default=["cycle", "replay", "scenarios", "bench"], help="stages to run (default: all)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", type=_setting,
+                    help="a parameter of the cycle stage's monitor (YAML value; repeatable); a tree that has no such "
+                         "parameter runs without it, named in the notes")
     ap.add_argument("--timeout", type=float, default=300.0, help="per probe, s (scenarios and bench: 10×)")
     ap.add_argument("--out", type=Path, help="also write the Markdown table to this file")
     args = ap.parse_args(argv)

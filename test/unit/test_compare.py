@@ -93,3 +93,17 @@ def test_bench_rows_matched_by_area_and_name() -> None:
 def test_markdown_escapes_pipes() -> None:
     text = compare.markdown([compare.Row("max |Δ|", "1", "1", "", "same")])
     assert "max \\|Δ\\|" in text
+
+
+def test_set_reads_key_and_yaml_value() -> None:
+    """--set KEY=VALUE: the value as YAML (so false is a bool and 0.5 a float); no '=' is a usage error."""
+    import argparse
+
+    import pytest
+
+    assert compare._setting("friction.learn=false") == ("friction.learn", False)
+    assert compare._setting(" phi =0.5") == ("phi", 0.5)
+    assert compare._setting("estimator.backend=fast") == ("estimator.backend", "fast")
+    for bad in ("friction.learn", "=1"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            compare._setting(bad)
