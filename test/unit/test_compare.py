@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 from benchmarks import compare
 
@@ -97,10 +100,6 @@ def test_markdown_escapes_pipes() -> None:
 
 def test_set_reads_key_and_yaml_value() -> None:
     """--set KEY=VALUE: the value as YAML (so false is a bool and 0.5 a float); no '=' is a usage error."""
-    import argparse
-
-    import pytest
-
     assert compare._setting("friction.learn=false") == ("friction.learn", False)
     assert compare._setting(" phi =0.5") == ("phi", 0.5)
     assert compare._setting("estimator.backend=fast") == ("estimator.backend", "fast")
