@@ -80,6 +80,11 @@ class OutputBagSink:
             self._open()
         self._bag.write(r)
 
+    def write_batch(self, results: list[CycleResult]) -> None:
+        if self._bag is None:
+            self._open()
+        self._bag.write_batch(results)
+
     def close(self, interrupted: bool) -> None:
         if self._bag is not None:
             self._bag.close()

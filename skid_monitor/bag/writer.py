@@ -11,21 +11,29 @@ level, never sooner than 0.1 s after the last one.
 
 All messages are packed directly as little-endian CDR (the bytes rosbags' serializer gives,
 checked by the tests). rosbags' Writer opens the bag, registers the connections and closes it
-(summary, metadata.yaml); the per-message records go straight into its pending mcap chunk with
-one ``struct.pack`` each, exactly as ``McapWriter.write`` lays them out (the tests compare the
-files with those written through ``Writer.write``). If the rosbags internals are not the expected
-ones, every message goes through ``Writer.write``.
+(summary, metadata.yaml); the per-message records go straight into its pending mcap chunk, exactly
+as ``McapWriter.write`` lays them out, and a full chunk is closed as ``McapWriter.close_chunk``
+writes it (the tests compare the files with those written through ``Writer.write``).
+:meth:`OutputBag.write_batch` takes many cycles at once (the drive pipeline hands over its batches
+of cycles): each fixed-size record (Bool, Float64, TwistStamped) is one ``struct.pack`` of record
+head and message, ``skid_state`` one join (``io.outputs.StateEncoder``), and the batch's records
+go into the chunk as one write with their message index and counts added per channel. If the
+rosbags internals are not the expected ones, every message goes through ``Writer.write``.
 """
 
 from __future__ import annotations
 
 import shutil
 import struct
-from collections.abc import Mapping
+from bisect import bisect_right
+from collections import Counter, defaultdict
+from collections.abc import Mapping, Sequence
+from io import BytesIO
+from itertools import accumulate
 from pathlib import Path
 from typing import Any
 
-from skid_monitor.core.result import CycleResult
+from skid_monitor.core.result import CycleResult, Level
 from skid_monitor.errors import OutputError
 from skid_monitor.io import messages as ros_io
 from skid_monitor.io import outputs
@@ -41,6 +49,11 @@ _MCAP_CHUNK_LIMIT = 2**20  # McapWriter closes the pending chunk once it is larg
 # mcap Message record: opcode, record length, channel id, sequence, log time, publish time, data
 _MSG_HEAD = struct.Struct("<BQHIQQ")
 _MSG_HEAD_LEN = 2 + 4 + 8 + 8
+# whole records of the fixed-size messages: head + CDR (Bool, Float64)
+_BOOL_REC = struct.Struct("<BQHIQQ5s")
+_F64_REC = struct.Struct("<BQHIQQ4sd")
+_NAN = float("nan")
+_WARN = int(Level.WARN)
 _typestore: Any = None
 
 
@@ -120,6 +133,16 @@ class OutputBag:
         self.messages = 0
         self.fast = fast and self._storage_is_known()
         self._last_ns: int | None = None
+        self._state = outputs.StateEncoder(self.state_name, self.hardware_id)
+        # velocity_estimate's record: head, CDR header (stamp, frame_id, padding), 6 doubles
+        probe = outputs.twist_stamped_cdr(0, frame_id, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        frame = probe[12:-48]
+        self._twist_rec = struct.Struct(f"<BQHIQQ4siI{len(frame)}s6d")
+        self._twist_frame = frame
+        self._cid_risk = self._conns["skid_risk"].id
+        self._cid_floats = [self._conns[name].id for name in outputs.FLOAT_OUTPUTS]
+        self._cid_state = self._conns["skid_state"].id
+        self._cid_twist = self._conns["velocity_estimate"].id
 
     def _cycle_records(self, r: CycleResult, t_ns: int, diag: bool) -> list[tuple[Any, bytes]]:
         """(connection, CDR) of every message of cycle ``r``, in the order the node publishes them."""
@@ -146,7 +169,7 @@ class OutputBag:
         return (type(st) is McapWriter and self._writer.compression_mode.name == "NONE"
                 and all(hasattr(chunk, a) for a in ("bio", "msgs", "message_start_time", "message_end_time"))
                 and all(hasattr(st, a) for a in ("message_start_time", "message_end_time", "channel_stats",
-                                                 "close_chunk"))
+                                                 "close_chunk", "bio", "chunks", "compression", "compressor"))
                 and all(hasattr(self._writer, a) for a in ("counts", "min_timestamp", "max_timestamp")))
 
     @classmethod
@@ -175,6 +198,106 @@ class OutputBag:
             for conn, data in recs:
                 w(conn, t_ns, data)
         self.messages += len(recs)
+
+    def write_batch(self, results: Sequence[CycleResult]) -> None:
+        """Record the cycles ``results`` in order, each at its time: the files :meth:`write` of each
+        would give (one call per batch of the drive pipeline)."""
+        if not self.fast:
+            for r in results:
+                self.write(r)
+            return
+        recs: list[bytes] = []
+        cids: list[int] = []
+        times: list[int] = []
+        add_rec, add_cid, add_t = recs.append, cids.append, times.append
+        step = self.schedule.step
+        message = ros_io.diagnostic_message
+        state = self._state.cdr
+        f64, boolrec, twist = _F64_REC.pack, _BOOL_REC.pack, self._twist_rec.pack
+        cid_risk, cid_state, cid_twist, cid_diag = self._cid_risk, self._cid_state, self._cid_twist, self._diag.id
+        cid_floats = self._cid_floats
+        frame = self._twist_frame
+        head = _MSG_HEAD.pack
+        bool_cdr = BOOL_CDR
+        nan = _NAN
+        for r in results:
+            t = round(r.t * 1e9)
+            level = int(r.level)
+            if r.valid and level <= _WARN:
+                add_rec(boolrec(5, _MSG_HEAD_LEN + 5, cid_risk, 0, t, t, bool_cdr[bool(r.skid_risk)]))
+                add_cid(cid_risk)
+                add_t(t)
+                for cid, x in zip(cid_floats, (r.epsilon_z, r.v_xstab, r.slip_ratio, r.front_slip_angle,
+                                               r.sideslip_angle), strict=True):
+                    x = float(x)
+                    if x == x:
+                        add_rec(f64(5, _MSG_HEAD_LEN + 12, cid, 0, t, t, CDR_LE, x))
+                        add_cid(cid)
+                        add_t(t)
+                vx, vy, wz = float(r.v_x), float(r.extras.get("v_y", nan)), float(r.omega_z)
+            else:
+                for cid in cid_floats:
+                    add_rec(f64(5, _MSG_HEAD_LEN + 12, cid, 0, t, t, CDR_LE, nan))
+                    add_cid(cid)
+                    add_t(t)
+                vx = vy = wz = nan
+            text = message(r)
+            data = state(r, t, text)
+            add_rec(head(5, _MSG_HEAD_LEN + len(data), cid_state, 0, t, t) + data)
+            sec, nsec = divmod(t, 1_000_000_000)
+            add_rec(twist(5, _MSG_HEAD_LEN + 12 + len(frame) + 48, cid_twist, 0, t, t, CDR_LE, sec, nsec, frame,
+                          vx, vy, 0.0, 0.0, 0.0, wz))
+            cids += (cid_state, cid_twist)
+            times += (t, t)
+            if step(r.t, level):
+                data = diagnostic_array_cdr(r, t, self.diag_name, self.hardware_id)
+                add_rec(head(5, _MSG_HEAD_LEN + len(data), cid_diag, 0, t, t) + data)
+                add_cid(cid_diag)
+                add_t(t)
+        self._append(recs, cids, times)
+        self.messages += len(recs)
+
+    def _append(self, recs: list[bytes], cids: list[int], times: list[int]) -> None:
+        """Records ``recs`` (of channels ``cids`` at ``times``, ns) into the pending chunk, as
+        ``McapWriter.write`` of each would: the chunk closed after the record that takes it past
+        its limit."""
+        if not recs:
+            return
+        wr = self._writer
+        st = wr.storage
+        lo, hi = min(times), max(times)
+        wr.min_timestamp = min(lo, wr.min_timestamp)
+        wr.max_timestamp = max(hi, wr.max_timestamp)
+        st.message_start_time = min(lo, st.message_start_time)
+        st.message_end_time = max(hi, st.message_end_time)
+        counts, stats = wr.counts, st.channel_stats
+        for cid, k in Counter(cids).items():
+            counts[cid] += k
+            stats[cid] += k
+        start, n = 0, len(recs)
+        while start < n:
+            chunk = st.chunk
+            # starts[k]: the offset of record start + k in the chunk; the chunk closes after record m - 1
+            starts = list(accumulate(map(len, recs[start:] if start else recs), initial=chunk.bio.tell()))
+            m = min(bisect_right(starts, _MCAP_CHUNK_LIMIT), n - start)
+            end = start + m
+            seg_c, seg_t = cids[start:end], times[start:end]
+            chunk.message_start_time = min(min(seg_t), chunk.message_start_time)
+            chunk.message_end_time = max(max(seg_t), chunk.message_end_time)
+            msgs = chunk.msgs  # channel → [(time, offset)], channels in the order of their first record
+            for cid, entry in zip(seg_c, zip(seg_t, starts[:m], strict=True), strict=True):
+                msgs[cid].append(entry)
+            chunk.bio.write(b"".join(recs[start:end]))
+            if starts[m] > _MCAP_CHUNK_LIMIT:
+                _close_chunk(st)
+            start = end
+
+    def close(self) -> None:
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            if self.fast and writer.storage is not None and writer.storage.chunk.bio.tell():
+                _close_chunk(writer.storage)  # what storage.close would do first, faster
+            writer.close()
 
     def _write_fast(self, messages: list[tuple[Any, bytes]], t_ns: int) -> None:
         """What ``Writer.write`` does for each message of the cycle (all at ``t_ns``), in bulk."""
@@ -220,7 +343,31 @@ class OutputBag:
                 if chunk.bio.tell() > _MCAP_CHUNK_LIMIT:
                     st.close_chunk()
 
-    def close(self) -> None:
-        if self._writer is not None:
-            writer, self._writer = self._writer, None
-            writer.close()
+
+def _close_chunk(st: Any) -> None:
+    """``McapWriter.close_chunk`` of storage ``st``: the chunk record, its message indexes and its
+    index entry, the same bytes, each message index packed in one call."""
+    chunk = st.chunk
+    data = chunk.bio.getvalue()
+    compressed = st.compressor(data)
+    comp = st.compression.encode()
+    t0, t1 = chunk.message_start_time, chunk.message_end_time
+    body = (struct.pack("<QQQII", t0, t1, len(data), 0, len(comp)) + comp
+            + struct.pack("<Q", len(compressed)) + compressed)
+    bio = st.bio
+    chunk_start = bio.tell()
+    bio.write(struct.pack("<BQ", 6, len(body)))
+    bio.write(body)
+    chunk_end = bio.tell()
+    offsets = []
+    for cid, msgs in chunk.msgs.items():
+        offsets.append(struct.pack("<HQ", cid, bio.tell()))
+        n = len(msgs)
+        bio.write(struct.pack(f"<BQHI{2 * n}Q", 7, 6 + 16 * n, cid, 16 * n, *[x for m in msgs for x in m]))
+    rec = BytesIO()
+    rec.write(struct.pack("<QQQQI", t0, t1, chunk_start, chunk_end - chunk_start, len(offsets) * 10))
+    rec.write(b"".join(offsets))
+    rec.write(struct.pack("<QI", bio.tell() - chunk_end, len(comp)) + comp)
+    rec.write(struct.pack("<QQ", len(compressed), len(data)))
+    st.chunks.append(rec)
+    st.chunk = type(chunk)(2**63 - 1, 0, BytesIO(), defaultdict(list))

@@ -16,6 +16,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
@@ -71,7 +72,12 @@ class Source(Protocol):
 
 
 class Sink(Protocol):
-    """Receives every cycle of a drive, then is closed once; :attr:`files` names what it wrote."""
+    """Receives every cycle of a drive, then is closed once; :attr:`files` names what it wrote.
+
+    A sink may also have ``write_batch(results)``: the cycles of a batch in order, as many
+    :meth:`write` calls would take them (the sinks here and the output bag's have it); a drive whose
+    sinks all have it hands its cycles over batch by batch.
+    """
 
     files: dict[str, Path]  # what → path, e.g. 'result table' → out/result.csv
     notes: list[str]  # lines for the report (e.g. why a timeline was not drawn)
@@ -110,6 +116,13 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
     source knows its end). ``on_result`` is called after the sinks for each cycle. Ctrl-C (also
     from ``on_result``) ends the drive with ``interrupted``; any other error closes the sinks and
     propagates.
+
+    The cycles go to the sinks in batches of ``WRITE_BATCH`` (each sink's ``write_batch`` where
+    every sink has one and there is no ``on_result``, else cycle by cycle, each cycle to every sink
+    in turn, then to ``on_result``); a Ctrl-C while
+    the monitor computes a batch hands its cycles so far to the sinks first, and one while the
+    sinks write a batch waits until they have it (in the main thread, under Python's own SIGINT
+    handler), so that every sink holds every counted cycle and no file is cut inside a record.
     """
     from skid_monitor.core.monitor import Monitor, run_offline
 
@@ -128,24 +141,35 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
             n_samples += 1
             yield s
 
+    batch_writes = [getattr(s, "write_batch", None) for s in sinks]
     writes = [s.write for s in sinks]
+    by_batch = all(batch_writes) and on_result is None
     done = False
     try:
         monitor = Monitor(source.params if params is None else params)
         bar = _bar(source, desc) if progress else None
         for batch in batched(run_offline(read_ahead(counted(), READ_BATCH), monitor=monitor), WRITE_BATCH):
-            for r in batch:
-                for w in writes:
-                    w(r)
-                if n == 0:
-                    report.t_first = r.t
-                report.t_last = r.t
-                n += 1
-                if on_result is not None:
-                    on_result(r)
-                if bar is not None and n % 200 == 0:
-                    bar.n = round(r.t - t0, 1)
-                    bar.refresh()
+            with _sigint_deferred():
+                if by_batch:
+                    for wb in batch_writes:
+                        wb(batch)  # type: ignore[misc]
+                    if n == 0:
+                        report.t_first = batch[0].t
+                    report.t_last = batch[-1].t
+                    n += len(batch)
+                else:
+                    for r in batch:
+                        for w in writes:
+                            w(r)
+                        if n == 0:
+                            report.t_first = r.t
+                        report.t_last = r.t
+                        n += 1
+                        if on_result is not None:
+                            on_result(r)
+            if bar is not None:
+                bar.n = round(batch[-1].t - t0, 1)
+                bar.refresh()
         done = True
     except KeyboardInterrupt:
         report.interrupted = True
@@ -164,6 +188,27 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
         report.files.update(s.files)
     report.wall_s = time.perf_counter() - started
     return report
+
+
+@contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """A Ctrl-C inside the block raised at its end (in the main thread, where SIGINT has Python's
+    default handler; elsewhere the block runs as it is)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    caught: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def monitor_counts(mc: Mapping[str, Mapping[str, int]]) -> dict[str, int]:
@@ -190,6 +235,7 @@ class TableSink:
         self._f: IO[str] = open(self.path, "w", newline="", encoding="utf-8")  # noqa: SIM115 (closed in close)
         self._w = TableWriter(self._f)
         self.write = self._w.write
+        self.write_batch = self._w.write_batch
         self.files: dict[str, Path] = {}
         self.notes: list[str] = []
         self._what = what
@@ -205,6 +251,7 @@ class EventSink:
     def __init__(self) -> None:
         self.tracker = EventTracker()
         self.write = self.tracker.add
+        self.write_batch = self.tracker.add_batch
         self.files: dict[str, Path] = {}
         self.notes: list[str] = []
 
@@ -226,6 +273,7 @@ class ResultsSink:
     def __init__(self) -> None:
         self.results: list[CycleResult] = []
         self.write = self.results.append
+        self.write_batch = self.results.extend
         self.files: dict[str, Path] = {}
         self.notes: list[str] = []
 

@@ -94,6 +94,12 @@ class EventTracker:
         else:
             self._open_us = None
 
+    def add_batch(self, results: Iterable[CycleResult]) -> None:
+        """:meth:`add` each of ``results``, in order."""
+        add = self.add
+        for r in results:
+            add(r)
+
 
 def events(results: Iterable[CycleResult]) -> list[Event]:
     """All skid-risk events of a run."""

@@ -27,6 +27,7 @@ __all__ = [
     "STAMPED_TOPICS",
     "STATE_KEYS",
     "STATE_TASK",
+    "StateEncoder",
     "bool_cdr",
     "cycle_messages",
     "diagnostic_array_cdr",
@@ -209,6 +210,84 @@ def cycle_messages(r: CycleResult, t_ns: int, state_name: str, message: str, har
     vx, vy, wz = velocity(r)
     out.append(("velocity_estimate", twist_stamped_cdr(t_ns, frame_id, (vx, vy, 0.0), (0.0, 0.0, wz))))
     return out
+
+
+class StateEncoder:
+    """``skid_state``'s DiagnosticArray of cycle after cycle for one node's names, the bytes of
+    :func:`cycle_messages` (its reference), packed faster for the output bag of a whole drive.
+
+    In this message every string starts 4-aligned (the header's stamp is 8 bytes, every other item
+    before a string is a uint32 or the level byte with its padding), so each string's CDR — length,
+    UTF-8 bytes, NUL and the padding to the next item — does not depend on where it lands: the
+    constant ones (keys, names, the status and reason texts) are made once, each number's is its
+    ``repr`` with a length prefix, and a cycle's message is one join, encoded once (latin-1 text,
+    one character per byte).
+    """
+
+    _END = ("\x00", "\x00\x00\x00\x00", "\x00\x00\x00", "\x00\x00")  # NUL + padding, by (length + 1) % 4
+
+    def __init__(self, state_name: str, hardware_id: str, frame_id: str = "") -> None:
+        self.state_name, self.hardware_id, self.frame_id = state_name, hardware_id, frame_id
+        keys = [self._piece(k) for k in STATE_KEYS]
+        self._keys = keys
+        # key i's text with the length prefix of a value of n - 1 characters, for the numbers' keys
+        self._num_keys = [[k + ln for ln in _LEN[:32]] for k in keys[4:14]]
+        self._std_key = [keys[16] + ln for ln in _LEN[:32]]
+        # the texts that repeat, by what they depend on: (level, message) → frame_id to the values'
+        # count; (valid, status, skid_risk, raw_risk) → the first four values; (stale, reason) → those
+        # two; phi_source → the last value (unpadded)
+        self._heads: dict[tuple[int, str], str] = {}
+        self._flags: dict[tuple[bool, str, bool, bool], str] = {}
+        self._texts: dict[tuple[tuple[str, ...], str], str] = {}
+        self._lasts: dict[str, str] = {}
+
+    def _piece(self, s: str, pad: bool = True) -> str:
+        """The CDR of string ``s`` as latin-1 text, padded to 4 unless ``pad`` is False (the last item)."""
+        if not s.isascii():
+            s = s.encode().decode("latin-1")
+        n = len(s) + 1
+        return (_LEN[n] if n < 256 else _pack_u32(n).decode("latin-1")) + s + (self._END[n & 3] if pad else "\x00")
+
+    @staticmethod
+    def _keep(cache: dict, key: object, text: str) -> str:  # type: ignore[type-arg]
+        if len(cache) < 4096:
+            cache[key] = text
+        return text
+
+    def _head(self, level: int, message: str) -> str:
+        return self._keep(self._heads, (level, message), (
+            self._piece(self.frame_id) + _LEN[1] + chr(level) + "\x00\x00\x00" + self._piece(self.state_name)
+            + self._piece(message) + self._piece(self.hardware_id) + _LEN[len(STATE_KEYS)]))
+
+    def _flag_text(self, key: tuple[bool, str, bool, bool]) -> str:
+        valid, status, skid, raw = key
+        k, p = self._keys, self._piece
+        return self._keep(self._flags, key, k[0] + p("1" if valid else "0") + k[1] + p(status) + k[2]
+                          + p("1" if skid else "0") + k[3] + p("1" if raw else "0"))
+
+    def _stale_text(self, key: tuple[tuple[str, ...], str]) -> str:
+        k, p = self._keys, self._piece
+        return self._keep(self._texts, key, k[14] + p(",".join(key[0])) + k[15] + p(key[1]))
+
+    def _last(self, source: str) -> str:
+        return self._keep(self._lasts, source, self._keys[17] + self._piece(source, pad=False))
+
+    def cdr(self, r: CycleResult, t_ns: int, message: str) -> bytes:
+        """The CDR of cycle ``r``'s skid_state at ``t_ns`` (ns) with DiagnosticStatus.message ``message``."""
+        end = self._END
+        level = int(r.level)
+        key = (bool(r.valid) and level <= Level.WARN, r.status, bool(r.skid_risk), bool(r.raw_risk))
+        texts = (r.stale, r.reason)
+        s = repr(float(r.phi_std))
+        n = len(s) + 1
+        parts = [self._heads.get((level, message)) or self._head(level, message),
+                 self._flags.get(key) or self._flag_text(key)]
+        parts += [kl[(m := len(x) + 1)] + x + end[m & 3] for kl, x in zip(self._num_keys, map(repr, map(float, (
+            r.v_x, r.v_xstab, r.epsilon_z, r.slip_ratio, r.front_slip_angle, r.sideslip_angle, r.rear_slip_angle,
+            r.omega_z, r.extras.get("v_y", _NAN), r.phi))), strict=True)]
+        parts += (self._texts.get(texts) or self._stale_text(texts), self._std_key[n] + s + end[n & 3],
+                  self._lasts.get(r.phi_source) or self._last(r.phi_source))
+        return CDR_LE + _pack_stamp(t_ns // 1_000_000_000, t_ns % 1_000_000_000) + "".join(parts).encode("latin-1")
 
 
 # ---- names --------------------------------------------------------------------------------------

@@ -42,10 +42,15 @@ class TableWriter:
         w = csv.writer(stream, lineterminator="\n")
         w.writerow(COLUMNS)
         self._writerow = w.writerow
+        self._writerows = w.writerows
 
     def write(self, r: CycleResult) -> None:
         """Append the row of cycle ``r``."""
         self._writerow(row(r))
+
+    def write_batch(self, results: Iterable[CycleResult]) -> None:
+        """Append the rows of ``results``, in order."""
+        self._writerows(map(row, results))
 
 
 def write_csv(path: str | Path, results: Iterable[CycleResult]) -> int:
