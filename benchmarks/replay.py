@@ -9,17 +9,28 @@ Drive: the bundled sample drive (28 s; wheel speeds 50 Hz, imu and steering 100 
 - plumbing: the same with the mathematics taken out (:class:`PlumbingMonitor`): the Python floor
   of the monitor stage, and from it the per-cycle budget the filter, eq. (23) and the gate would
   have for a 200× replay, next to what they take now;
-- CSV + events, output bag: each alone on the monitor's results already in memory (the output bag
-  also with every message through rosbags' ``Writer.write``, the reference of its fast path);
+- CSV + events, output bag: each alone on the monitor's results already in memory, in the batches
+  of ``io.batches.WRITE_BATCH`` cycles the drive pipeline hands its sinks (``write_batch``); the
+  output bag also cycle by cycle (``OutputBag.write``, its fast per-cycle path) and with every
+  message through rosbags' ``Writer.write``, the reference of both;
 - replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot), and the same
   without the output bag (``--no-bag``).
 ``python -m benchmarks.replay [--quick]``
+
+``python -m benchmarks.replay --long [N]``: whole processes on a long drive, the bundled drive
+``N`` times in a row (default 20, 9.4 min; :func:`long_drive`): ``skid-monitor replay`` (CSV +
+output bag, no plot) and ``--no-bag``, beside a process that only reads and deserializes the same
+bag with rosbags (best of 3 wall-clock runs each, and the CPU time of that run).
 """
 
 from __future__ import annotations
 
+import os
+import resource
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from benchmarks import BenchRow, best_of, machine, print_rows
@@ -67,6 +78,7 @@ def run(quick: bool = False) -> list[BenchRow]:
     from skid_monitor.bag.replay import replay_bag
     from skid_monitor.bag.writer import OutputBag
     from skid_monitor.core.monitor import run_offline
+    from skid_monitor.io.batches import WRITE_BATCH, batched
     from skid_monitor.io.events import EventTracker
     from skid_monitor.io.param_files import load_params_file
     from skid_monitor.io.table import TableWriter
@@ -104,18 +116,24 @@ def run(quick: bool = False) -> list[BenchRow]:
         return sum(1 for _ in run_offline(samples, monitor=plumbing_monitor(params)))
 
     results = list(run_offline(samples, params))
+    batches = list(batched(results, WRITE_BATCH))  # as run_drive hands them to its sinks
     tmp = tempfile.TemporaryDirectory()
 
     def csv_events() -> None:
         with open(Path(tmp.name) / "result.csv", "w", newline="", encoding="utf-8") as f:
             w = TableWriter(f)
             tracker = EventTracker()
-            for r in results:
-                w.write(r)
-                tracker.add(r)
+            for b in batches:
+                w.write_batch(b)
+                tracker.add_batch(b)
 
     def output_bag() -> None:
         with OutputBag(Path(tmp.name) / "output_bag") as out:
+            for b in batches:
+                out.write_batch(b)
+
+    def output_bag_cycles() -> None:  # OutputBag.write, cycle by cycle
+        with OutputBag(Path(tmp.name) / "output_bag_c") as out:
             for r in results:
                 out.write(r)
 
@@ -138,6 +156,7 @@ def run(quick: bool = False) -> list[BenchRow]:
     t_plumb = best_of(plumbing, repeat)
     t_csv = best_of(csv_events, repeat)
     t_out = best_of(output_bag, repeat)
+    t_out_c = best_of(output_bag_cycles, repeat)
     t_out_rb = best_of(output_bag_rosbags, repeat)
     t_rep = best_of(replay, repeat)
     t_rep_nb = best_of(replay_no_bag, repeat)
@@ -162,6 +181,8 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow("replay", f"CSV + events alone ({n} cycles in memory)", t_csv * 1e3, "ms"),
         BenchRow("replay", "output bag alone (cycles in memory, open to close)", t_out * 1e3, "ms",
                  "every message through rosbags' Writer.write", t_out_rb * 1e3),
+        BenchRow("replay", "output bag alone, cycle by cycle (OutputBag.write)", t_out_c * 1e3, "ms",
+                 "every message through rosbags' Writer.write", t_out_rb * 1e3),
         BenchRow("replay", "replay end to end (CSV + output bag)", t_rep * 1e3, "ms", base, t_base * 1e3,
                  "≤ 2× baseline"),
         BenchRow("replay", f"replay speed ({drive_s:.0f} s drive)", drive_s / t_rep, "× real time",
@@ -173,6 +194,92 @@ def run(quick: bool = False) -> list[BenchRow]:
     ]
 
 
+def long_drive(path: Path, times: int = 20) -> float:
+    """The bundled drive ``times`` times in a row as one mcap bag (zstd chunks, as the bundled one)
+    at ``path``: each copy's record times and header stamps shifted by the drive's span + 10 ms.
+    Returns the drive's span, s."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_KILTED)
+    with AnyReader([DATA / "sample_drive.mcap"], default_typestore=ts) as reader:
+        msgs = [(c, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+        shift = reader.duration + 10_000_000
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    with writer:
+        out: dict[str, object] = {}
+        for c, _, _ in msgs:
+            if c.topic not in out:
+                out[c.topic] = writer.add_connection(c.topic, c.msgtype, typestore=ts)
+        for k in range(times):
+            for c, t, msg in msgs:
+                header = getattr(msg, "header", None)
+                if header is not None and (header.stamp.sec or header.stamp.nanosec):
+                    ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec + k * shift
+                    header.stamp.sec, header.stamp.nanosec = divmod(ns, 1_000_000_000)
+                writer.write(out[c.topic], t + k * shift, ts.serialize_cdr(msg, c.msgtype))
+                if header is not None and (header.stamp.sec or header.stamp.nanosec):
+                    ns -= k * shift
+                    header.stamp.sec, header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    return (times * shift - 10_000_000) * 1e-9
+
+
+_READ_ONLY = """
+import sys
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+with AnyReader([__import__("pathlib").Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_KILTED)) as r:
+    for conn, _, raw in r.messages():
+        r.deserialize(raw, conn.msgtype)
+"""
+
+
+def _process(argv: list[str], repeat: int) -> tuple[float, float]:
+    """Best wall-clock time of ``repeat`` runs of the process ``argv`` (s) and its CPU time (s)."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    best = (float("inf"), float("nan"))
+    for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+        best = min(best, (wall, cpu))
+    return best
+
+
+def run_long(times: int = 20, repeat: int = 3) -> list[BenchRow]:
+    """Whole processes on the bundled drive ``times`` times in a row (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "long_drive"
+        span = long_drive(bag, times)
+        py = sys.executable
+        params = str(DATA / "sample_drive.yaml")
+        replay = [py, "-m", "skid_monitor.cli", "replay", str(bag), "--params", params, "--no-plot"]
+        base, base_cpu = _process([py, "-c", _READ_ONLY, str(bag)], repeat)
+        full, full_cpu = _process([*replay, "--out", str(Path(tmp) / "out")], repeat)
+        nobag, nobag_cpu = _process([*replay, "--no-bag", "--out", str(Path(tmp) / "out_nb")], repeat)
+    what = f"{span / 60:.1f} min drive ({times}× the bundled one), whole process"
+    rb = "rosbags read+deserialize process"
+    return [
+        BenchRow("replay", f"{what}: rosbags read+deserialize", base * 1e3, "ms"),
+        BenchRow("replay", f"{what}: skid-monitor replay (CSV + output bag)", full * 1e3, "ms", rb, base * 1e3,
+                 "≤ 2× baseline"),
+        BenchRow("replay", f"{what}: skid-monitor replay speed", span / full, "× real time", target="≥ 200×"),
+        BenchRow("replay", f"{what}: skid-monitor replay --no-bag", nobag * 1e3, "ms", rb, base * 1e3),
+        BenchRow("replay", f"{what}: CPU time, replay / --no-bag / rosbags",
+                 full_cpu * 1e3, "ms", f"--no-bag {nobag_cpu * 1e3:.0f} ms; rosbags", base_cpu * 1e3),
+    ]
+
+
 if __name__ == "__main__":
     print(machine())
-    print_rows(run(quick="--quick" in sys.argv[1:]))
+    args = sys.argv[1:]
+    if "--long" in args:
+        rest = [a for a in args if a.isdigit()]
+        print_rows(run_long(int(rest[0]) if rest else 20))
+    else:
+        print_rows(run(quick="--quick" in args))

@@ -2,11 +2,15 @@
 
 One row per cycle, written by :func:`csv.writer`; floats go to it as Python floats, which it writes
 with ``repr`` (the shortest text that reads back as the same value; ``nan``, ``inf``, ``-inf``).
+:meth:`TableWriter.write_batch` writes the same text for many rows at once: the numbers' ``repr``
+(never quoted), each text as :func:`csv.writer` writes that field (found once per distinct text),
+one join per row and one write per batch.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Iterable
 from pathlib import Path
 from typing import IO
@@ -35,6 +39,18 @@ def row(r: CycleResult) -> list[float | str]:
     ]
 
 
+class _Fields(dict[str, str]):
+    """Text → the field as :func:`csv.writer` writes it in a row (quoted where it must be), found once."""
+
+    def __missing__(self, s: str) -> str:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerow([s, ""])
+        f = buf.getvalue()[:-2]
+        if len(self) < 4096:
+            self[s] = f
+        return f
+
+
 class TableWriter:
     """Writes cycle results to ``stream`` as the result table, the header first, one row per cycle."""
 
@@ -42,15 +58,25 @@ class TableWriter:
         w = csv.writer(stream, lineterminator="\n")
         w.writerow(COLUMNS)
         self._writerow = w.writerow
-        self._writerows = w.writerows
+        self._stream = stream
+        self._fields = _Fields()
 
     def write(self, r: CycleResult) -> None:
         """Append the row of cycle ``r``."""
         self._writerow(row(r))
 
     def write_batch(self, results: Iterable[CycleResult]) -> None:
-        """Append the rows of ``results``, in order."""
-        self._writerows(map(row, results))
+        """Append the rows of ``results``, in order: the text :meth:`write` of each would write."""
+        f = self._fields
+        lines = [",".join([
+            *map(repr, map(float, (r.t, r.v_x, r.omega_z, r.slip_ratio, r.front_slip_angle, r.sideslip_angle,
+                                   r.phi, r.epsilon_z, r.v_xstab))),
+            "1" if r.skid_risk else "0", f[r.status], "1" if r.raw_risk else "0", repr(float(r.rear_slip_angle)),
+            f[r.level.name], f[r.message], f[r.reason], repr(float(r.phi_std)), f[r.phi_source]])
+            for r in results]
+        if lines:
+            lines.append("")
+            self._stream.write("\n".join(lines))
 
 
 def write_csv(path: str | Path, results: Iterable[CycleResult]) -> int:

@@ -4,6 +4,7 @@ the same text as before (floats with repr); the replay's read-ahead keeps the it
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -47,6 +48,56 @@ def test_fast_output_bag_is_byte_identical_to_rosbags_writes(tmp_path, n, every_
     ref_mcap = files[False]["bag.mcap"]
     if every_diag:
         assert len(ref_mcap) > 2**20  # really more than one chunk
+
+
+@pytest.mark.parametrize("n, every_diag, sizes", [
+    (300, False, [97]),  # batches that do not divide the drive
+    (2500, True, [1, 256, 0, 1000]),  # > 1 chunk, a chunk full inside a batch; an empty batch
+    (1, True, [256]),
+])
+def test_batches_write_the_files_of_rosbags_writes(tmp_path, n, every_diag, sizes):
+    """``OutputBag.write_batch`` on batches of any size, mixed with ``write`` of single cycles:
+    the files, byte for byte, of every message through rosbags' ``Writer.write``."""
+    res = _results(n, every_diag)
+    if n > 2:
+        res.insert(n // 2, replace(res[n // 2], t=res[n // 2].t - 5.0))  # a time going back
+    files = {}
+    for mode in ("reference", "batches"):
+        path = tmp_path / mode / "bag"
+        with OutputBag(path, fast=mode == "batches") as ob:
+            if mode == "reference":
+                for r in res:
+                    ob.write(r)
+            else:
+                i, k = 0, 0
+                while i < len(res):
+                    size = sizes[k % len(sizes)]
+                    ob.write_batch(res[i:i + size])
+                    i += size
+                    if k % 3 == 2 and i < len(res):  # now and then one cycle alone
+                        ob.write(res[i])
+                        i += 1
+                    k += 1
+        files[mode] = {p.name: p.read_bytes() for p in path.iterdir()}
+    assert files["batches"] == files["reference"]
+
+
+def test_state_encoder_is_cycle_messages_skid_state():
+    """``io.outputs.StateEncoder`` (the output bag's skid_state) gives the bytes of ``cycle_messages``
+    (the node's, the reference) for any status, message, reason and φ source text: empty, quoted,
+    non-ASCII, over 255 bytes, and the same text again (its caches)."""
+    from skid_monitor.io import messages as ros_io
+    from skid_monitor.io import outputs
+
+    texts = ["", "r", "ω rule", "x" * 300, "φ" * 130, "learned"]
+    enc = outputs.StateEncoder("/car1/skid_monitor: skid state", "hw ω")
+    for i, r in enumerate(_results(400, True) * 2):
+        r = replace(r, reason=texts[i % 6], phi_source=texts[(i // 6) % 6], status=texts[(i // 36) % 6] or r.status,
+                    phi_std=(math.nan, 0.0, 0.45)[i % 3], rear_slip_angle=-1e-300 * i)
+        t_ns = round(r.t * 1e9) + i
+        msg = ros_io.diagnostic_message(r)
+        ref = dict(outputs.cycle_messages(r, t_ns, enc.state_name, msg, "hw ω", "base_link"))["skid_state"]
+        assert enc.cdr(r, t_ns, msg) == ref, i
 
 
 def test_diagnostic_array_cdr_is_what_rosbags_serializes():
@@ -130,6 +181,11 @@ def test_csv_is_what_csv_writer_writes_for_the_rows():
         assert [repr(x) for x in row(r)[:9]] == [_old_num(x) for x in floats]
         assert repr(row(r)[12]) == _old_num(r.rear_slip_angle)
     assert got.getvalue() == ref.getvalue()
+    batches = io.StringIO()  # the same rows in batches of uneven sizes, one of them empty
+    w = TableWriter(batches)
+    for i, j in itertools.pairwise([0, 1, 1, 70, 199, 200]):
+        w.write_batch(res[i:j])
+    assert batches.getvalue() == ref.getvalue()
 
 
 def test_read_ahead_keeps_the_items_before_an_error():
