@@ -52,6 +52,11 @@ _MSG_HEAD_LEN = 2 + 4 + 8 + 8
 # whole records of the fixed-size messages: head + CDR (Bool, Float64)
 _BOOL_REC = struct.Struct("<BQHIQQ5s")
 _F64_REC = struct.Struct("<BQHIQQ4sd")
+# a cycle's fixed-size records in one pack: valid (skid_risk and the five Float64), blind (the five, NaN)
+_VALID_RECS = struct.Struct("<BQHIQQ5s" + "BQHIQQ4sd" * 5)
+_BLIND_RECS = struct.Struct("<" + "BQHIQQ4sd" * 5)
+_VALID_LENS = (_BOOL_REC.size,) + (_F64_REC.size,) * 5
+_BLIND_LENS = (_F64_REC.size,) * 5
 _NAN = float("nan")
 _WARN = int(Level.WARN)
 _typestore: Any = None
@@ -206,62 +211,82 @@ class OutputBag:
             for r in results:
                 self.write(r)
             return
-        recs: list[bytes] = []
+        # per record: its channel, time and length; the bytes per cycle in one or a few blocks
+        blocks: list[bytes] = []
         cids: list[int] = []
         times: list[int] = []
-        add_rec, add_cid, add_t = recs.append, cids.append, times.append
+        lens: list[int] = []
+        add, add_cid, add_t, add_len = blocks.append, cids.append, times.append, lens.append
         step = self.schedule.step
         message = ros_io.diagnostic_message
         state = self._state.cdr
-        f64, boolrec, twist = _F64_REC.pack, _BOOL_REC.pack, self._twist_rec.pack
+        f64, twist, head = _F64_REC.pack, self._twist_rec.pack, _MSG_HEAD.pack
+        valid_pack, blind_pack = _VALID_RECS.pack, _BLIND_RECS.pack
         cid_risk, cid_state, cid_twist, cid_diag = self._cid_risk, self._cid_state, self._cid_twist, self._diag.id
-        cid_floats = self._cid_floats
+        e_id, v_id, s_id, f_id, b_id = cid_floats = self._cid_floats
+        valid_cids, blind_cids = (cid_risk, *cid_floats), tuple(cid_floats)
         frame = self._twist_frame
-        head = _MSG_HEAD.pack
+        twist_len = _MSG_HEAD_LEN + 12 + len(frame) + 48
         bool_cdr = BOOL_CDR
         nan = _NAN
+        L, B, F = _MSG_HEAD_LEN, _MSG_HEAD_LEN + 5, _MSG_HEAD_LEN + 12
         for r in results:
             t = round(r.t * 1e9)
             level = int(r.level)
             if r.valid and level <= _WARN:
-                add_rec(boolrec(5, _MSG_HEAD_LEN + 5, cid_risk, 0, t, t, bool_cdr[bool(r.skid_risk)]))
-                add_cid(cid_risk)
-                add_t(t)
-                for cid, x in zip(cid_floats, (r.epsilon_z, r.v_xstab, r.slip_ratio, r.front_slip_angle,
-                                               r.sideslip_angle), strict=True):
-                    x = float(x)
-                    if x == x:
-                        add_rec(f64(5, _MSG_HEAD_LEN + 12, cid, 0, t, t, CDR_LE, x))
-                        add_cid(cid)
-                        add_t(t)
-                vx, vy, wz = float(r.v_x), float(r.extras.get("v_y", nan)), float(r.omega_z)
-            else:
-                for cid in cid_floats:
-                    add_rec(f64(5, _MSG_HEAD_LEN + 12, cid, 0, t, t, CDR_LE, nan))
-                    add_cid(cid)
+                e, v, sx, d, b = (float(r.epsilon_z), float(r.v_xstab), float(r.slip_ratio),
+                                  float(r.front_slip_angle), float(r.sideslip_angle))
+                if e == e and v == v and sx == sx and d == d and b == b:  # all five Float64 outputs exist
+                    add(valid_pack(5, B, cid_risk, 0, t, t, bool_cdr[bool(r.skid_risk)],
+                                   5, F, e_id, 0, t, t, CDR_LE, e, 5, F, v_id, 0, t, t, CDR_LE, v,
+                                   5, F, s_id, 0, t, t, CDR_LE, sx, 5, F, f_id, 0, t, t, CDR_LE, d,
+                                   5, F, b_id, 0, t, t, CDR_LE, b))
+                    cids += valid_cids
+                    lens += _VALID_LENS
+                    times += (t, t, t, t, t, t)
+                else:
+                    add(_BOOL_REC.pack(5, B, cid_risk, 0, t, t, bool_cdr[bool(r.skid_risk)]))
+                    add_cid(cid_risk)
+                    add_len(B + 1 + 8)
                     add_t(t)
+                    for cid, x in zip(cid_floats, (e, v, sx, d, b), strict=True):
+                        if x == x:
+                            add(f64(5, F, cid, 0, t, t, CDR_LE, x))
+                            add_cid(cid)
+                            add_len(F + 1 + 8)
+                            add_t(t)
+                vx, vy, wz = float(r.v_x), float(r.extras.get("v_y", nan)), float(r.omega_z)
+            else:  # blind: no skid_risk, every Float64 output NaN
+                add(blind_pack(5, F, e_id, 0, t, t, CDR_LE, nan, 5, F, v_id, 0, t, t, CDR_LE, nan,
+                               5, F, s_id, 0, t, t, CDR_LE, nan, 5, F, f_id, 0, t, t, CDR_LE, nan,
+                               5, F, b_id, 0, t, t, CDR_LE, nan))
+                cids += blind_cids
+                lens += _BLIND_LENS
+                times += (t, t, t, t, t)
                 vx = vy = wz = nan
-            text = message(r)
-            data = state(r, t, text)
-            add_rec(head(5, _MSG_HEAD_LEN + len(data), cid_state, 0, t, t) + data)
+            data = state(r, t, message(r))
             sec, nsec = divmod(t, 1_000_000_000)
-            add_rec(twist(5, _MSG_HEAD_LEN + 12 + len(frame) + 48, cid_twist, 0, t, t, CDR_LE, sec, nsec, frame,
-                          vx, vy, 0.0, 0.0, 0.0, wz))
+            add(head(5, L + len(data), cid_state, 0, t, t))
+            add(data)
+            add(twist(5, twist_len, cid_twist, 0, t, t, CDR_LE, sec, nsec, frame, vx, vy, 0.0, 0.0, 0.0, wz))
             cids += (cid_state, cid_twist)
+            lens += (L + 9 + len(data), twist_len + 9)
             times += (t, t)
             if step(r.t, level):
                 data = diagnostic_array_cdr(r, t, self.diag_name, self.hardware_id)
-                add_rec(head(5, _MSG_HEAD_LEN + len(data), cid_diag, 0, t, t) + data)
+                add(head(5, L + len(data), cid_diag, 0, t, t))
+                add(data)
                 add_cid(cid_diag)
+                add_len(L + 9 + len(data))
                 add_t(t)
-        self._append(recs, cids, times)
-        self.messages += len(recs)
+        self._append(b"".join(blocks), lens, cids, times)
+        self.messages += len(lens)
 
-    def _append(self, recs: list[bytes], cids: list[int], times: list[int]) -> None:
-        """Records ``recs`` (of channels ``cids`` at ``times``, ns) into the pending chunk, as
-        ``McapWriter.write`` of each would: the chunk closed after the record that takes it past
-        its limit."""
-        if not recs:
+    def _append(self, data: bytes, lens: list[int], cids: list[int], times: list[int]) -> None:
+        """Records ``data`` (of lengths ``lens``, channels ``cids``, at ``times``, ns) into the
+        pending chunk, as ``McapWriter.write`` of each would: the chunk closed after the record
+        that takes it past its limit."""
+        if not lens:
             return
         wr = self._writer
         st = wr.storage
@@ -274,11 +299,12 @@ class OutputBag:
         for cid, k in Counter(cids).items():
             counts[cid] += k
             stats[cid] += k
-        start, n = 0, len(recs)
+        start, n, at = 0, len(lens), 0  # first record, records, its byte in data
         while start < n:
             chunk = st.chunk
             # starts[k]: the offset of record start + k in the chunk; the chunk closes after record m - 1
-            starts = list(accumulate(map(len, recs[start:] if start else recs), initial=chunk.bio.tell()))
+            pos = chunk.bio.tell()
+            starts = list(accumulate(lens[start:] if start else lens, initial=pos))
             m = min(bisect_right(starts, _MCAP_CHUNK_LIMIT), n - start)
             end = start + m
             seg_c, seg_t = cids[start:end], times[start:end]
@@ -287,7 +313,9 @@ class OutputBag:
             msgs = chunk.msgs  # channel → [(time, offset)], channels in the order of their first record
             for cid, entry in zip(seg_c, zip(seg_t, starts[:m], strict=True), strict=True):
                 msgs[cid].append(entry)
-            chunk.bio.write(b"".join(recs[start:end]))
+            size = starts[m] - pos
+            chunk.bio.write(data[at:at + size] if at or size < len(data) else data)
+            at += size
             if starts[m] > _MCAP_CHUNK_LIMIT:
                 _close_chunk(st)
             start = end

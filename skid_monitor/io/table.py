@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 from collections.abc import Iterable
 from pathlib import Path
 from typing import IO
@@ -80,13 +81,14 @@ class TableWriter:
 
 
 def write_csv(path: str | Path, results: Iterable[CycleResult]) -> int:
-    """Write all results to ``path``; return the number of rows."""
+    """Write all results to ``path`` (in batches of 1024 rows); return the number of rows."""
     n = 0
+    it = iter(results)
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = TableWriter(f)
-        for r in results:
-            w.write(r)
-            n += 1
+        while batch := list(itertools.islice(it, 1024)):
+            w.write_batch(batch)
+            n += len(batch)
     return n
 
 

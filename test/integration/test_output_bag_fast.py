@@ -56,9 +56,12 @@ def test_fast_output_bag_is_byte_identical_to_rosbags_writes(tmp_path, n, every_
     (1, True, [256]),
 ])
 def test_batches_write_the_files_of_rosbags_writes(tmp_path, n, every_diag, sizes):
-    """``OutputBag.write_batch`` on batches of any size, mixed with ``write`` of single cycles:
-    the files, byte for byte, of every message through rosbags' ``Writer.write``."""
-    res = _results(n, every_diag)
+    """``OutputBag.write_batch`` on batches of any size, mixed with ``write`` of single cycles, with
+    blind cycles (STALE, ERROR) among them: the files, byte for byte, of every message through
+    rosbags' ``Writer.write``."""
+    res = [replace(r, level=Level.STALE) if i % 23 == 5 else
+           replace(r, valid=False, level=Level.ERROR) if i % 29 == 7 else r
+           for i, r in enumerate(_results(n, every_diag))]
     if n > 2:
         res.insert(n // 2, replace(res[n // 2], t=res[n // 2].t - 5.0))  # a time going back
     files = {}
