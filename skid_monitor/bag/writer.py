@@ -37,6 +37,7 @@ from skid_monitor.core.result import CycleResult, Level
 from skid_monitor.errors import OutputError
 from skid_monitor.io import messages as ros_io
 from skid_monitor.io import outputs
+from skid_monitor.io.batches import number_texts
 from skid_monitor.io.diagnostics import DiagnosticsSchedule
 from skid_monitor.io.outputs import BOOL_CDR, CDR_LE, float64_cdr
 
@@ -219,7 +220,7 @@ class OutputBag:
         add, add_cid, add_t, add_len = blocks.append, cids.append, times.append, lens.append
         step = self.schedule.step
         message = ros_io.diagnostic_message
-        state = self._state.cdr
+        state = self._state.cdr_texts
         f64, twist, head = _F64_REC.pack, self._twist_rec.pack, _MSG_HEAD.pack
         valid_pack, blind_pack = _VALID_RECS.pack, _BLIND_RECS.pack
         cid_risk, cid_state, cid_twist, cid_diag = self._cid_risk, self._cid_state, self._cid_twist, self._diag.id
@@ -230,7 +231,7 @@ class OutputBag:
         bool_cdr = BOOL_CDR
         nan = _NAN
         L, B, F = _MSG_HEAD_LEN, _MSG_HEAD_LEN + 5, _MSG_HEAD_LEN + 12
-        for r in results:
+        for r, numbers in zip(results, number_texts(results), strict=True):
             t = round(r.t * 1e9)
             level = int(r.level)
             if r.valid and level <= _WARN:
@@ -264,7 +265,7 @@ class OutputBag:
                 lens += _BLIND_LENS
                 times += (t, t, t, t, t)
                 vx = vy = wz = nan
-            data = state(r, t, message(r))
+            data = state(r, t, message(r), numbers)
             sec, nsec = divmod(t, 1_000_000_000)
             add(head(5, L + len(data), cid_state, 0, t, t))
             add(data)

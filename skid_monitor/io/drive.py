@@ -24,7 +24,7 @@ from typing import IO, Any, Protocol
 from skid_monitor.core.params import Value
 from skid_monitor.core.result import CycleResult
 from skid_monitor.core.samples import Sample
-from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, batched, read_ahead
+from skid_monitor.io.batches import READ_BATCH, WRITE_BATCH, CycleBatch, batched, read_ahead
 from skid_monitor.io.events import Episode, Event, EventTracker
 from skid_monitor.io.table import TableWriter
 
@@ -151,6 +151,7 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
         for batch in batched(run_offline(read_ahead(counted(), READ_BATCH), monitor=monitor), WRITE_BATCH):
             with _sigint_deferred():
                 if by_batch:
+                    batch = CycleBatch(batch)  # its numbers' texts made once for all sinks
                     for wb in batch_writes:
                         wb(batch)  # type: ignore[misc]
                     if n == 0:

@@ -14,10 +14,12 @@ integer nanoseconds.
 from __future__ import annotations
 
 import math
+import operator
 import struct
 from collections.abc import Sequence
 
 from skid_monitor.core.result import CycleResult, Level
+from skid_monitor.io.batches import NUMBER_FIELDS, number_texts
 
 __all__ = [
     "BOOL_CDR",
@@ -274,20 +276,28 @@ class StateEncoder:
 
     def cdr(self, r: CycleResult, t_ns: int, message: str) -> bytes:
         """The CDR of cycle ``r``'s skid_state at ``t_ns`` (ns) with DiagnosticStatus.message ``message``."""
+        return self.cdr_texts(r, t_ns, message, number_texts((r,))[0])
+
+    def cdr_texts(self, r: CycleResult, t_ns: int, message: str, numbers: Sequence[str]) -> bytes:
+        """:meth:`cdr` with the ``repr`` of the cycle's numbers given (``io.batches.number_texts``)."""
         end = self._END
         level = int(r.level)
         key = (bool(r.valid) and level <= Level.WARN, r.status, bool(r.skid_risk), bool(r.raw_risk))
         texts = (r.stale, r.reason)
-        s = repr(float(r.phi_std))
+        s = numbers[10]
         n = len(s) + 1
         parts = [self._heads.get((level, message)) or self._head(level, message),
                  self._flags.get(key) or self._flag_text(key)]
-        parts += [kl[(m := len(x) + 1)] + x + end[m & 3] for kl, x in zip(self._num_keys, map(repr, map(float, (
-            r.v_x, r.v_xstab, r.epsilon_z, r.slip_ratio, r.front_slip_angle, r.sideslip_angle, r.rear_slip_angle,
-            r.omega_z, r.extras.get("v_y", _NAN), r.phi))), strict=True)]
+        parts += [kl[(m := len(x) + 1)] + x + end[m & 3]
+                  for kl, x in zip(self._num_keys, _state_numbers(numbers), strict=True)]
         parts += (self._texts.get(texts) or self._stale_text(texts), self._std_key[n] + s + end[n & 3],
                   self._lasts.get(r.phi_source) or self._last(r.phi_source))
         return CDR_LE + _pack_stamp(t_ns // 1_000_000_000, t_ns % 1_000_000_000) + "".join(parts).encode("latin-1")
+
+
+# skid_state's numbers (v_x, v_xstab, epsilon_z, slip_ratio, front/sideslip/rear angles, omega_z, v_y,
+# phi) out of io.batches.NUMBER_FIELDS
+_state_numbers = operator.itemgetter(*(NUMBER_FIELDS.index(k) for k in STATE_KEYS[4:14]))
 
 
 # ---- names --------------------------------------------------------------------------------------

@@ -12,11 +12,12 @@ from __future__ import annotations
 import csv
 import io
 import itertools
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import IO
 
 from skid_monitor.core.result import CycleResult
+from skid_monitor.io.batches import number_texts
 
 __all__ = ["COLUMNS", "TableWriter", "read_csv", "row", "write_csv"]
 
@@ -66,15 +67,13 @@ class TableWriter:
         """Append the row of cycle ``r``."""
         self._writerow(row(r))
 
-    def write_batch(self, results: Iterable[CycleResult]) -> None:
+    def write_batch(self, results: Sequence[CycleResult]) -> None:
         """Append the rows of ``results``, in order: the text :meth:`write` of each would write."""
         f = self._fields
         lines = [",".join([
-            *map(repr, map(float, (r.t, r.v_x, r.omega_z, r.slip_ratio, r.front_slip_angle, r.sideslip_angle,
-                                   r.phi, r.epsilon_z, r.v_xstab))),
-            "1" if r.skid_risk else "0", f[r.status], "1" if r.raw_risk else "0", repr(float(r.rear_slip_angle)),
-            f[r.level.name], f[r.message], f[r.reason], repr(float(r.phi_std)), f[r.phi_source]])
-            for r in results]
+            *n[:9], "1" if r.skid_risk else "0", f[r.status], "1" if r.raw_risk else "0", n[9],
+            f[r.level.name], f[r.message], f[r.reason], n[10], f[r.phi_source]])
+            for r, n in zip(results, number_texts(results), strict=True)]
         if lines:
             lines.append("")
             self._stream.write("\n".join(lines))
