@@ -10,6 +10,11 @@
   extraction against cantools' ``Message.decode`` on every mapped frame (``Decoder(fast=False)``).
 
 Run alone: ``python -m benchmarks.can [--quick] [log asc blf trc csv mf4]``.
+
+``python -m benchmarks.can --process [--base-dir DIR] [FORMAT...]``: whole processes on the same
+60 s log (default ``.log``): ``skid-monitor canlog LOG --profile toyota --out DIR`` (with its CSV
+and summaries) beside a process that only reads the log with python-can's ``LogReader``; with
+``--base-dir`` also the canlog of another checkout; best of 3 alternating runs.
 """
 
 from __future__ import annotations
@@ -127,11 +132,63 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
     return rows
 
 
+_BARE_READ = """
+import sys, can
+with can.LogReader(sys.argv[1]) as r:
+    for _m in r:
+        pass
+"""
+
+
+def run_process(formats: tuple[str, ...] = ("log",), base_dir: Path | None = None,
+                repeat: int = 3) -> list[BenchRow]:
+    """Whole processes (see the module docstring): canlog as a command against a bare python-can read."""
+    import math
+
+    import can
+
+    from benchmarks.replay import _process
+
+    here = Path(__file__).resolve().parents[1]
+    trees = {"": here} if base_dir is None else {"": here, "base ": base_dir.resolve()}
+    _, frames = _frames(60.0)
+    span = frames[-1].timestamp - frames[0].timestamp
+    rows: list[BenchRow] = []
+    py = sys.executable
+    with tempfile.TemporaryDirectory() as tmp:
+        for fmt in formats:
+            path = Path(tmp) / f"drive.{fmt}"
+            with can.Logger(str(path)) as w:
+                for m in frames:
+                    w.on_message_received(m)
+            probes = {"bare": ([py, "-c", _BARE_READ, str(path)], here)}
+            for label, tree in trees.items():
+                probes[label + "canlog"] = ([py, "-m", "skid_monitor.cli", "canlog", str(path), "--profile", "toyota",
+                                             "--out", str(Path(tmp) / f"{label}out")], tree)
+            best: dict[str, tuple[float, float]] = {}
+            for _ in range(repeat):
+                for key, (argv, tree) in probes.items():
+                    best[key] = min(best.get(key, (math.inf, math.nan)), _process(argv, tree))
+            bare, bare_cpu = best["bare"]
+            name = f".{fmt} {len(frames)} frames, {span:.0f} s, whole process"
+            rows.append(BenchRow(AREA, f"{name}: python-can LogReader bare read", bare, "s",
+                                 target=f"CPU {bare_cpu:.2f} s"))
+            for label, tree in trees.items():
+                t, cpu = best[label + "canlog"]
+                rows.append(BenchRow(AREA, f"{name}: {label}skid-monitor canlog" + (f" ({tree})" if label else ""),
+                                     t, "s", "python-can bare read process", bare, f"≤ 1.0×; CPU {cpu:.2f} s"))
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     print(machine())
-    formats = tuple(a.lstrip(".") for a in argv if not a.startswith("-"))
-    print_rows(run(quick="--quick" in argv, formats=formats))
+    base_dir = Path(argv[argv.index("--base-dir") + 1]) if "--base-dir" in argv else None
+    formats = tuple(a.lstrip(".") for a in argv if not a.startswith("-") and (base_dir is None or a != str(base_dir)))
+    if "--process" in argv:
+        print_rows(run_process(formats or ("log",), base_dir))
+    else:
+        print_rows(run(quick="--quick" in argv, formats=formats))
     return 0
 
 

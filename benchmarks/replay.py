@@ -17,14 +17,17 @@ Drive: the bundled sample drive (28 s; wheel speeds 50 Hz, imu and steering 100 
   without the output bag (``--no-bag``).
 ``python -m benchmarks.replay [--quick]``
 
-``python -m benchmarks.replay --long [N]``: whole processes on a long drive, the bundled drive
-``N`` times in a row (default 20, 9.4 min; :func:`long_drive`): ``skid-monitor replay`` (CSV +
-output bag, no plot) and ``--no-bag``, beside a process that only reads and deserializes the same
-bag with rosbags (best of 3 wall-clock runs each, and the CPU time of that run).
+``python -m benchmarks.replay --long [N] [--base-dir DIR]``: whole processes on a long drive, the
+bundled drive ``N`` times in a row (default 20, 9.3 min; :func:`long_drive`): ``skid-monitor
+replay`` (CSV + output bag, no plot) and ``--no-bag``, beside a process that only reads and
+deserializes the same bag with rosbags (best of 3 alternating wall-clock runs each, with the CPU
+time of that run); with ``--base-dir`` also the replay of another checkout (e.g. ``git archive``
+of main), alternating with this one's.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import resource
 import subprocess
@@ -236,43 +239,53 @@ with AnyReader([__import__("pathlib").Path(sys.argv[1])], default_typestore=get_
 """
 
 
-def _process(argv: list[str], repeat: int) -> tuple[float, float]:
-    """Best wall-clock time of ``repeat`` runs of the process ``argv`` (s) and its CPU time (s)."""
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    best = (float("inf"), float("nan"))
-    for _ in range(repeat):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - t0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
-        best = min(best, (wall, cpu))
-    return best
+def _process(argv: list[str], tree: Path) -> tuple[float, float]:
+    """Wall-clock time of one run of the process ``argv`` with ``tree`` first on the path, and its
+    CPU time (user + system), s."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(argv, check=True, env=env, stdout=subprocess.DEVNULL, cwd=tree)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
 
 
-def run_long(times: int = 20, repeat: int = 3) -> list[BenchRow]:
-    """Whole processes on the bundled drive ``times`` times in a row (see the module docstring)."""
+def run_long(times: int = 20, repeat: int = 3, base_dir: Path | None = None) -> list[BenchRow]:
+    """Whole processes on the bundled drive ``times`` times in a row (see the module docstring); with
+    ``base_dir`` (a checkout of another revision) its replay too, the trees' runs alternating."""
+    here = Path(__file__).resolve().parents[1]
+    trees = {"": here} if base_dir is None else {"": here, "base ": base_dir.resolve()}
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "long_drive"
         span = long_drive(bag, times)
         py = sys.executable
         params = str(DATA / "sample_drive.yaml")
         replay = [py, "-m", "skid_monitor.cli", "replay", str(bag), "--params", params, "--no-plot"]
-        base, base_cpu = _process([py, "-c", _READ_ONLY, str(bag)], repeat)
-        full, full_cpu = _process([*replay, "--out", str(Path(tmp) / "out")], repeat)
-        nobag, nobag_cpu = _process([*replay, "--no-bag", "--out", str(Path(tmp) / "out_nb")], repeat)
+        probes = {"rosbags": ([py, "-c", _READ_ONLY, str(bag)], here)}
+        for label, tree in trees.items():
+            probes[f"{label}replay"] = ([*replay, "--out", str(Path(tmp) / f"{label}out")], tree)
+            probes[f"{label}no-bag"] = ([*replay, "--no-bag", "--out", str(Path(tmp) / f"{label}out_nb")], tree)
+        best: dict[str, tuple[float, float]] = {}
+        for _ in range(repeat):  # the probes alternate: a change of load falls on all of them
+            for key, (argv, tree) in probes.items():
+                best[key] = min(best.get(key, (math.inf, math.nan)), _process(argv, tree))
     what = f"{span / 60:.1f} min drive ({times}× the bundled one), whole process"
+    base, base_cpu = best["rosbags"]
     rb = "rosbags read+deserialize process"
-    return [
-        BenchRow("replay", f"{what}: rosbags read+deserialize", base * 1e3, "ms"),
-        BenchRow("replay", f"{what}: skid-monitor replay (CSV + output bag)", full * 1e3, "ms", rb, base * 1e3,
-                 "≤ 2× baseline"),
-        BenchRow("replay", f"{what}: skid-monitor replay speed", span / full, "× real time", target="≥ 200×"),
-        BenchRow("replay", f"{what}: skid-monitor replay --no-bag", nobag * 1e3, "ms", rb, base * 1e3),
-        BenchRow("replay", f"{what}: CPU time, replay / --no-bag / rosbags",
-                 full_cpu * 1e3, "ms", f"--no-bag {nobag_cpu * 1e3:.0f} ms; rosbags", base_cpu * 1e3),
-    ]
+    rows = [BenchRow("replay", f"{what}: rosbags read+deserialize", base * 1e3, "ms",
+                     target=f"CPU {base_cpu * 1e3:.0f} ms")]
+    for label, tree in trees.items():
+        name = f"{what}: {label}skid-monitor replay" + (f" ({tree})" if label else "")
+        full, full_cpu = best[f"{label}replay"]
+        nobag, nobag_cpu = best[f"{label}no-bag"]
+        rows += [
+            BenchRow("replay", f"{name} (CSV + output bag)", full * 1e3, "ms", rb, base * 1e3,
+                     f"≤ 2× baseline; CPU {full_cpu * 1e3:.0f} ms"),
+            BenchRow("replay", f"{name} speed", span / full, "× real time", target="≥ 200×"),
+            BenchRow("replay", f"{name} --no-bag", nobag * 1e3, "ms", rb, base * 1e3, f"CPU {nobag_cpu * 1e3:.0f} ms"),
+        ]
+    return rows
 
 
 if __name__ == "__main__":
@@ -280,6 +293,7 @@ if __name__ == "__main__":
     args = sys.argv[1:]
     if "--long" in args:
         rest = [a for a in args if a.isdigit()]
-        print_rows(run_long(int(rest[0]) if rest else 20))
+        base_dir = Path(args[args.index("--base-dir") + 1]) if "--base-dir" in args else None
+        print_rows(run_long(int(rest[0]) if rest else 20, base_dir=base_dir))
     else:
         print_rows(run(quick="--quick" in args))
