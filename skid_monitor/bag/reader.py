@@ -8,6 +8,7 @@ node uses the receive time there, and a bag's record time is the recorder's rece
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 import struct
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -238,7 +239,8 @@ class BagInput:
 
     def _records(self) -> Iterator[tuple[Any, int, bytes]]:
         """(connection, record time ns, raw data) of the input topics; stops at a truncation."""
-        it = self.reader.messages(connections=[c for r in self.resolved.values() for c in r.connections])
+        conns = [c for r in self.resolved.values() for c in r.connections]
+        it = (mcap_messages(conns) if self.fast else None) or self.reader.messages(connections=conns)
         while True:
             try:
                 yield next(it)
@@ -336,6 +338,83 @@ class BagInput:
         if self.truncated:
             lines.append(f"  problem: the bag ends early (truncated or corrupt), read stopped: {self.truncated}")
         return lines
+
+
+_MCAP_RECORD = struct.Struct("<BQ")  # opcode, record length
+_MCAP_MESSAGE = struct.Struct("<HIQ")  # Message record: channel id, sequence, log time
+
+
+def mcap_messages(connections: Sequence[Any]) -> Iterator[tuple[Any, int, bytes]] | None:
+    """What rosbags' ``messages(connections=...)`` yields for one indexed mcap file whose chunks do
+    not overlap in time — (connection, log time ns, data) in log-time order — read faster: each
+    chunk decompressed by rosbags, its Message records cut from the buffer with ``struct``. None
+    (read with rosbags) for anything else: several files, an unindexed file, overlapping chunks,
+    a storage that is not rosbags' ``McapReader`` as this code knows it."""
+    try:
+        from rosbags.rosbag2.reader import DirectoryReader
+        from rosbags.rosbag2.storage_mcap import ChunkInfo, McapReader, decompress
+    except ImportError:
+        return None
+    owners = {id(o): o for o in (getattr(c, "owner", None) for c in connections)}
+    if len(owners) != 1 or None in owners.values():  # (a salvaged file's connections have none)
+        return None
+    (st,) = owners.values()
+    if type(st) is DirectoryReader:  # a bag folder of one mcap file: its connections by the file's ids
+        storages: list[Any] = list(getattr(st, "storages", ()))
+        if len(storages) != 1 or getattr(getattr(st, "metadata", None), "compression_mode", "message") != "":
+            return None
+        (st,) = storages
+        by_id: dict[int, Any] = {}
+        for x in getattr(st, "connections", ()):  # as DirectoryReader.messages matches them
+            conn = next((y for y in connections if y.topic == x.topic and y.msgtype == x.msgtype and y.ext == x.ext
+                         and (not x.digest or not y.digest or y.digest == x.digest)), None)
+            if conn is not None:
+                by_id[x.id] = conn
+    else:
+        by_id = {c.id: c for c in connections}
+    chunks = getattr(st, "chunks", None)
+    if type(st) is not McapReader or not chunks or getattr(st, "bio", None) is None \
+            or not all(type(x) is ChunkInfo for x in chunks):
+        return None
+    chunks = [x for x in chunks if any(x.channel_count.get(cid, 0) for cid in by_id)]
+    if any(a.chunk_start_offset >= b.chunk_start_offset or b.message_start_time < a.message_end_time
+           for a, b in itertools.pairwise(chunks)):
+        return None  # chunks that interleave in time: rosbags merges them
+    return _mcap_chunks(st.bio, chunks, by_id, decompress)
+
+
+def _mcap_chunks(bio: Any, chunks: Sequence[Any], by_id: Mapping[int, Any],
+                 decompress: Callable[[bytes, str, int, int], bytes]) -> Iterator[tuple[Any, int, bytes]]:
+    """The messages of ``chunks`` (rosbags' ``ChunkInfo``) on the channels of ``by_id``, as
+    rosbags' ``msgsrc`` reads each chunk (its CRC checked by ``decompress``), in log-time order."""
+    record, message = _MCAP_RECORD.unpack_from, _MCAP_MESSAGE.unpack_from
+    for chunk in chunks:
+        bio.seek(chunk.chunk_start_offset + 9 + 24)
+        (crc,) = struct.unpack("<I", bio.read(4))
+        bio.seek(chunk.chunk_start_offset + 9 + 40 + len(chunk.compression))
+        data = bio.read(chunk.compressed_size)
+        if len(data) != chunk.compressed_size:
+            raise InputFileError("chunk cut short (truncated mcap file)")
+        buf = decompress(data, chunk.compression, chunk.uncompressed_size, crc)
+        out = []
+        pos, end = 0, len(buf)
+        while pos < end:
+            op, size = record(buf, pos)
+            body = pos + 9
+            if op == 5:
+                cid, _, t = message(buf, body)
+                conn = by_id.get(cid)
+                if conn is not None:
+                    out.append((conn, t, buf[body + 22:body + size]))
+            pos = body + size
+        if pos != end:
+            raise InputFileError("chunk record past the chunk's end (corrupt mcap file)")
+        out.sort(key=_log_time)  # stable, as rosbags' sorted()
+        yield from out
+
+
+def _log_time(m: tuple[Any, int, bytes]) -> int:
+    return m[1]
 
 
 def _one_line(exc: BaseException) -> str:
