@@ -1,5 +1,10 @@
 """Read a bag's input topics as monitor samples (rosbag2 sqlite3/mcap and ROS 1, via rosbags).
 
+An indexed mcap file (alone or as a bag folder's one file) whose chunks do not interleave in time
+is read chunk by chunk here (:func:`mcap_messages`: rosbags opens it, finds and decompresses the
+chunks; the records are cut from each chunk with ``struct``), the same messages in the same order
+as rosbags' ``messages()``, which reads every other bag.
+
 The conversions are those of the node (``skid_monitor.io.messages``). A sample's time is the message's
 header stamp, or the bag's record time when the stamp is zero or the message has no header: the
 node uses the receive time there, and a bag's record time is the recorder's receive time.

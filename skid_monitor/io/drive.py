@@ -117,12 +117,12 @@ def run_drive(source: Source, sinks: Sequence[Sink], params: Mapping[str, Value]
     from ``on_result``) ends the drive with ``interrupted``; any other error closes the sinks and
     propagates.
 
-    The cycles go to the sinks in batches of ``WRITE_BATCH`` (each sink's ``write_batch`` where
+    The cycles go to the sinks in batches of ``WRITE_BATCH``: each sink's ``write_batch`` where
     every sink has one and there is no ``on_result``, else cycle by cycle, each cycle to every sink
-    in turn, then to ``on_result``); a Ctrl-C while
-    the monitor computes a batch hands its cycles so far to the sinks first, and one while the
-    sinks write a batch waits until they have it (in the main thread, under Python's own SIGINT
-    handler), so that every sink holds every counted cycle and no file is cut inside a record.
+    in turn, then to ``on_result``. A Ctrl-C while the monitor computes a batch hands its cycles so
+    far to the sinks first, and one while the sinks write a batch waits until they have it (in the
+    main thread, under Python's own SIGINT handler), so that every sink holds every counted cycle
+    and no file is cut inside a record.
     """
     from skid_monitor.core.monitor import Monitor, run_offline
 

@@ -41,7 +41,7 @@ def _both(bag: Path, topics: set[str] | None = None) -> tuple[list, list | None,
 
 
 def test_the_bundled_mcap_file_reads_as_rosbags_reads_it():
-    ref, got, chunks = _both(DATA / "sample_drive.mcap")
+    ref, got, _ = _both(DATA / "sample_drive.mcap")
     assert got is not None and len(ref) == 7281 and got == ref
     ref, got, _ = _both(DATA / "sample_drive.mcap", {"/imu", "/steering_angle"})  # some topics only
     assert got is not None and got == ref and {t for t, *_ in got} == {"/imu", "/steering_angle"}
