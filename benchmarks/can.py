@@ -14,7 +14,8 @@ Run alone: ``python -m benchmarks.can [--quick] [log asc blf trc csv mf4]``.
 ``python -m benchmarks.can --process [--base-dir DIR] [FORMAT...]``: whole processes on the same
 60 s log (default ``.log``): ``skid-monitor canlog LOG --profile toyota --out DIR`` (with its CSV
 and summaries) beside a process that only reads the log with python-can's ``LogReader``; with
-``--base-dir`` also the canlog of another checkout; best of 3 alternating runs.
+``--base-dir`` also the canlog of another checkout; of 3 alternating runs, the least wall-clock and
+the least CPU time.
 """
 
 from __future__ import annotations
@@ -165,10 +166,12 @@ def run_process(formats: tuple[str, ...] = ("log",), base_dir: Path | None = Non
             for label, tree in trees.items():
                 probes[label + "canlog"] = ([py, "-m", "skid_monitor.cli", "canlog", str(path), "--profile", "toyota",
                                              "--out", str(Path(tmp) / f"{label}out")], tree)
-            best: dict[str, tuple[float, float]] = {}
+            best: dict[str, tuple[float, float]] = {}  # probe → (least wall-clock s, least CPU s)
             for _ in range(repeat):
                 for key, (argv, tree) in probes.items():
-                    best[key] = min(best.get(key, (math.inf, math.nan)), _process(argv, tree))
+                    wall, cpu = _process(argv, tree)
+                    old = best.get(key, (math.inf, math.inf))
+                    best[key] = (min(old[0], wall), min(old[1], cpu))
             bare, bare_cpu = best["bare"]
             name = f".{fmt} {len(frames)} frames, {span:.0f} s, whole process"
             rows.append(BenchRow(AREA, f"{name}: python-can LogReader bare read", bare, "s",

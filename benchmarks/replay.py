@@ -20,8 +20,8 @@ Drive: the bundled sample drive (28 s; wheel speeds 50 Hz, imu and steering 100 
 ``python -m benchmarks.replay --long [N] [--base-dir DIR]``: whole processes on a long drive, the
 bundled drive ``N`` times in a row (default 20, 9.3 min; :func:`long_drive`): ``skid-monitor
 replay`` (CSV + output bag, no plot) and ``--no-bag``, beside a process that only reads and
-deserializes the same bag with rosbags (best of 3 alternating wall-clock runs each, with the CPU
-time of that run); with ``--base-dir`` also the replay of another checkout (e.g. ``git archive``
+deserializes the same bag with rosbags (of 3 alternating runs each, the least wall-clock time and
+the least CPU time); with ``--base-dir`` also the replay of another checkout (e.g. ``git archive``
 of main), alternating with this one's.
 """
 
@@ -266,10 +266,12 @@ def run_long(times: int = 20, repeat: int = 3, base_dir: Path | None = None) -> 
         for label, tree in trees.items():
             probes[f"{label}replay"] = ([*replay, "--out", str(Path(tmp) / f"{label}out")], tree)
             probes[f"{label}no-bag"] = ([*replay, "--no-bag", "--out", str(Path(tmp) / f"{label}out_nb")], tree)
-        best: dict[str, tuple[float, float]] = {}
+        best: dict[str, tuple[float, float]] = {}  # probe → (least wall-clock s, least CPU s) of its runs
         for _ in range(repeat):  # the probes alternate: a change of load falls on all of them
             for key, (argv, tree) in probes.items():
-                best[key] = min(best.get(key, (math.inf, math.nan)), _process(argv, tree))
+                wall, cpu = _process(argv, tree)
+                old = best.get(key, (math.inf, math.inf))
+                best[key] = (min(old[0], wall), min(old[1], cpu))
     what = f"{span / 60:.1f} min drive ({times}× the bundled one), whole process"
     base, base_cpu = best["rosbags"]
     rb = "rosbags read+deserialize process"
