@@ -2,16 +2,22 @@
 
 One row per cycle, written by :func:`csv.writer`; floats go to it as Python floats, which it writes
 with ``repr`` (the shortest text that reads back as the same value; ``nan``, ``inf``, ``-inf``).
+:meth:`TableWriter.write_batch` writes the same text for many rows at once: the numbers' ``repr``
+(never quoted), each text as :func:`csv.writer` writes that field (found once per distinct text),
+one join per row and one write per batch.
 """
 
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable
+import io
+import itertools
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import IO
 
 from skid_monitor.core.result import CycleResult
+from skid_monitor.io.batches import number_texts
 
 __all__ = ["COLUMNS", "TableWriter", "read_csv", "row", "write_csv"]
 
@@ -35,6 +41,18 @@ def row(r: CycleResult) -> list[float | str]:
     ]
 
 
+class _Fields(dict[str, str]):
+    """Text → the field as :func:`csv.writer` writes it in a row (quoted where it must be), found once."""
+
+    def __missing__(self, s: str) -> str:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerow([s, ""])
+        f = buf.getvalue()[:-2]
+        if len(self) < 4096:
+            self[s] = f
+        return f
+
+
 class TableWriter:
     """Writes cycle results to ``stream`` as the result table, the header first, one row per cycle."""
 
@@ -42,20 +60,34 @@ class TableWriter:
         w = csv.writer(stream, lineterminator="\n")
         w.writerow(COLUMNS)
         self._writerow = w.writerow
+        self._stream = stream
+        self._fields = _Fields()
 
     def write(self, r: CycleResult) -> None:
         """Append the row of cycle ``r``."""
         self._writerow(row(r))
 
+    def write_batch(self, results: Sequence[CycleResult]) -> None:
+        """Append the rows of ``results``, in order: the text :meth:`write` of each would write."""
+        f = self._fields
+        lines = [",".join([
+            *n[:9], "1" if r.skid_risk else "0", f[r.status], "1" if r.raw_risk else "0", n[9],
+            f[r.level.name], f[r.message], f[r.reason], n[10], f[r.phi_source]])
+            for r, n in zip(results, number_texts(results), strict=True)]
+        if lines:
+            lines.append("")
+            self._stream.write("\n".join(lines))
+
 
 def write_csv(path: str | Path, results: Iterable[CycleResult]) -> int:
-    """Write all results to ``path``; return the number of rows."""
+    """Write all results to ``path`` (in batches of 1024 rows); return the number of rows."""
     n = 0
+    it = iter(results)
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = TableWriter(f)
-        for r in results:
-            w.write(r)
-            n += 1
+        while batch := list(itertools.islice(it, 1024)):
+            w.write_batch(batch)
+            n += len(batch)
     return n
 
 
