@@ -31,10 +31,12 @@ from skid_monitor.errors import ParameterError
 if TYPE_CHECKING:  # imported when the compiled backend is built (numba with it)
     from skid_monitor.core.estimator.kernels import CompiledProcessModel, Kernels
 
-__all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "make_backend", "make_process",
-           "state_arrays"]
+__all__ = ["Backend", "CompiledBackend", "FastBackend", "FilterpyBackend", "Forecast", "make_backend", "make_forecast",
+           "make_process", "state_arrays"]
 
 Array = npt.NDArray[np.float64]
+# (v_x, v_y, r, δ, μ, rear slip, slip peak, a_x, a_y, CG height, g, horizon) -> the forecast rear angle (rad)
+Forecast = Callable[[float, float, float, float, float, float, float, float, float, float, float, float], float]
 
 
 def state_arrays() -> tuple[Array, Array]:
@@ -223,3 +225,14 @@ def make_process(name: str, tyres: TyreModel, mass: float, wheelbase: float, yaw
     if name == "compiled":
         return _compiled()[1](tyres, mass, wheelbase, yaw_radius, model_speed)
     return ProcessModel(tyres, mass, wheelbase, yaw_radius, model_speed)
+
+
+def make_forecast(name: str, process: ProcessModel) -> Forecast | None:
+    """The gate's forecast as one compiled call (``CompiledProcessModel.forecast``) for backend
+    ``compiled`` (``process`` from ``make_process``), else None: ``forecast.rear_angle_ahead``."""
+    if name == "compiled":
+        from skid_monitor.core.estimator.kernels import CompiledProcessModel
+
+        if isinstance(process, CompiledProcessModel):
+            return process.forecast
+    return None

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from skid_monitor.core.estimator.backends import Array, Backend, make_backend, make_process, state_arrays
+from skid_monitor.core.estimator.backends import Array, Backend, make_backend, make_forecast, make_process, state_arrays
 from skid_monitor.core.estimator.config import EstimatorConfig
 from skid_monitor.core.estimator.forecast import load_shares, rear_angle_ahead
 from skid_monitor.core.estimator.observations import (
@@ -128,6 +128,7 @@ class Estimator:
         self.cfg = cfg
         self._tyres = TyreModel(cfg.mass, cfg.a, cfg.wheelbase, cfg.gravity, cfg.c_norm, cfg.shape, cfg.drive)
         self._process = make_process(cfg.backend, self._tyres, cfg.mass, cfg.wheelbase, cfg.i_z, cfg.model_speed)
+        self._ahead = make_forecast(cfg.backend, self._process)  # None: forecast.rear_angle_ahead
         self._noise = ObservationNoise.from_config(cfg)
         self._Q, self._Q_acc = process_noise(cfg)  # per s; _Q_acc: the IMU as process input
         self._qh_h = -1.0
@@ -529,6 +530,9 @@ class Estimator:
         x = self.x.tolist()
         vx, vy, r = state = (x[_VX], x[_VY], x[_R])
         tyres, cfg, delta = self._tyres, self.cfg, self._u.delta
+        if self._ahead is not None:  # the compiled backend: the lines below as one call
+            return self._ahead(vx, vy, r, delta, mu, rear_slip, cfg.slip_peak, a_x, a_y, cg_height, cfg.gravity,
+                               horizon)
         capacity = drive_capacity(abs(rear_slip), cfg.slip_peak)
         present = f_front, f_rear = tyres.forces(vx, vy, r, delta, mu, capacity, False)[:2]
         loads = load_shares(a_x + f_front * math.sin(delta) / cfg.mass, cg_height, tyres.a, tyres.b, cfg.gravity)

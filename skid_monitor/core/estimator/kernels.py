@@ -32,6 +32,7 @@ import numba.core.config
 import numpy as np
 import numpy.typing as npt
 
+from skid_monitor.core.estimator.forecast import FORECAST_STEP, MIN_LOAD_SHARE
 from skid_monitor.core.estimator.process import KIN_TAU, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel
 from skid_monitor.core.estimator.states import States
 from skid_monitor.core.estimator.tyre import TyreModel
@@ -211,6 +212,54 @@ def _transition(F: Array, x: Array, h: float, c: Array, acc: bool, gyro: bool, a
     F[_R, _VX], F[_R, _VY], F[_R, _R] = h * f[9], h * f[10], 1.0 + h * f[11]
 
 
+# ---------------------------------------------------------------- the gate's forecast (forecast.py's)
+def _forecast(c: Array, vx: float, vy: float, r: float, delta: float, mu: float, rear_slip: float,
+              slip_peak: float, a_x: float, a_y: float, cg_height: float, gravity: float, horizon: float) -> float:
+    """``Estimator.forecast_rear_angle`` in one call: the driven axle's capacity (``drive_capacity``), the
+    present axle forces, the load shares (``forecast.load_shares``), the offset and the Euler loop of
+    ``forecast.rear_angle_ahead`` (FORECAST_STEP) over ``TyreModel.lateral``; the largest rear slip angle
+    within ``horizon`` s (rad), in the reference's order of operations."""
+    s = rear_slip if rear_slip >= 0.0 else -rear_slip  # drive_capacity(|s|, slip_peak)
+    s = s / slip_peak if s > 0.0 else 0.0
+    capacity = 0.1 if s >= 0.995 else max(math.sqrt(1.0 - s * s), 0.1)
+    a, b, m, i_z, shape = c[C_A], c[C_B], c[C_MASS], c[C_I_Z], c[C_SHAPE]
+    fmax_f = mu * c[C_LOAD_F]  # TyreModel.peaks
+    if c[C_DRIVEN_F] != 0.0:
+        fmax_f *= capacity
+    fmax_r = mu * c[C_LOAD_R]
+    if c[C_DRIVEN_R] != 0.0:
+        fmax_r *= capacity
+    b_f, b_r = c[C_STIFF_F] / (shape * fmax_f), c[C_STIFF_R] / (shape * fmax_r)
+    vxe = vx if vx > 1.0 else 1.0
+    f_front = -fmax_f * math.sin(shape * math.atan(b_f * (math.atan2(vy + a * r, vxe) - delta)))
+    f_rear = -fmax_r * math.sin(shape * math.atan(b_r * math.atan2(vy - b * r, vxe)))
+    transfer = (a_x + f_front * math.sin(delta) / m) * cg_height  # load_shares
+    share_f = (gravity * b - transfer) / (gravity * b)
+    share_r = (gravity * a + transfer) / (gravity * a)
+    share_f = share_f if share_f > MIN_LOAD_SHARE else MIN_LOAD_SHARE
+    share_r = share_r if share_r > MIN_LOAD_SHARE else MIN_LOAD_SHARE
+    cd = math.cos(delta)
+    offset = a_y - (f_front * share_f * cd + f_rear * share_r) / m
+    sign = 1.0 if r >= 0.0 else -1.0
+    if not i_z > 0.0:
+        return -sign * math.atan((vy - b * r) / vx)
+    load_f, load_r, step = share_f * cd, share_r, FORECAST_STEP
+    worst, vy_w, r_w = -sign * (vy - b * r), vy, r
+    n = round(horizon / step)
+    for k in range(n if n > 1 else 1):
+        if k > 0:
+            f_front = -fmax_f * math.sin(shape * math.atan(b_f * (math.atan2(vy + a * r, vxe) - delta)))
+            f_rear = -fmax_r * math.sin(shape * math.atan(b_r * math.atan2(vy - b * r, vxe)))
+        f_front *= load_f
+        f_rear *= load_r
+        vy += step * ((f_front + f_rear) / m + offset - r * vx)
+        r += step * (a * f_front - b * f_rear) / i_z
+        outward = -sign * (vy - b * r)
+        if outward > worst:
+            worst, vy_w, r_w = outward, vy, r
+    return -sign * math.atan((vy_w - b * r_w) / vx)
+
+
 # What the kernels call: the Python functions, until _compile binds the compiled ones here.
 _forces_c: Callable[[Array, float, float, float, float, float, float],
                     tuple[float, float, float, float, float, float, float, float]] = _forces
@@ -263,6 +312,8 @@ def cache_location() -> Path | None:
 
 PredictKernel = Callable[[Array, float, Array, bool, bool, float, float, float, float, float], None]
 TransitionKernel = Callable[[Array, Array, float, Array, bool, bool, float, float, float, float, float, float], None]
+ForecastKernel = Callable[[Array, float, float, float, float, float, float, float, float, float, float, float,
+                           float], float]
 
 
 class Kernels(NamedTuple):
@@ -274,6 +325,7 @@ class Kernels(NamedTuple):
     gated_update: Callable[[Array, Array, Array, Array, float, float, float, float], bool]
     predict: PredictKernel
     transition: TransitionKernel
+    forecast: ForecastKernel
 
 
 def _compile() -> Kernels:
@@ -303,6 +355,7 @@ def _compile() -> Kernels:
             jit(b1(vec, mat, vec, vec, f8, f8, f8, f8))(_gated_update),
             jit(numba.void(vec, f8, vec, b1, b1, f8, f8, f8, f8, f8))(_predict),
             jit(numba.void(mat, vec, f8, vec, b1, b1, f8, f8, f8, f8, f8, f8))(_transition),
+            jit(f8(vec, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8))(_forecast),
         )
     finally:
         setattr(config, "CACHE_DIR", saved)  # noqa: B010
@@ -333,3 +386,9 @@ class CompiledProcessModel(ProcessModel):
 
     def transition(self, F: Array, x: Array, h: float, u: ProcessInput) -> None:
         KERNELS.transition(F, x, h, self._c, u.acc, u.gyro, u.a_x, u.a_y, u.day_dk, u.delta, u.mu, u.capacity)
+
+    def forecast(self, vx: float, vy: float, r: float, delta: float, mu: float, rear_slip: float, slip_peak: float,
+                 a_x: float, a_y: float, cg_height: float, gravity: float, horizon: float) -> float:
+        """``Estimator.forecast_rear_angle`` from the state (v_x, v_y, r) as one compiled call (``_forecast``)."""
+        return KERNELS.forecast(self._c, vx, vy, r, delta, mu, rear_slip, slip_peak, a_x, a_y, cg_height, gravity,
+                                horizon)
