@@ -19,16 +19,12 @@ CPU), every later start loads it.
 
 from __future__ import annotations
 
-import functools
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
 
 import numba
-import numba.core.config
 import numpy as np
 import numpy.typing as npt
 
@@ -36,12 +32,13 @@ from skid_monitor.core.estimator.forecast import FORECAST_STEP, MIN_LOAD_SHARE
 from skid_monitor.core.estimator.process import KIN_TAU, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel
 from skid_monitor.core.estimator.states import States
 from skid_monitor.core.estimator.tyre import TyreModel
+from skid_monitor.core.jit import CACHE_SUBDIR, compiling, user_cache_dir
+from skid_monitor.core.jit import cache_location as _cache_location
 
 __all__ = ["CACHE", "CACHE_SUBDIR", "IN_TREE", "KERNELS", "CompiledProcessModel", "Kernels", "cache_location",
            "user_cache_dir"]
 
 Array = npt.NDArray[np.float64]
-CACHE_SUBDIR = ("skid_monitor", "numba")  # below the user's cache folder
 IN_TREE = Path(__file__).parent / "__pycache__"  # numba's own place for the cache, when writable
 _VX, _VY, _R, _K = States.V_X, States.V_Y, States.YAW_RATE, States.ACCEL_SCALE  # constants when compiled
 
@@ -268,46 +265,9 @@ _derivatives_c: Callable[[Array, float, float, float, bool, bool, float, float, 
 _joseph_update_c: Callable[[Array, Array, Array, float, float], None] = _joseph_update
 
 
-def _writable(folder: Path) -> bool:
-    """numba's own test of a cache folder: it can be made and a file written in it."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError:
-        return False
-    return True
-
-
-def _numba_cache_dir() -> str:
-    """numba's CACHE_DIR (from NUMBA_CACHE_DIR; numba.core.config sets it at run time: no typed name)."""
-    return str(getattr(numba.core.config, "CACHE_DIR", ""))
-
-
-def user_cache_dir() -> Path | None:
-    """The user's cache folder for the kernels: ``$SKID_MONITOR_CACHE/numba`` when that is set (as the
-    DBC cache's), else ``$XDG_CACHE_HOME/skid_monitor/numba``, else ``~/.cache/skid_monitor/numba``;
-    None for ``SKID_MONITOR_CACHE=off``."""
-    env = os.environ.get("SKID_MONITOR_CACHE", "")
-    if env.lower() == "off":
-        return None
-    if env:
-        return Path(env).expanduser() / CACHE_SUBDIR[1]
-    xdg = os.environ.get("XDG_CACHE_HOME", "")
-    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
-    return base.joinpath(*CACHE_SUBDIR)
-
-
 def cache_location() -> Path | None:
-    """Where the kernels' machine code is cached: the user's NUMBA_CACHE_DIR if set (numba's own
-    layout below it), else next to this module (``__pycache__``) when the install is writable, else
-    ``user_cache_dir()``; None when none can be written (then compiled at every start)."""
-    numba_dir = _numba_cache_dir()
-    if numba_dir:
-        return Path(numba_dir)
-    if _writable(IN_TREE):
-        return IN_TREE
-    user = user_cache_dir()
-    return user if user is not None and _writable(user) else None
+    """Where these kernels' machine code is cached (``jit.cache_location`` with this module's ``IN_TREE``)."""
+    return _cache_location(IN_TREE)
 
 
 PredictKernel = Callable[[Array, float, Array, bool, bool, float, float, float, float, float], None]
@@ -329,18 +289,10 @@ class Kernels(NamedTuple):
 
 
 def _compile() -> Kernels:
-    """The dispatchers, compiled (or loaded from the cache) now for the estimator's array types, so
-    that no cycle waits for it. numba picks a function's cache folder when it is decorated: its own
-    CACHE_DIR first (read from NUMBA_CACHE_DIR at numba's import), then the module's __pycache__;
-    CACHE_DIR is set here for these kernels only, then put back."""
+    """The dispatchers, compiled (or loaded from the cache, ``jit.compiling``) now for the estimator's
+    array types, so that no cycle waits for it."""
     global _forces_c, _derivatives_c, _joseph_update_c
-    location = cache_location()
-    config = numba.core.config
-    saved = _numba_cache_dir()
-    if location is not None and not saved and location != IN_TREE:
-        setattr(config, "CACHE_DIR", str(location))  # noqa: B010 (set at run time, not a typed name)
-    try:
-        jit = functools.partial(numba.njit, cache=location is not None)
+    with compiling(IN_TREE) as (location, jit):
         f8, b1 = numba.float64, numba.boolean
         mat, vec = f8[:, ::1], f8[::1]  # C-contiguous, as the estimator's arrays
         _forces_c = jit("UniTuple(float64, 8)(float64[::1], float64, float64, float64, float64, float64, float64)")(
@@ -357,8 +309,6 @@ def _compile() -> Kernels:
             jit(numba.void(mat, vec, f8, vec, b1, b1, f8, f8, f8, f8, f8, f8))(_transition),
             jit(f8(vec, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8))(_forecast),
         )
-    finally:
-        setattr(config, "CACHE_DIR", saved)  # noqa: B010
 
 
 KERNELS = _compile()

@@ -8,7 +8,7 @@ floats (a pure-``math`` path), arrays give arrays.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import lru_cache
 from math import tan
 from typing import Any, overload
@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 from skid_monitor.core.model.equations import Array, Constants, Evaluation, eq23, evaluate_vec, terms
 from skid_monitor.core.model.search import XTOL, check_range, fallback, fast_path, v_xstab_vec
 from skid_monitor.core.model.vehicle import VehicleParams
+from skid_monitor.errors import ParameterError
 
 PAPER = VehicleParams.paper()
 
@@ -35,13 +36,15 @@ class StabilityModel:
     """Eq. (23) and V_Xstab for one vehicle, constants computed once: what the monitor holds.
 
     ``vehicle`` (default: the paper's), ``equations`` ``"corrected"`` | ``"printed"``, the V_Xstab
-    search range [``v_lo``, ``v_hi``] (m/s) and its resolution ``xtol`` (m/s).
+    search range [``v_lo``, ``v_hi``] (m/s) and its resolution ``xtol`` (m/s); ``backend`` as
+    ``estimator.backend``: ``"compiled"`` takes the scalar V_Xstab's fast path as one compiled call
+    (``kernels.py``, numba imported then), any other the Python one (the reference).
     """
 
-    __slots__ = ("equations", "k", "v_hi", "v_lo", "vehicle", "xtol")
+    __slots__ = ("_c", "_kernel", "backend", "equations", "k", "v_hi", "v_lo", "vehicle", "xtol")
 
     def __init__(self, vehicle: VehicleParams | None = None, equations: str = "corrected",
-                 v_lo: float = 0.1, v_hi: float = 100.0, xtol: float = XTOL) -> None:
+                 v_lo: float = 0.1, v_hi: float = 100.0, xtol: float = XTOL, backend: str = "fast") -> None:
         check_range(v_lo, v_hi)
         self.vehicle = PAPER if vehicle is None else vehicle
         self.equations = equations
@@ -49,13 +52,25 @@ class StabilityModel:
         self.v_lo = float(v_lo)
         self.v_hi = float(v_hi)
         self.xtol = float(xtol)
+        self.backend = backend
+        self._kernel: Callable[[Array, float, float, float, float, float, float, float], float] | None = None
+        if backend == "compiled":
+            try:
+                from skid_monitor.core.model import kernels
+            except ImportError as exc:
+                raise ParameterError(f"estimator.backend: compiled needs numba (pip install numba, or rosdep key "
+                                     f"python3-numba): {exc}") from exc
+            self._c = kernels.constants(self.k)
+            self._kernel = kernels.VXSTAB
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> StabilityModel:
         """From the flat parameter dict of :mod:`skid_monitor.core.params` (vehicle.*, air_density,
-        gravity, model.equations, model.v_lo, model.v_hi; missing keys keep their defaults)."""
+        gravity, model.equations, model.v_lo, model.v_hi, estimator.backend; missing keys keep their
+        defaults)."""
         return cls(VehicleParams.from_params(values), str(values.get("model.equations", "corrected")),
-                   float(values.get("model.v_lo", 0.1)), float(values.get("model.v_hi", 100.0)))
+                   float(values.get("model.v_lo", 0.1)), float(values.get("model.v_hi", 100.0)),
+                   backend=str(values.get("estimator.backend", "fast")))
 
     @overload
     def evaluate(self, v: float, omega_z: float, phi: float, s_x: float, delta1: float) -> Evaluation: ...
@@ -111,12 +126,18 @@ class StabilityModel:
             total = omega_z + phi + s_x + delta1
         if total - total != 0.0 and not _finite(omega_z, phi, s_x, delta1):
             return math.nan
+        kernel = self._kernel
+        if kernel is not None:  # the lines below up to the fallback, one compiled call
+            vs = kernel(self._c, omega_z, phi, s_x, delta1, self.v_lo, self.v_hi, self.xtol)
+            if vs == vs:
+                return vs
         w = abs(omega_z)
         s = 0.0 if s_x < 0.0 else (1.0 if s_x > 1.0 else s_x)
         t1 = tan(delta1)
-        vs = fast_path(terms(self.k, w, phi, s, t1), self.v_lo, self.v_hi, self.xtol)
-        if vs == vs:
-            return vs
+        if kernel is None:
+            vs = fast_path(terms(self.k, w, phi, s, t1), self.v_lo, self.v_hi, self.xtol)
+            if vs == vs:
+                return vs
         one = np.array
         return float(fallback(self.k, self.v_lo, self.v_hi, self.xtol, one([w]), one([phi]), one([s]), one([t1]))[0])
 
