@@ -6,21 +6,26 @@ The runs: a power-oversteer skid and a straight run without one (the flags compa
 ones and a run that raises none), a grip drop with μ estimated (μ's row and column in every update),
 the skid on the multi-body simulator too and without the accelerometer (the tyre model drives the
 lateral states), and the bundled sample drive. The compiled process model against the Python one
-branch by branch. The read-only install, the
+branch by branch; the compiled forecast and V_Xstab against their Python references on random states
+(and on every cycle of the runs above: ``backend_pair.kernels_hold``). The read-only install, the
 cache folder and what a start imports: test/integration/test_compiled_install.py.
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from backend_pair import TOL, check_scenario, compare, deviation
+from backend_pair import TOL, check_scenario, compare, deviation, relative
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
 from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, state_arrays
+from skid_monitor.core.model import EQUATIONS, StabilityModel
 from skid_monitor.core.params import defaults
 from skid_monitor.sim.scenarios import catalogue
 
@@ -135,3 +140,55 @@ def test_compiled_process_model_follows_the_python_one(acc: bool, gyro: bool) ->
                 assert deviation(Fs[1], Fs[0]) < 1e-12, (vx, vy, r, delta, dt)
                 checked += 1
     assert checked == 45
+
+
+def _real(lo: float, hi: float) -> st.SearchStrategy[float]:
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+@functools.cache
+def _estimators(drive: str) -> tuple[Estimator, Estimator]:
+    """A Python (``fast``) and a compiled estimator for ``drive``, built once."""
+    p = {**defaults(), "drive": drive}
+    fast, compiled = (Estimator(EstimatorConfig.from_params({**p, "estimator.backend": b}))
+                      for b in ("fast", "compiled"))
+    return fast, compiled
+
+
+@settings(max_examples=400, deadline=None)
+@given(drive=st.sampled_from(["rear", "front", "all"]), vx=_real(0.3, 60.0), vy=_real(-6.0, 6.0), r=_real(-2.5, 2.5),
+       delta=_real(-0.6, 0.6), mu=_real(0.05, 1.3), rear_slip=_real(-0.6, 0.6), a_x=_real(-12.0, 12.0),
+       a_y=_real(-14.0, 14.0), cg_height=_real(0.2, 1.0), horizon=_real(0.0, 0.8))
+def test_compiled_forecast_follows_the_python_one(drive: str, vx: float, vy: float, r: float, delta: float, mu: float,
+                                                  rear_slip: float, a_x: float, a_y: float, cg_height: float,
+                                                  horizon: float) -> None:
+    """``Estimator.forecast_rear_angle`` with the compiled backend (one kernel) against the Python
+    reference (``forecast.rear_angle_ahead``) at the same state: within TOL relative, both drive
+    layouts' capacity, both turning directions, slips past the peak, load shares at their floor."""
+    angles = []
+    for est in _estimators(drive):
+        est.x[States.V_X], est.x[States.V_Y], est.x[States.YAW_RATE] = vx, vy, r
+        est._u.delta = delta
+        angles.append(est.forecast_rear_angle(horizon, mu, a_x, a_y, cg_height, rear_slip))
+    assert _estimators(drive)[1]._ahead is not None and _estimators(drive)[0]._ahead is None
+    assert relative(angles[1], angles[0]) < TOL, angles
+
+
+@functools.cache
+def _models(equations: str, v_lo: float, v_hi: float) -> tuple[StabilityModel, StabilityModel]:
+    return (StabilityModel(None, equations, v_lo, v_hi),
+            StabilityModel(None, equations, v_lo, v_hi, backend="compiled"))
+
+
+@settings(max_examples=600, deadline=None)
+@given(equations=st.sampled_from(EQUATIONS), span=st.sampled_from([(0.1, 100.0), (0.0, 30.0), (2.0, 60.0)]),
+       omega_z=st.one_of(st.just(0.0), _real(-3.0, 3.0)), phi=_real(-0.1, 1.3), s_x=_real(-0.3, 1.3),
+       delta1=_real(-0.7, 0.7))
+def test_compiled_v_xstab_follows_the_python_one(equations: str, span: tuple[float, float], omega_z: float,
+                                                 phi: float, s_x: float, delta1: float) -> None:
+    """``StabilityModel.v_xstab`` with ``backend="compiled"`` (the fast path as one kernel, the grid
+    fallback where its premises fail) against the Python one: the same iteration, so within TOL
+    relative (the same infinity where N never turns positive)."""
+    ref, compiled = _models(equations, *span)
+    want, got = ref.v_xstab(omega_z, phi, s_x, delta1), compiled.v_xstab(omega_z, phi, s_x, delta1)
+    assert relative(got, want) < TOL, (want, got)
