@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
 from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, state_arrays
-from skid_monitor.core.model import EQUATIONS, StabilityModel
+from skid_monitor.core.model import EQUATIONS, StabilityModel, VehicleParams
 from skid_monitor.core.params import defaults
 from skid_monitor.sim.scenarios import catalogue
 
@@ -174,21 +174,27 @@ def test_compiled_forecast_follows_the_python_one(drive: str, vx: float, vy: flo
     assert relative(angles[1], angles[0]) < TOL, angles
 
 
+# the paper's vehicle (no side wind: w_c = 0) and one with side wind of either sign (the a·P_WY1 term)
+VEHICLES = {"paper": VehicleParams(), "wind": VehicleParams(c_y=0.9, frontal_area=2.2),
+            "wind_against": VehicleParams(c_y=-0.6, frontal_area=2.2)}
+
+
 @functools.cache
-def _models(equations: str, v_lo: float, v_hi: float) -> tuple[StabilityModel, StabilityModel]:
-    return (StabilityModel(None, equations, v_lo, v_hi),
-            StabilityModel(None, equations, v_lo, v_hi, backend="compiled"))
+def _models(vehicle: str, equations: str, v_lo: float, v_hi: float) -> tuple[StabilityModel, StabilityModel]:
+    return (StabilityModel(VEHICLES[vehicle], equations, v_lo, v_hi),
+            StabilityModel(VEHICLES[vehicle], equations, v_lo, v_hi, backend="compiled"))
 
 
 @settings(max_examples=600, deadline=None)
-@given(equations=st.sampled_from(EQUATIONS), span=st.sampled_from([(0.1, 100.0), (0.0, 30.0), (2.0, 60.0)]),
+@given(vehicle=st.sampled_from(sorted(VEHICLES)), equations=st.sampled_from(EQUATIONS),
+       span=st.sampled_from([(0.1, 100.0), (0.0, 30.0), (2.0, 60.0)]),
        omega_z=st.one_of(st.just(0.0), _real(-3.0, 3.0)), phi=_real(-0.1, 1.3), s_x=_real(-0.3, 1.3),
        delta1=_real(-0.7, 0.7))
-def test_compiled_v_xstab_follows_the_python_one(equations: str, span: tuple[float, float], omega_z: float,
-                                                 phi: float, s_x: float, delta1: float) -> None:
+def test_compiled_v_xstab_follows_the_python_one(vehicle: str, equations: str, span: tuple[float, float],
+                                                 omega_z: float, phi: float, s_x: float, delta1: float) -> None:
     """``StabilityModel.v_xstab`` with ``backend="compiled"`` (the fast path as one kernel, the grid
     fallback where its premises fail) against the Python one: the same iteration, so within TOL
     relative (the same infinity where N never turns positive)."""
-    ref, compiled = _models(equations, *span)
+    ref, compiled = _models(vehicle, equations, *span)
     want, got = ref.v_xstab(omega_z, phi, s_x, delta1), compiled.v_xstab(omega_z, phi, s_x, delta1)
     assert relative(got, want) < TOL, (want, got)
