@@ -8,7 +8,8 @@ V_Xstab + gate + status + CycleResult). Baselines: filterpy's ``ExtendedKalmanFi
 one scalar measurement against the fast backend's, and a filterpy ``UnscentedKalmanFilter.predict``
 of the same process model against the EKF prediction (why an EKF). The compiled backend (numba
 kernels, ``estimator.backend: compiled``) beside the fast one in the same run: per cycle, per
-scalar update, per covariance step and per prediction.
+scalar update, per covariance step, per prediction and per forecast of the gate; the compiled
+Monitor.cycle with the compiled V_Xstab (``StabilityModel(backend="compiled")``) too.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import math
 import statistics
 import time
 from collections.abc import Mapping
+from types import SimpleNamespace
 from typing import Any
 
 from benchmarks import BenchRow, median_us, time_call
@@ -78,6 +80,7 @@ def _estimator_costs(samples: list[Any], params: Mapping[str, Any], backend: str
 
 
 def _monitor_costs(samples: list[Any], params: Mapping[str, Any], repeat: int, backend: str = "fast") -> list[float]:
+    from skid_monitor.core.model import StabilityModel
     from skid_monitor.core.monitor import Monitor
 
     params = {**params, "estimator.backend": backend}
@@ -86,6 +89,9 @@ def _monitor_costs(samples: list[Any], params: Mapping[str, Any], repeat: int, b
     cost: list[float] = []
     for _ in range(repeat):
         m = Monitor(params)
+        if backend == "compiled" and m.model.backend != "compiled":  # a monitor that builds it from cfg.equations
+            cfg = m.cfg  # alone: its V_Xstab on the compiled kernel as the switch names it
+            m.model = StabilityModel(cfg.vehicle, cfg.equations, cfg.v_lo, cfg.v_hi, backend="compiled")
         for t, group in groups:
             for s in group:
                 m.push(s)
@@ -139,6 +145,7 @@ def _filterpy_baselines() -> dict[str, float]:
             out[f"step {name}"] = median_us(time_call(step))
 
     row = tuple(H.tolist())
+    obs = SimpleNamespace(admits=None, name="bench")  # an observation row that admits every z, not prebuilt
     for name, e in (("fast", est), ("compiled", est_c)):
 
         def ekf_predict(e: Any = e) -> None:
@@ -148,7 +155,7 @@ def _filterpy_baselines() -> dict[str, float]:
 
         def gated_update(e: Any = e) -> None:  # the estimator's whole scalar update: P·H, S, gate, Joseph
             e.P[:] = P0
-            e._update(15.0, 15.0, row, 1e-4)
+            e._observe(obs, 15.0, (15.0, row), 1e-4)
 
         out[f"predict {name}"] = median_us(time_call(ekf_predict))
         out[f"gated {name}"] = median_us(time_call(gated_update))
@@ -170,6 +177,12 @@ def _filterpy_baselines() -> dict[str, float]:
         ukf.predict()
 
     out["predict ukf"] = median_us(time_call(ukf_predict, repeat=500))
+    for name, e in (("fast", est), ("compiled", est_c)):  # the gate's forecast: 15 Euler steps ahead
+
+        def forecast(e: Any = e) -> None:
+            e.forecast_rear_angle(0.3, 0.6, 1.5, 4.0, 0.55, 0.05)
+
+        out[f"forecast {name}"] = median_us(time_call(forecast))
     return out
 
 
@@ -200,7 +213,7 @@ def run(quick: bool = False) -> list[BenchRow]:
                  us["update filterpy"]),
         BenchRow(AREA, "scalar update, Joseph form (compiled backend)", us["update compiled"], "µs",
                  "fast backend", us["update fast"]),
-        BenchRow(AREA, "Estimator._update: P·H, S, gate, Joseph (compiled: one call)", us["gated compiled"], "µs",
+        BenchRow(AREA, "Estimator._observe: P·H, S, gate, Joseph (compiled: one call)", us["gated compiled"], "µs",
                  "fast backend", us["gated fast"]),
         BenchRow(AREA, "covariance step P ← F·P·Fᵀ + Q (compiled backend)", us["step compiled"], "µs",
                  "fast backend", us["step fast"]),
@@ -208,6 +221,8 @@ def run(quick: bool = False) -> list[BenchRow]:
                  us["predict ukf"]),
         BenchRow(AREA, "EKF predict 10 ms (compiled process model and step)", us["predict compiled"], "µs",
                  "fast backend", us["predict fast"]),
+        BenchRow(AREA, "gate forecast, Estimator.forecast_rear_angle (compiled: one call)", us["forecast compiled"],
+                 "µs", "fast backend (forecast.rear_angle_ahead)", us["forecast fast"]),
     ]
 
 

@@ -116,6 +116,10 @@ def run(quick: bool = False) -> list[BenchRow]:
     theirs = median_us(time_call(cycle(base.v_xstab), repeat=n_scalar, warmup=20))
     rows.append(BenchRow(AREA, "v_xstab scalar (StabilitySolver), median", ours, "µs",
                          "2000-grid + brentq", theirs, "≤ 20 µs, ≥ 5× faster"))
+    compiled = StabilityModel(backend="compiled")  # numba's kernel (estimator.backend: compiled)
+    comp = median_us(time_call(cycle(compiled.v_xstab), repeat=n_scalar * 3, warmup=n_scalar // 2))
+    rows.append(BenchRow(AREA, "v_xstab scalar, compiled (StabilityModel backend compiled), median", comp, "µs",
+                         "Python reference (StabilitySolver)", ours))
     api = median_us(time_call(cycle(v_xstab), repeat=n_scalar * 3, warmup=n_scalar // 2))
     rows.append(BenchRow(AREA, "v_xstab scalar (module function), median", api, "µs"))
     it = iter(items * 4)
