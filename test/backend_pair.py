@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from skid_monitor.core.estimator import States
 from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, FilterpyBackend
 from skid_monitor.core.model import StabilityModel
 from skid_monitor.core.monitor import Monitor, run_offline
@@ -50,7 +51,7 @@ def kernels_hold(monitor: Monitor, reference: StabilityModel, a: Any) -> tuple[f
     filter's state) and of the cycle's V_Xstab (on its own inputs)."""
     est, args = monitor.est, monitor._gate._ahead
     d_forecast = 0.0
-    if args[1] > 0.0:  # the gate has set them (μ > 0)
+    if args[1] > 0.0 and est.x[States.V_X] > 0.0:  # the gate has set them (μ > 0) and v_x > 0, as the gate asks it
         kernel = est.forecast_rear_angle(*args)
         ahead, est._ahead = est._ahead, None  # the reference: forecast.rear_angle_ahead
         try:
@@ -87,7 +88,7 @@ def compare(samples: list[Any], params: Mapping[str, Any], backend: str = "fast"
         if compiled:
             d_forecast, d_vxstab = kernels_hold(fast, python_model, a)
             assert d_forecast < TOL and d_vxstab < TOL, (a.t, d_forecast, d_vxstab)
-            forecasts += fast._gate._ahead[1] > 0.0
+            forecasts += fast._gate._ahead[1] > 0.0 and fast.est.x[States.V_X] > 0.0
         n += 1
     if compiled:
         # the forecast's kernel ran on the drive (the gate forecasts with the accelerometer only)

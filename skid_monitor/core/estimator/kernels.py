@@ -9,12 +9,16 @@ are built from them by ``njit(cache=True)`` when this module is imported, which 
 ``estimator.backend: compiled`` does (numba's import and its compiler's set-up on the first cache
 load take about 1 s).
 
-The cache (``cache_location``): numba writes the machine code next to this module (``__pycache__``)
-when the install is writable, else into the user's cache folder (``user_cache_dir``:
-``$XDG_CACHE_HOME/skid_monitor/numba`` or ``~/.cache/skid_monitor/numba``;
-``$SKID_MONITOR_CACHE/numba`` when that is set); a ``NUMBA_CACHE_DIR`` the user set wins. The
-compile happens once per install (the cache's key is this file's content, numba's version and the
-CPU), every later start loads it.
+The gate's forecast (``Estimator.forecast_rear_angle``, ``forecast.rear_angle_ahead``) is one
+kernel too (``_forecast``, through ``CompiledProcessModel.forecast``); V_Xstab's is on the model's
+side (``core/model/kernels.py``).
+
+The cache (``cache_location``; the rules are ``core/jit.py``'s, shared with ``core/model/kernels.py``):
+numba writes the machine code next to this module (``__pycache__``) when the install is writable,
+else into the user's cache folder (``user_cache_dir``: ``$XDG_CACHE_HOME/skid_monitor/numba`` or
+``~/.cache/skid_monitor/numba``; ``$SKID_MONITOR_CACHE/numba`` when that is set); a
+``NUMBA_CACHE_DIR`` the user set wins. The compile happens once per install (the cache's key is this
+file's content, numba's version and the CPU), every later start loads it.
 """
 
 from __future__ import annotations
