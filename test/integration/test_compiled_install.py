@@ -59,6 +59,14 @@ def _replay(site: Path, base: dict[str, str], tmp: Path, backend: str, out: Path
     return proc
 
 
+def _monitor_compiles_v_xstab() -> bool:
+    """Whether the monitor builds its StabilityModel on the compiled V_Xstab with estimator.backend:
+    compiled (then core/model/kernels.py's kernels are cached too)."""
+    from skid_monitor.core.monitor import Monitor
+
+    return Monitor({"estimator.backend": "compiled"}).model.backend == "compiled"
+
+
 def _table(path: Path) -> list[dict[str, str]]:
     with path.open(newline="", encoding="utf-8") as f:
         return list(csv.DictReader(f))
@@ -116,8 +124,11 @@ def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_refer
         entries = sorted(p for p in cache.rglob("*") if p.is_file())
         kinds = {p.suffix for p in entries}
         assert kinds == {".nbi", ".nbc"}, entries  # index and code of each kernel
-        assert {p.name.split(".")[1].split("-")[0] for p in entries} == {
-            "_propagate", "_joseph_update", "_gated_update", "_forces", "_derivatives", "_predict", "_transition"}
+        kernels = {"_propagate", "_joseph_update", "_gated_update", "_forces", "_derivatives", "_predict",
+                   "_transition", "_forecast"}
+        if _monitor_compiles_v_xstab():
+            kernels |= {"_v_xstab", "_qmin", "_n"}  # core/model/kernels.py's
+        assert {p.name.split(".")[1].split("-")[0] for p in entries} == kernels
         assert not (tmp_path / "home" / ".cache").exists()  # not numba's own fallback folder
         assert not list((site / "skid_monitor").rglob("kernels*.nb[ic]"))
         stamps = {p: p.stat().st_mtime_ns for p in entries}
