@@ -9,38 +9,40 @@ are built from them by ``njit(cache=True)`` when this module is imported, which 
 ``estimator.backend: compiled`` does (numba's import and its compiler's set-up on the first cache
 load take about 1 s).
 
-The cache (``cache_location``): numba writes the machine code next to this module (``__pycache__``)
-when the install is writable, else into the user's cache folder (``user_cache_dir``:
-``$XDG_CACHE_HOME/skid_monitor/numba`` or ``~/.cache/skid_monitor/numba``;
-``$SKID_MONITOR_CACHE/numba`` when that is set); a ``NUMBA_CACHE_DIR`` the user set wins. The
-compile happens once per install (the cache's key is this file's content, numba's version and the
-CPU), every later start loads it.
+The gate's forecast (``Estimator.forecast_rear_angle``, ``forecast.rear_angle_ahead``) is one
+kernel too (``_forecast``, through ``CompiledProcessModel.forecast``); V_Xstab's is on the model's
+side (``core/model/kernels.py``).
+
+The cache (``cache_location``; the rules are ``core/jit.py``'s, shared with ``core/model/kernels.py``):
+numba writes the machine code next to this module (``__pycache__``) when the install is writable,
+else into the user's cache folder (``user_cache_dir``: ``$XDG_CACHE_HOME/skid_monitor/numba`` or
+``~/.cache/skid_monitor/numba``; ``$SKID_MONITOR_CACHE/numba`` when that is set); a
+``NUMBA_CACHE_DIR`` the user set wins. The compile happens once per install (the cache's key is this
+file's content, numba's version and the CPU), every later start loads it.
 """
 
 from __future__ import annotations
 
-import functools
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
 
 import numba
-import numba.core.config
 import numpy as np
 import numpy.typing as npt
 
+from skid_monitor.core.estimator.forecast import FORECAST_STEP, MIN_LOAD_SHARE
 from skid_monitor.core.estimator.process import KIN_TAU, MAX_GAP, MAX_STEP, ProcessInput, ProcessModel
 from skid_monitor.core.estimator.states import States
 from skid_monitor.core.estimator.tyre import TyreModel
+from skid_monitor.core.jit import CACHE_SUBDIR, compiling, user_cache_dir
+from skid_monitor.core.jit import cache_location as _cache_location
 
 __all__ = ["CACHE", "CACHE_SUBDIR", "IN_TREE", "KERNELS", "CompiledProcessModel", "Kernels", "cache_location",
            "user_cache_dir"]
 
 Array = npt.NDArray[np.float64]
-CACHE_SUBDIR = ("skid_monitor", "numba")  # below the user's cache folder
 IN_TREE = Path(__file__).parent / "__pycache__"  # numba's own place for the cache, when writable
 _VX, _VY, _R, _K = States.V_X, States.V_Y, States.YAW_RATE, States.ACCEL_SCALE  # constants when compiled
 
@@ -211,6 +213,54 @@ def _transition(F: Array, x: Array, h: float, c: Array, acc: bool, gyro: bool, a
     F[_R, _VX], F[_R, _VY], F[_R, _R] = h * f[9], h * f[10], 1.0 + h * f[11]
 
 
+# ---------------------------------------------------------------- the gate's forecast (forecast.py's)
+def _forecast(c: Array, vx: float, vy: float, r: float, delta: float, mu: float, rear_slip: float,
+              slip_peak: float, a_x: float, a_y: float, cg_height: float, gravity: float, horizon: float) -> float:
+    """``Estimator.forecast_rear_angle`` in one call: the driven axle's capacity (``drive_capacity``), the
+    present axle forces, the load shares (``forecast.load_shares``), the offset and the Euler loop of
+    ``forecast.rear_angle_ahead`` (FORECAST_STEP) over ``TyreModel.lateral``; the largest rear slip angle
+    within ``horizon`` s (rad), in the reference's order of operations."""
+    s = rear_slip if rear_slip >= 0.0 else -rear_slip  # drive_capacity(|s|, slip_peak)
+    s = s / slip_peak if s > 0.0 else 0.0
+    capacity = 0.1 if s >= 0.995 else max(math.sqrt(1.0 - s * s), 0.1)
+    a, b, m, i_z, shape = c[C_A], c[C_B], c[C_MASS], c[C_I_Z], c[C_SHAPE]
+    fmax_f = mu * c[C_LOAD_F]  # TyreModel.peaks
+    if c[C_DRIVEN_F] != 0.0:
+        fmax_f *= capacity
+    fmax_r = mu * c[C_LOAD_R]
+    if c[C_DRIVEN_R] != 0.0:
+        fmax_r *= capacity
+    b_f, b_r = c[C_STIFF_F] / (shape * fmax_f), c[C_STIFF_R] / (shape * fmax_r)
+    vxe = vx if vx > 1.0 else 1.0
+    f_front = -fmax_f * math.sin(shape * math.atan(b_f * (math.atan2(vy + a * r, vxe) - delta)))
+    f_rear = -fmax_r * math.sin(shape * math.atan(b_r * math.atan2(vy - b * r, vxe)))
+    transfer = (a_x + f_front * math.sin(delta) / m) * cg_height  # load_shares
+    share_f = (gravity * b - transfer) / (gravity * b)
+    share_r = (gravity * a + transfer) / (gravity * a)
+    share_f = share_f if share_f > MIN_LOAD_SHARE else MIN_LOAD_SHARE
+    share_r = share_r if share_r > MIN_LOAD_SHARE else MIN_LOAD_SHARE
+    cd = math.cos(delta)
+    offset = a_y - (f_front * share_f * cd + f_rear * share_r) / m
+    sign = 1.0 if r >= 0.0 else -1.0
+    if not i_z > 0.0:
+        return -sign * math.atan((vy - b * r) / vx)
+    load_f, load_r, step = share_f * cd, share_r, FORECAST_STEP
+    worst, vy_w, r_w = -sign * (vy - b * r), vy, r
+    n = round(horizon / step)
+    for k in range(n if n > 1 else 1):
+        if k > 0:
+            f_front = -fmax_f * math.sin(shape * math.atan(b_f * (math.atan2(vy + a * r, vxe) - delta)))
+            f_rear = -fmax_r * math.sin(shape * math.atan(b_r * math.atan2(vy - b * r, vxe)))
+        f_front *= load_f
+        f_rear *= load_r
+        vy += step * ((f_front + f_rear) / m + offset - r * vx)
+        r += step * (a * f_front - b * f_rear) / i_z
+        outward = -sign * (vy - b * r)
+        if outward > worst:
+            worst, vy_w, r_w = outward, vy, r
+    return -sign * math.atan((vy_w - b * r_w) / vx)
+
+
 # What the kernels call: the Python functions, until _compile binds the compiled ones here.
 _forces_c: Callable[[Array, float, float, float, float, float, float],
                     tuple[float, float, float, float, float, float, float, float]] = _forces
@@ -219,50 +269,15 @@ _derivatives_c: Callable[[Array, float, float, float, bool, bool, float, float, 
 _joseph_update_c: Callable[[Array, Array, Array, float, float], None] = _joseph_update
 
 
-def _writable(folder: Path) -> bool:
-    """numba's own test of a cache folder: it can be made and a file written in it."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError:
-        return False
-    return True
-
-
-def _numba_cache_dir() -> str:
-    """numba's CACHE_DIR (from NUMBA_CACHE_DIR; numba.core.config sets it at run time: no typed name)."""
-    return str(getattr(numba.core.config, "CACHE_DIR", ""))
-
-
-def user_cache_dir() -> Path | None:
-    """The user's cache folder for the kernels: ``$SKID_MONITOR_CACHE/numba`` when that is set (as the
-    DBC cache's), else ``$XDG_CACHE_HOME/skid_monitor/numba``, else ``~/.cache/skid_monitor/numba``;
-    None for ``SKID_MONITOR_CACHE=off``."""
-    env = os.environ.get("SKID_MONITOR_CACHE", "")
-    if env.lower() == "off":
-        return None
-    if env:
-        return Path(env).expanduser() / CACHE_SUBDIR[1]
-    xdg = os.environ.get("XDG_CACHE_HOME", "")
-    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
-    return base.joinpath(*CACHE_SUBDIR)
-
-
 def cache_location() -> Path | None:
-    """Where the kernels' machine code is cached: the user's NUMBA_CACHE_DIR if set (numba's own
-    layout below it), else next to this module (``__pycache__``) when the install is writable, else
-    ``user_cache_dir()``; None when none can be written (then compiled at every start)."""
-    numba_dir = _numba_cache_dir()
-    if numba_dir:
-        return Path(numba_dir)
-    if _writable(IN_TREE):
-        return IN_TREE
-    user = user_cache_dir()
-    return user if user is not None and _writable(user) else None
+    """Where these kernels' machine code is cached (``jit.cache_location`` with this module's ``IN_TREE``)."""
+    return _cache_location(IN_TREE)
 
 
 PredictKernel = Callable[[Array, float, Array, bool, bool, float, float, float, float, float], None]
 TransitionKernel = Callable[[Array, Array, float, Array, bool, bool, float, float, float, float, float, float], None]
+ForecastKernel = Callable[[Array, float, float, float, float, float, float, float, float, float, float, float,
+                           float], float]
 
 
 class Kernels(NamedTuple):
@@ -274,21 +289,14 @@ class Kernels(NamedTuple):
     gated_update: Callable[[Array, Array, Array, Array, float, float, float, float], bool]
     predict: PredictKernel
     transition: TransitionKernel
+    forecast: ForecastKernel
 
 
 def _compile() -> Kernels:
-    """The dispatchers, compiled (or loaded from the cache) now for the estimator's array types, so
-    that no cycle waits for it. numba picks a function's cache folder when it is decorated: its own
-    CACHE_DIR first (read from NUMBA_CACHE_DIR at numba's import), then the module's __pycache__;
-    CACHE_DIR is set here for these kernels only, then put back."""
+    """The dispatchers, compiled (or loaded from the cache, ``jit.compiling``) now for the estimator's
+    array types, so that no cycle waits for it."""
     global _forces_c, _derivatives_c, _joseph_update_c
-    location = cache_location()
-    config = numba.core.config
-    saved = _numba_cache_dir()
-    if location is not None and not saved and location != IN_TREE:
-        setattr(config, "CACHE_DIR", str(location))  # noqa: B010 (set at run time, not a typed name)
-    try:
-        jit = functools.partial(numba.njit, cache=location is not None)
+    with compiling(IN_TREE) as (location, jit):
         f8, b1 = numba.float64, numba.boolean
         mat, vec = f8[:, ::1], f8[::1]  # C-contiguous, as the estimator's arrays
         _forces_c = jit("UniTuple(float64, 8)(float64[::1], float64, float64, float64, float64, float64, float64)")(
@@ -303,9 +311,8 @@ def _compile() -> Kernels:
             jit(b1(vec, mat, vec, vec, f8, f8, f8, f8))(_gated_update),
             jit(numba.void(vec, f8, vec, b1, b1, f8, f8, f8, f8, f8))(_predict),
             jit(numba.void(mat, vec, f8, vec, b1, b1, f8, f8, f8, f8, f8, f8))(_transition),
+            jit(f8(vec, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8))(_forecast),
         )
-    finally:
-        setattr(config, "CACHE_DIR", saved)  # noqa: B010
 
 
 KERNELS = _compile()
@@ -333,3 +340,9 @@ class CompiledProcessModel(ProcessModel):
 
     def transition(self, F: Array, x: Array, h: float, u: ProcessInput) -> None:
         KERNELS.transition(F, x, h, self._c, u.acc, u.gyro, u.a_x, u.a_y, u.day_dk, u.delta, u.mu, u.capacity)
+
+    def forecast(self, vx: float, vy: float, r: float, delta: float, mu: float, rear_slip: float, slip_peak: float,
+                 a_x: float, a_y: float, cg_height: float, gravity: float, horizon: float) -> float:
+        """``Estimator.forecast_rear_angle`` from the state (v_x, v_y, r) as one compiled call (``_forecast``)."""
+        return KERNELS.forecast(self._c, vx, vy, r, delta, mu, rear_slip, slip_peak, a_x, a_y, cg_height, gravity,
+                                horizon)
