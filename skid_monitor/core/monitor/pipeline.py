@@ -90,7 +90,8 @@ class Monitor:
         self.cfg = MonitorConfig.from_params(p)
         self._params = p
         self.est = Estimator(self.cfg.estimator)
-        self.model = StabilityModel(self.cfg.vehicle, self.cfg.equations, self.cfg.v_lo, self.cfg.v_hi)
+        self.model = StabilityModel(self.cfg.vehicle, self.cfg.equations, self.cfg.v_lo, self.cfg.v_hi,
+                                    backend=self.cfg.estimator.backend)
         self._estimating = self.est.estimates_friction  # μ is a filter state (estimator.estimate_friction)
         self._inputs = Inputs(self.est, self.cfg)
         self._handlers = self._inputs.handlers()
@@ -109,7 +110,7 @@ class Monitor:
         """
         p = validate(params, self._params)
         cfg = MonitorConfig.from_params(p)
-        model = StabilityModel(cfg.vehicle, cfg.equations, cfg.v_lo, cfg.v_hi)
+        model = StabilityModel(cfg.vehicle, cfg.equations, cfg.v_lo, cfg.v_hi, backend=cfg.estimator.backend)
         old_drive = self.cfg.drive
         self._params, self.cfg, self.model = p, cfg, model
         self._inputs.cfg = cfg
