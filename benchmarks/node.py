@@ -1,14 +1,18 @@
 """Benchmark of the ROS 2 node over loopback DDS: latency, CPU share, and 1 kHz input.
 
 Starts ``python -m skid_monitor.ros.node`` (gate ``none``, no hysteresis: ``FLAG_FOLLOWS_PHI``) on its own
-ROS domain (env
-``SKID_BENCH_DOMAIN``, else the first of 98…94 without other nodes; the bare baseline node uses 99)
-with LOCALHOST discovery, and a peer in this process that publishes a steady left turn (10 m/s,
+ROS domain (env ``SKID_BENCH_DOMAIN``, else the first of 98…94 without other nodes) with LOCALHOST
+discovery, and a peer in this process that publishes a steady left turn (10 m/s,
 R = 40 m, no drive slip) with wall-clock stamps. Every
 ``TOGGLE`` s the peer switches ``road_friction`` between 0.2 (V > V_Xstab: skid risk) and 0.5 (no
 risk); the latency is the time from the first publication of the new φ to the arrival of the first
 ``skid_risk`` message with the new value, so it includes waiting for the next cycle (≤ 1/rate_hz).
-CPU: utime + stime of the node process (/proc/<pid>/stat) over the run, as % of one core.
+CPU: utime + stime of the node process (/proc/<pid>/stat) over the run, as % of one core. Its
+baselines, bare rclpy nodes (``_BARE_NODE``: ``rclpy.spin``, a timer at ``rate_hz`` publishing one
+Bool): one with the node's own input subscriptions (``ros.node.input_subscriptions``: the same
+topics, types and QoS; callbacks that do nothing) on the node's domain, fed by the same peer during
+the same 100 Hz drive and measured over the same time; one without subscriptions, alone on domain
+99 afterwards (the floor of any rclpy node).
 1 kHz: wheel_speeds and imu at 1 kHz; the node's own input counts (from /diagnostics) against
 what was sent, and the latency of the first vs. the second half of the run.
 
@@ -99,6 +103,7 @@ class _Run:
     diagnostics: list[Any] = field(default_factory=list)
     diagnostics_times: list[float] = field(default_factory=list)  # monotonic receive time of each
     cpu_percent: float = math.nan
+    bare_cpu_percent: float = math.nan  # the bare node with the same subscriptions, same time (drive(bare=))
     wall: float = 0.0
     start: float = 0.0  # monotonic, first input
     steering_stopped: float = math.nan  # monotonic time of the last steering message (stop_steering)
@@ -149,9 +154,11 @@ class _Bench:
         self.thread.join(timeout=5)
 
     def drive(self, seconds: float, wheel_hz: float, imu_hz: float, other_hz: float,
-              stop_steering: float = 0.0) -> _Run:
+              stop_steering: float = 0.0, bare: Any = None) -> _Run:
         """Publish for ``seconds`` (the steering only until ``stop_steering`` s before the end, if
-        set); return what was sent and received."""
+        set); return what was sent and received. ``bare``: a bare node process (``start_bare_node``)
+        subscribed to the same topics: the drive starts once it is matched too, and its CPU share
+        over the same time is ``bare_cpu_percent``."""
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
         from sensor_msgs.msg import Imu, JointState
@@ -176,9 +183,10 @@ class _Bench:
         subs = [self.node.create_subscription(Bool, "skid_risk", lambda m: out.risk.append((clock(), m.data)), rel),
                 self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, rel)]
         deadline = clock() + 20
-        while any(p.get_subscription_count() == 0 for p in pubs.values()) or subs[0].get_publisher_count() == 0:
-            if clock() > deadline or self.proc.poll() is not None:
-                raise RuntimeError("the node did not come up")
+        readers = 1 if bare is None else 2
+        while any(p.get_subscription_count() < readers for p in pubs.values()) or subs[0].get_publisher_count() == 0:
+            if clock() > deadline or self.proc.poll() is not None or (bare is not None and bare.poll() is not None):
+                raise RuntimeError("the node (or the bare node) did not come up")
             time.sleep(0.02)
         time.sleep(0.5)
 
@@ -191,6 +199,7 @@ class _Bench:
         nxt = dict.fromkeys(periods, start)
         t_stop_steering = start + seconds - stop_steering if stop_steering > 0 else math.inf
         cpu0, wall0 = _cpu_seconds(self.proc.pid), clock()
+        bare0 = _cpu_seconds(bare.pid) if bare is not None else math.nan
         phi, t_toggle, risky = PHI_SAFE, start + 1.0, False
         rng = random.Random(1)
         while (now := clock()) < start + seconds:
@@ -218,6 +227,8 @@ class _Bench:
             time.sleep(max(0.0, min(*nxt.values(), t_toggle) - clock()))
         out.wall = clock() - wall0
         out.cpu_percent = 100.0 * (_cpu_seconds(self.proc.pid) - cpu0) / out.wall
+        if bare is not None:
+            out.bare_cpu_percent = 100.0 * (_cpu_seconds(bare.pid) - bare0) / out.wall
         n_diag = len(out.diagnostics)
         deadline = clock() + 3.0
         while len(out.diagnostics) <= n_diag and clock() < deadline:  # a report after the last input
@@ -309,16 +320,23 @@ def _received(run: _Run, topic: str) -> float:
     return float(values.get(f"input {topic} received", "nan"))
 
 
-# The floor of any rclpy node on this machine: a timer at the node's rate publishing one Bool.
+# The floor of any rclpy node on this machine: a timer at the node's rate publishing one Bool, with
+# (argv[2], JSON) plain rclpy subscriptions whose callbacks do nothing, spun by rclpy.spin.
 _BARE_NODE = """
-import sys, rclpy
+import importlib, json, sys, rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 rclpy.init()
 node = Node("skid_bench_bare")
 pub = node.create_publisher(Bool, "bare_skid_risk", 10)
 node.create_timer(1.0 / float(sys.argv[1]), lambda: pub.publish(Bool(data=False)))
+for topic, typ, q in json.loads(sys.argv[2]):
+    pkg, _, name = typ.split("/")
+    qos = QoSProfile(depth=q["depth"], history=HistoryPolicy(q["history"]),
+                     reliability=ReliabilityPolicy(q["reliability"]), durability=DurabilityPolicy(q["durability"]))
+    node.create_subscription(getattr(importlib.import_module(pkg + ".msg"), name), topic, lambda msg: None, qos)
 try:
     rclpy.spin(node)
 except (KeyboardInterrupt, ExternalShutdownException):
@@ -326,24 +344,50 @@ except (KeyboardInterrupt, ExternalShutdownException):
 """
 
 
-def bare_rclpy_cpu(rate_hz: float, seconds: float) -> float:
-    """CPU share (% of one core) of a bare rclpy node with one timer at ``rate_hz`` and one publisher."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="99",
+def node_subscriptions() -> list[tuple[str, str, dict[str, int]]]:
+    """(topic, type, QoS) of the node's input subscriptions in this benchmark (its own table,
+    ``ros.node.input_subscriptions``, at the parameters the benchmark leaves at their defaults)."""
+    from skid_monitor.core.params import validate
+    from skid_monitor.ros.node import input_subscriptions
+
+    assert not any(k.startswith(("qos", "joints.", "imu.", "steering.", "vehicle_speed.", "can."))
+                   for k in FLAG_FOLLOWS_PHI)  # else pass them on to validate
+    return [(topic, typ, {"depth": qos.depth, "history": int(qos.history), "reliability": int(qos.reliability),
+                          "durability": int(qos.durability)})
+            for topic, typ, qos in input_subscriptions(validate({}))]
+
+
+def start_bare_node(rate_hz: float, domain: int, subscriptions: list[tuple[str, str, dict[str, int]]]) -> Any:
+    """A bare rclpy node process (``_BARE_NODE``) on ``domain`` with ``subscriptions``."""
+    import json
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain),
                ROS_LOG_DIR=tempfile.mkdtemp(prefix="skid_bench_log_"))
-    proc = subprocess.Popen([sys.executable, "-c", _BARE_NODE, str(rate_hz)], env=env,
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return subprocess.Popen([sys.executable, "-c", _BARE_NODE, str(rate_hz), json.dumps(subscriptions)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def stop_process(proc: Any) -> None:
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def bare_rclpy_cpu(rate_hz: float, seconds: float) -> float:
+    """CPU share (% of one core) of a bare rclpy node with one timer at ``rate_hz``, one publisher and
+    no subscriptions, alone on domain 99."""
+    proc = start_bare_node(rate_hz, 99, [])
     try:
         time.sleep(2.0)  # start-up and discovery are not the steady state
         cpu0, wall0 = _cpu_seconds(proc.pid), time.monotonic()
         time.sleep(seconds)
         return 100.0 * (_cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - wall0)
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
 
 
 def run(quick: bool = False) -> list[BenchRow]:
@@ -352,7 +396,11 @@ def run(quick: bool = False) -> list[BenchRow]:
     rows: list[BenchRow] = []
     bench = _Bench(rate)
     try:
-        base = bench.drive(seconds, 100.0, 100.0, 100.0)
+        bare_subscribed = start_bare_node(rate, bench.domain, node_subscriptions())
+        try:
+            base = bench.drive(seconds, 100.0, 100.0, 100.0, bare=bare_subscribed)
+        finally:
+            stop_process(bare_subscribed)
         fast = bench.drive(seconds * 0.5, 1000.0, 1000.0, 100.0)
         stale = bench.drive(2.0, 100.0, 100.0, 100.0, stop_steering=1.0)
     finally:
@@ -372,7 +420,10 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow(AREA, "longest gap between skid_risk messages", 1e3 * _max_gap(base), "ms",
                  target=f"{cycle_ms:g} ms"),
         BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz", base.cpu_percent, "% core",
-                 baseline="bare rclpy node: 100 Hz timer + 1 Bool", baseline_value=bare, target="<= 10 %"),
+                 baseline="bare rclpy node, same subscriptions and traffic, same time: 100 Hz timer + 1 Bool",
+                 baseline_value=base.bare_cpu_percent, target="ratio <= 1.5"),
+        BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz (again)", base.cpu_percent, "% core",
+                 baseline="bare rclpy node, no subscriptions, alone: 100 Hz timer + 1 Bool", baseline_value=bare),
     ]
     lat_fast, missed_fast = _latencies(fast)
     half = len(lat_fast) // 2

@@ -68,7 +68,8 @@ from skid_monitor.ros.polled import (
 if TYPE_CHECKING:
     from skid_monitor.can.live import CanInput
 
-__all__ = ["CAN_TOPIC", "DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "main", "run_node"]
+__all__ = ["CAN_TOPIC", "DIAG_PERIOD", "MAX_QUEUE", "SkidMonitorNode", "input_qos", "input_subscriptions", "main",
+           "run_node"]
 
 MAX_QUEUE = 20000  # samples waiting for the next cycle; beyond this, new samples are dropped (counted)
 DIAG_PERIOD = 1.0  # s (steady clock), the least time between failure logs
@@ -97,6 +98,23 @@ def _with_profile(overrides: Mapping[str, Any]) -> dict[str, Any]:
     from skid_monitor.can.config import profile_overlay
 
     return {**profile_overlay(profile), **overrides}
+
+
+def input_qos(qos_inputs: str) -> QoSProfile:
+    """The QoS of every input subscription for ``qos.inputs`` (``sensor_data``: best effort, else
+    reliable), keep-last ``INPUT_DEPTH``, before any ``qos_overrides``."""
+    base = qos_profile_sensor_data if qos_inputs == "sensor_data" else QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    return QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
+                      history=HistoryPolicy.KEEP_LAST)
+
+
+def input_subscriptions(values: Mapping[str, Value]) -> list[tuple[str, str, QoSProfile]]:
+    """(topic, message type, QoS) of each input topic the node subscribes to with the validated
+    parameters ``values`` (topic input: no ``can.*`` source); ``benchmarks/node.py``'s bare node
+    subscribes to the same."""
+    qos = input_qos(str(values["qos.inputs"]))
+    return [(name, typ, qos) for name, typ in messages.input_types(values).items()]
 
 
 class SkidMonitorNode(Node):
@@ -186,12 +204,6 @@ class SkidMonitorNode(Node):
                 f"CAN frames on {self.resolve_topic_name(CAN_TOPIC)}" if self._config.can_from_topic else "topics")
 
     # ---- inputs -------------------------------------------------------------------------------
-    def _input_qos(self) -> QoSProfile:
-        base = qos_profile_sensor_data if self._config.qos_inputs == "sensor_data" else QoSProfile(
-            depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        return QoSProfile(depth=INPUT_DEPTH, reliability=base.reliability, durability=base.durability,
-                          history=HistoryPolicy.KEEP_LAST)
-
     def _make_converters(self) -> None:
         """The conversion of each input topic, for its type (``io.messages.input_converter``); the
         handlers look them up per message, so a rebuild (parameters changed) applies at once."""
@@ -205,7 +217,7 @@ class SkidMonitorNode(Node):
         # reads), rclpy otherwise and as the fallback: bytes that neither can read are counted
         # (`undecodable`), not lost in a typed take.
         inputs = []
-        for name, typ in messages.input_types(self._values).items():
+        for name, typ, _ in input_subscriptions(self._values):
             cls = self._msg_class(name, typ)
             if cls is not None:
                 inputs.append((cls, name, self._input_handler(name, typ != "std_msgs/msg/Float64"),
@@ -234,7 +246,7 @@ class SkidMonitorNode(Node):
         internal API they are built on, with a warning, subscriptions whose callbacks keep the
         messages for the cycle (``CallbackSubscription``: the same stamps and order); ``compat``
         feature ``polled_inputs``, chosen once per process."""
-        qos = self._input_qos()
+        qos = input_qos(self._config.qos_inputs)
         why = f"{compat.FALLBACKS_ENV} asks for the fallback"
         if compat.use("polled_inputs", lambda: True):
             try:
