@@ -2,7 +2,9 @@
 
 Every message of a cycle carries, or is sent at, the cycle's time (the ``t`` of ``Monitor.cycle``,
 node clock). The bytes are packed by ``io.outputs`` (the output bag packs the same ones) and
-published serialized (``Publisher.publish(bytes)``): no rclpy message conversion per cycle.
+published serialized (``Publisher.publish(bytes)``): no rclpy message conversion per cycle. A topic
+that no subscription matches is not published to: its publisher is volatile (durability cannot be
+overridden), so DDS would drop the message anyway, and the publish costs ~10 µs of the cycle.
 QoS: reliable, depth 10, overridable through ``qos_overrides.<topic>.publisher.*``.
 """
 
@@ -45,8 +47,11 @@ class CycleOutputs:
 
     def publish(self, r: CycleResult, t_ns: int) -> None:
         """The outputs of cycle ``r`` at ``t_ns`` (ns, node clock), as ``io.outputs.cycle_messages``
-        gives them: Bool only while valid, Float64 NaN while blind, the stamped two always."""
+        gives them: Bool only while valid, Float64 NaN while blind, the stamped two always; to the
+        topics that a subscription matches."""
         pubs = self.publishers
         for topic, data in outputs.cycle_messages(r, t_ns, self.state_name, messages.diagnostic_message(r),
                                                   self.hardware_id, self.frame_id):
-            pubs[topic].publish(data)
+            pub = pubs[topic]
+            if pub.get_subscription_count():  # volatile: with no reader matched, the message would go nowhere
+                pub.publish(data)
