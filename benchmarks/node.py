@@ -407,7 +407,9 @@ def run(quick: bool = False) -> list[BenchRow]:
         bench.close()
     bare = bare_rclpy_cpu(rate, seconds)
     demo = demo_wall_seconds()
-    timeout_ms = 1e3 * float(defaults()["input_timeout"])
+    timeout = defaults()["input_timeout"]
+    assert isinstance(timeout, (int, float))
+    timeout_ms = 1e3 * float(timeout)
     cycle_ms = 1000.0 / rate
     lat, missed = _latencies(base)
     rows += [
@@ -422,7 +424,7 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz", base.cpu_percent, "% core",
                  baseline="bare rclpy node, same subscriptions and traffic, same time: 100 Hz timer + 1 Bool",
                  baseline_value=base.bare_cpu_percent, target="ratio <= 1.5"),
-        BenchRow(AREA, "node CPU, 100 Hz cycle, 4 topics at 100 Hz (again)", base.cpu_percent, "% core",
+        BenchRow(AREA, "node CPU, 100 Hz cycle (the row above), against the floor", base.cpu_percent, "% core",
                  baseline="bare rclpy node, no subscriptions, alone: 100 Hz timer + 1 Bool", baseline_value=bare),
     ]
     lat_fast, missed_fast = _latencies(fast)
