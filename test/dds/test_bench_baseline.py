@@ -1,4 +1,4 @@
-"""``benchmarks/node.py``'s baseline for issue 25: the bare rclpy node subscribes to what the node
+"""``benchmarks/node.py``'s baseline of the node's CPU: the bare rclpy node subscribes to what the node
 subscribes to (the same topics, types and QoS), so their CPU shares compare the same traffic."""
 
 from __future__ import annotations
