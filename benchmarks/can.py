@@ -9,7 +9,8 @@
   python-can's (where the registry has another: ``.log``, ``.asc``, ``.csv``), and the DBC shift/mask
   extraction against cantools' ``Message.decode`` on every mapped frame (``Decoder(fast=False)``).
 
-Run alone: ``python -m benchmarks.can [--quick] [log asc blf trc csv mf4]``.
+Run alone: ``python -m benchmarks.can [--quick] [log asc blf trc csv mf4]`` (without ``--quick``, with ``.log``,
+also the rows of ``--process``).
 
 ``python -m benchmarks.can --process [--base-dir DIR] [FORMAT...]``: whole processes on the same
 60 s log (default ``.log``): ``skid-monitor canlog LOG --profile toyota --out DIR`` (with its CSV
@@ -130,6 +131,8 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
                                  "python-can LogReader bare loop", t_bare))
             rows.append(BenchRow(AREA, f"{name}: real-time factor (CSV incl.)", span / t_files, "× real time",
                                  target="≥ 100×"))
+    if not quick and (not formats or "log" in formats):
+        rows += run_process(("log",))  # canlog as a whole command beside a bare python-can read
     return rows
 
 

@@ -15,7 +15,7 @@ Drive: the bundled sample drive (28 s; wheel speeds 50 Hz, imu and steering 100 
   message through rosbags' ``Writer.write``, the reference of both;
 - replay: ``replay_bag`` end to end (reader + monitor + CSV + output bag, no plot), and the same
   without the output bag (``--no-bag``).
-``python -m benchmarks.replay [--quick]``
+``python -m benchmarks.replay [--quick]`` (without ``--quick`` also the rows of ``--long``)
 
 ``python -m benchmarks.replay --long [N] [--base-dir DIR]``: whole processes on a long drive, the
 bundled drive ``N`` times in a row (default 20, 9.3 min; :func:`long_drive`): ``skid-monitor
@@ -194,7 +194,7 @@ def run(quick: bool = False) -> list[BenchRow]:
         BenchRow("replay", "replay speed without output bag", drive_s / t_rep_nb, "× real time"),
         BenchRow("replay", "reader speed", drive_s / t_read, "× real time", target="≥ 200×"),
         BenchRow("replay", "rosbags alone speed", drive_s / t_base, "× real time"),
-    ]
+    ] + ([] if quick else run_long())  # the issue's figure: a long drive as whole processes
 
 
 def long_drive(path: Path, times: int = 20) -> float:
