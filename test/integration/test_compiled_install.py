@@ -124,7 +124,7 @@ def test_read_only_install_caches_in_the_users_folder_and_replays_like_the_refer
         entries = sorted(p for p in cache.rglob("*") if p.is_file())
         kinds = {p.suffix for p in entries}
         assert kinds == {".nbi", ".nbc"}, entries  # index and code of each kernel
-        kernels = {"_propagate", "_joseph_update", "_gated_update", "_forces", "_derivatives", "_predict",
+        kernels = {"_propagate", "_joseph_update", "_gated_update", "_peaks", "_forces", "_derivatives", "_predict",
                    "_transition", "_forecast"}
         if _monitor_compiles_v_xstab():
             kernels |= {"_v_xstab", "_qmin", "_n"}  # core/model/kernels.py's

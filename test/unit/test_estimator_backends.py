@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from backend_pair import TOL, check_scenario, compare, deviation
 
 from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
@@ -39,10 +40,12 @@ def test_estimated_friction() -> None:
     check_scenario(sc, {"estimator.estimate_friction": True})
 
 
-def test_gate_decides_alike() -> None:
-    """An innovation beyond the gate leaves both backends untouched; one inside updates both."""
+@pytest.mark.parametrize("backend", ["fast", "compiled"])
+def test_gate_decides_alike(backend: str) -> None:
+    """An innovation beyond the gate leaves the backend and the filterpy reference untouched; one
+    inside updates both alike."""
     p = defaults()
-    ests = [Estimator(EstimatorConfig.from_params({**p, "estimator.backend": b})) for b in ("fast", "filterpy")]
+    ests = [Estimator(EstimatorConfig.from_params({**p, "estimator.backend": b})) for b in (backend, "filterpy")]
     for est in ests:
         t = 0.0
         for _ in range(50):

@@ -23,7 +23,7 @@ from backend_pair import TOL, check_scenario, compare, deviation, relative
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skid_monitor.core.estimator import ACCEPTED, Estimator, EstimatorConfig, States
+from skid_monitor.core.estimator import Estimator, EstimatorConfig, States
 from skid_monitor.core.estimator.backends import CompiledBackend, FastBackend, state_arrays
 from skid_monitor.core.model import EQUATIONS, StabilityModel, VehicleParams
 from skid_monitor.core.params import defaults
@@ -83,27 +83,6 @@ def test_kernels_agree_with_the_fast_backend_on_one_step() -> None:
         pair.append((x, P))
     (xf, Pf), (xc, Pc) = pair
     assert deviation(xc, xf) < TOL and deviation(Pc, Pf) < TOL
-
-
-def test_gate_decides_alike_with_compiled() -> None:
-    """An innovation beyond the gate leaves the compiled filter untouched, as the reference."""
-    p = defaults()
-    ests = [Estimator(EstimatorConfig.from_params({**p, "estimator.backend": b})) for b in ("compiled", "filterpy")]
-    for est in ests:
-        t = 0.0
-        for _ in range(50):
-            w = 10.0 / 0.29
-            assert est.wheels(t, w, w, w, w) == ACCEPTED
-            t += 0.01
-    x0 = [e.x.copy() for e in ests]
-    w = 40.0 / 0.29
-    assert [e.wheels(0.5, w, w, w, w) for e in ests] == ["outlier", "outlier"]
-    for e, x in zip(ests, x0, strict=True):
-        np.testing.assert_array_equal(e.x, x)
-    w = 10.05 / 0.29
-    assert [e.wheels(0.51, w, w, w, w) for e in ests] == [ACCEPTED, ACCEPTED]
-    assert deviation(ests[0].x, ests[1].x) < TOL and deviation(ests[0].P, ests[1].P) < TOL
-    assert ests[0].x[States.V_X] > x0[0][States.V_X]
 
 
 @pytest.mark.parametrize("acc", [True, False])

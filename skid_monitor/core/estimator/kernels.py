@@ -110,6 +110,19 @@ N_CONSTANTS = 13
 Derivatives = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
 
 
+def _peaks(c: Array, mu: float, capacity: float) -> tuple[float, float, float, float]:
+    """``TyreModel.peaks``: (D_f, D_r, B_f, B_r), each axle's peak force (N) at grip ``mu`` and the
+    driven axle's ``capacity``, and its shape factor B (1/rad)."""
+    shape = c[C_SHAPE]
+    fmax_f = mu * c[C_LOAD_F]
+    if c[C_DRIVEN_F] != 0.0:
+        fmax_f *= capacity
+    fmax_r = mu * c[C_LOAD_R]
+    if c[C_DRIVEN_R] != 0.0:
+        fmax_r *= capacity
+    return fmax_f, fmax_r, c[C_STIFF_F] / (shape * fmax_f), c[C_STIFF_R] / (shape * fmax_r)
+
+
 def _forces(c: Array, vx: float, vy: float, r: float, delta: float, mu: float,
             capacity: float) -> tuple[float, float, float, float, float, float, float, float]:
     """``TyreModel.forces`` with partials: F_yf, F_yr (N) and ∂F_yf/∂(v_x, v_y, r), ∂F_yr/∂(v_x, v_y, r)."""
@@ -118,13 +131,7 @@ def _forces(c: Array, vx: float, vy: float, r: float, delta: float, mu: float,
     uf = vy + a * r
     ur = vy - b * r
     shape = c[C_SHAPE]
-    fmax_f = mu * c[C_LOAD_F]
-    if c[C_DRIVEN_F] != 0.0:
-        fmax_f *= capacity
-    fmax_r = mu * c[C_LOAD_R]
-    if c[C_DRIVEN_R] != 0.0:
-        fmax_r *= capacity
-    b_f, b_r = c[C_STIFF_F] / (shape * fmax_f), c[C_STIFF_R] / (shape * fmax_r)
+    fmax_f, fmax_r, b_f, b_r = _peaks_c(c, mu, capacity)
     xf = b_f * (math.atan2(uf, vxe) - delta)
     xr = b_r * math.atan2(ur, vxe)
     arg_f = shape * math.atan(xf)
@@ -224,13 +231,7 @@ def _forecast(c: Array, vx: float, vy: float, r: float, delta: float, mu: float,
     s = s / slip_peak if s > 0.0 else 0.0
     capacity = 0.1 if s >= 0.995 else max(math.sqrt(1.0 - s * s), 0.1)
     a, b, m, i_z, shape = c[C_A], c[C_B], c[C_MASS], c[C_I_Z], c[C_SHAPE]
-    fmax_f = mu * c[C_LOAD_F]  # TyreModel.peaks
-    if c[C_DRIVEN_F] != 0.0:
-        fmax_f *= capacity
-    fmax_r = mu * c[C_LOAD_R]
-    if c[C_DRIVEN_R] != 0.0:
-        fmax_r *= capacity
-    b_f, b_r = c[C_STIFF_F] / (shape * fmax_f), c[C_STIFF_R] / (shape * fmax_r)
+    fmax_f, fmax_r, b_f, b_r = _peaks_c(c, mu, capacity)
     vxe = vx if vx > 1.0 else 1.0
     f_front = -fmax_f * math.sin(shape * math.atan(b_f * (math.atan2(vy + a * r, vxe) - delta)))
     f_rear = -fmax_r * math.sin(shape * math.atan(b_r * math.atan2(vy - b * r, vxe)))
@@ -262,6 +263,7 @@ def _forecast(c: Array, vx: float, vy: float, r: float, delta: float, mu: float,
 
 
 # What the kernels call: the Python functions, until _compile binds the compiled ones here.
+_peaks_c: Callable[[Array, float, float], tuple[float, float, float, float]] = _peaks
 _forces_c: Callable[[Array, float, float, float, float, float, float],
                     tuple[float, float, float, float, float, float, float, float]] = _forces
 _derivatives_c: Callable[[Array, float, float, float, bool, bool, float, float, float, float, float],
@@ -295,10 +297,11 @@ class Kernels(NamedTuple):
 def _compile() -> Kernels:
     """The dispatchers, compiled (or loaded from the cache, ``jit.compiling``) now for the estimator's
     array types, so that no cycle waits for it."""
-    global _forces_c, _derivatives_c, _joseph_update_c
+    global _peaks_c, _forces_c, _derivatives_c, _joseph_update_c
     with compiling(IN_TREE) as (location, jit):
         f8, b1 = numba.float64, numba.boolean
         mat, vec = f8[:, ::1], f8[::1]  # C-contiguous, as the estimator's arrays
+        _peaks_c = jit("UniTuple(float64, 4)(float64[::1], float64, float64)")(_peaks)
         _forces_c = jit("UniTuple(float64, 8)(float64[::1], float64, float64, float64, float64, float64, float64)")(
             _forces)
         _derivatives_c = jit("UniTuple(float64, 12)(float64[::1], float64, float64, float64, boolean, boolean, "
