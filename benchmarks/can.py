@@ -25,6 +25,7 @@ import dataclasses
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from benchmarks import BenchRow, best_of, machine, print_rows
 
@@ -41,6 +42,16 @@ def _frames(duration: float):
     scenario = dataclasses.replace(sim.standard_steady_bend(), duration=duration)
     setup, _, frames = simulated_drive("toyota", seed=1, traffic_hz=TRAFFIC_HZ, scenario=scenario)
     return setup, frames
+
+
+def _write_log(path: Path, frames: list[Any]) -> Path:
+    """The frames written to ``path`` by python-can's Logger (the format from the suffix)."""
+    import can
+
+    with can.Logger(str(path)) as w:
+        for m in frames:
+            w.on_message_received(m)
+    return path
 
 
 def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
@@ -65,10 +76,7 @@ def run(quick: bool = False, formats: tuple[str, ...] = ()) -> list[BenchRow]:
         pass
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in formats:
-            path = Path(tmp) / f"drive.{fmt}"
-            with can.Logger(str(path)) as w:
-                for m in frames:
-                    w.on_message_received(m)
+            path = _write_log(Path(tmp) / f"drive.{fmt}", frames)
 
             def bare(path=path):
                 with can.LogReader(str(path)) as r:
@@ -149,8 +157,6 @@ def run_process(formats: tuple[str, ...] = ("log",), base_dir: Path | None = Non
     """Whole processes (see the module docstring): canlog as a command against a bare python-can read."""
     import math
 
-    import can
-
     from benchmarks.replay import _process
 
     here = Path(__file__).resolve().parents[1]
@@ -161,10 +167,7 @@ def run_process(formats: tuple[str, ...] = ("log",), base_dir: Path | None = Non
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in formats:
-            path = Path(tmp) / f"drive.{fmt}"
-            with can.Logger(str(path)) as w:
-                for m in frames:
-                    w.on_message_received(m)
+            path = _write_log(Path(tmp) / f"drive.{fmt}", frames)
             probes = {"bare": ([py, "-c", _BARE_READ, str(path)], here)}
             for label, tree in trees.items():
                 probes[label + "canlog"] = ([py, "-m", "skid_monitor.cli", "canlog", str(path), "--profile", "toyota",
